@@ -1,0 +1,16 @@
+add_library(nscd_core
+  src/settings.cpp
+  src/world.cpp
+  src/collision/cell_list.cpp
+  src/contact/contact_set.cpp
+  src/solver/gauss_seidel.cpp
+  src/experiment/bed.cpp
+)
+add_library(nscd::core ALIAS nscd_core)
+target_include_directories(nscd_core
+  PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(nscd_core
+  PUBLIC Eigen3::Eigen
+  PRIVATE granular_warnings granular_sanitizers)
+target_compile_features(nscd_core PUBLIC cxx_std_20)

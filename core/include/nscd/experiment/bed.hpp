@@ -1,0 +1,63 @@
+// Preparation of a granular bed by random rain (the paper's protocol): a rough base of glued
+// grains at y = 0, then N free grains dropped from a loose random lattice close above it, in a
+// box periodic in x, stepped until they rest.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+
+#include "nscd/settings.hpp"
+#include "nscd/status.hpp"
+#include "nscd/world.hpp"
+
+namespace nscd {
+
+struct BedSettings {
+  /// Free grains. Range [1, 100000]. Paper: 8000.
+  int grains = 8000;
+  /// d_max / d_min; diameters are uniform in [d_min, size_ratio d_min] with mean 1 (= D).
+  /// Range [1, 3]. Paper: 1.5.
+  double size_ratio = 1.5;
+  /// Period W in D. Range [4, 10000]. Paper: 200.
+  double width = 200.0;
+  /// Seed of the diameters, the lattice and the initial jitter.
+  std::uint64_t seed = 1;
+  /// The bed is at rest when the mean kinetic energy per free grain stays below this, in
+  /// m g D, for `settle_patience` consecutive steps. Range (0, 1].
+  double settle_energy = 1e-6;
+  int settle_patience = 50;
+  /// Cap on the settling steps; a bed that does not settle by then is reported unsettled.
+  int max_settle_steps = 200000;
+};
+
+struct BedReport {
+  int free_grains = 0;
+  int base_grains = 0;
+  double height = 0.0;          ///< mean height of the free surface above y = 0, in D
+  double solid_fraction = 0.0;  ///< in the band [2 D, height - 2 D]
+  std::int64_t settle_steps = 0;
+  bool settled = false;
+  double final_energy = 0.0;  ///< mean kinetic energy per free grain at the end
+};
+
+Status validate(const BedSettings& settings);
+
+/// Called every `every` settling steps with the step's report and the mean kinetic energy.
+struct SettleProgress {
+  int every = 100;
+  std::function<void(const StepReport&, double mean_energy)> callback;
+};
+
+/// Adds the base and the rain to an empty periodic world (its periodic_width must equal the
+/// bed's width) and steps it until it rests.
+Result<BedReport> prepare_bed(World& world, const BedSettings& settings,
+                              const SettleProgress& progress = {});
+
+/// Mean height of the free surface: the top of the highest free grain in each column of width
+/// about 2 D, averaged over the columns.
+double surface_height(const World& world);
+
+/// Fraction of the band [low, high] covered by free and fixed grains (exact circle–band areas).
+double solid_fraction(const World& world, double low, double high);
+
+}  // namespace nscd

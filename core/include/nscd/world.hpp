@@ -1,0 +1,116 @@
+// A 2D world of rigid disks (free or fixed) and walls, advanced by Non-Smooth Contact Dynamics.
+//
+// The problem solved each step (Moreau–Jean theta-scheme; Jean 1999, Moreau 1994):
+//   M (V_{k+1} - V_k) = h F_ext + H r,     u = H^T V_{k+1}  (local relative velocities)
+//   for every contact alpha, with u_n shifted by max(0, g)/h (g the gap at the predicted
+//   configuration X_k + (1 - theta) h V_k: inelastic shocks, no restitution):
+//     Signorini:  0 <= r_n  _|_  u_n + max(0, g)/h >= 0
+//     Coulomb:    |r_t| <= mu r_n, and r_t = -mu r_n sign(u_t) when u_t != 0.
+// The unknowns are the impulses r = (r_n, r_t) (mean force times h); they are found by the
+// nonlinear Gauss–Seidel loop of solver/gauss_seidel.hpp.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <vector>
+
+#include "nscd/settings.hpp"
+#include "nscd/snapshot.hpp"
+#include "nscd/status.hpp"
+#include "nscd/types.hpp"
+
+namespace nscd {
+
+struct DiskDef {
+  Vec2 position{0.0, 0.0};
+  double radius = 0.5;  ///< in D; > 0
+  Vec2 velocity{0.0, 0.0};
+  double angular_velocity = 0.0;  ///< anticlockwise, rad per sqrt(D/g)
+  bool fixed = false;             ///< fixed bodies never move (the rough base)
+};
+
+/// A half-plane: the points x with (x - point) . normal < 0 are solid; normal points out of it.
+struct WallDef {
+  Vec2 point{0.0, 0.0};
+  Vec2 normal{0.0, 1.0};  ///< normalised by add_wall
+};
+
+/// One contact as the rest of the program sees it, in the frame of SPEC section 2.
+struct ContactView {
+  BodyId a;
+  BodyId b;                 ///< invalid when the contact is with a wall
+  WallId wall;              ///< valid only for a disk-wall contact
+  Vec2 point;               ///< middle of the gap on the line of centres
+  Vec2 normal;              ///< unit, from the centre of a towards b (minimum image in x)
+  double gap;               ///< at the predicted configuration of the step, in D
+  double normal_force;      ///< r_n / h, >= 0, in units of m g
+  double tangential_force;  ///< r_t / h, signed along t = e_z x n
+};
+
+/// What one step did.
+struct StepReport {
+  std::int64_t step = 0;    ///< index of the step just completed (1 for the first)
+  int sweeps = 0;           ///< Gauss–Seidel sweeps performed
+  double residual = 0.0;    ///< last relative quadratic-mean change of local velocities
+  bool converged = false;   ///< the convergence test passed before max_sweeps
+  int candidates = 0;       ///< pairs in the solver
+  int active_contacts = 0;  ///< pairs with r_n > 0 at the end of the step
+  bool rebuilt = false;     ///< the candidate list was rebuilt this step
+  std::chrono::nanoseconds detection_time{0};
+  std::chrono::nanoseconds solve_time{0};
+};
+
+class World {
+ public:
+  static Result<World> create(const WorldSettings& settings);
+
+  World(World&&) noexcept;
+  World& operator=(World&&) noexcept;
+  ~World();
+
+  /// Fails when the radius is not positive or finite, the position not finite, or the disk too
+  /// large for the periodic width.
+  Result<BodyId> add_disk(const DiskDef& def);
+  Result<WallId> add_wall(const WallDef& def);
+
+  /// Advances the world by one time step through the stages of world.cpp.
+  StepReport step();
+
+  // Changing the loading between steps (tilting rotates gravity).
+  void set_gravity(const Vec2& gravity);
+  /// Fails for a value out of the range of WorldSettings::friction.
+  Status set_friction(double friction);
+  void set_velocity(BodyId body, const Vec2& velocity, double angular_velocity);
+
+  const WorldSettings& settings() const;
+  int body_count() const;
+  std::int64_t step_count() const;
+  double time() const;
+
+  Vec2 position(BodyId body) const;  ///< x wrapped into [0, W) when periodic
+  Vec2 velocity(BodyId body) const;
+  double angle(BodyId body) const;  ///< anticlockwise rotation since creation, rad
+  double angular_velocity(BodyId body) const;
+  double radius(BodyId body) const;
+  bool is_fixed(BodyId body) const;
+
+  /// The contacts of the last step with a positive normal force.
+  std::vector<ContactView> active_contacts() const;
+  /// Translational plus rotational kinetic energy of the free bodies, in m g D.
+  double kinetic_energy() const;
+  /// Largest speed of a free body, in sqrt(g D).
+  double max_speed() const;
+  /// Grains and active contacts in the SPEC's frame, for the analysis (no walls in it).
+  Snapshot snapshot(double theta_degrees) const;
+  /// A hash of every body's position and velocity bits: equal hashes, identical states.
+  std::uint64_t state_hash() const;
+
+ private:
+  struct Impl;
+  explicit World(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace nscd

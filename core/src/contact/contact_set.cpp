@@ -1,0 +1,85 @@
+#include "contact/contact_set.hpp"
+
+#include <cmath>
+
+#include "collision/cell_list.hpp"
+
+namespace nscd::detail {
+namespace {
+
+// The order of PairKey used by rebuild's merge: disk pairs before wall pairs, then by index.
+bool precedes(const PairKey& left, const PairKey& right) {
+  if (left.wall != right.wall) return !left.wall;
+  if (left.wall) {
+    if (left.other != right.other) return left.other < right.other;
+    return left.a < right.a;
+  }
+  if (left.a != right.a) return left.a < right.a;
+  return left.other < right.other;
+}
+
+}  // namespace
+
+void ContactSet::rebuild(std::vector<PairKey> keys) {
+  std::vector<ContactConstraint> constraints(keys.size(), ContactConstraint{});
+  // Both lists are sorted the same way: one linear merge carries the impulses over.
+  std::size_t old_index = 0;
+  for (std::size_t k = 0; k < keys.size(); ++k) {
+    while (old_index < keys_.size() && precedes(keys_[old_index], keys[k])) ++old_index;
+    if (old_index < keys_.size() && keys_[old_index] == keys[k]) {
+      constraints[k].rn = constraints_[old_index].rn;
+      constraints[k].rt = constraints_[old_index].rt;
+    }
+  }
+  keys_ = std::move(keys);
+  constraints_ = std::move(constraints);
+  gaps_.assign(keys_.size(), 0.0);
+}
+
+void ContactSet::update_geometry(const BodySet& bodies, std::span<const WallGeometry> walls,
+                                 double periodic_width, double time_step) {
+  const double inv_h = 1.0 / time_step;
+  for (std::size_t k = 0; k < keys_.size(); ++k) {
+    const PairKey& key = keys_[k];
+    ContactConstraint& c = constraints_[k];
+    const int a = key.a;
+    const Vec2& xa = bodies.predicted[a];
+    double gap = 0.0;
+    c.a = a;
+    c.lever_a = bodies.radius[a];
+    c.inv_mass_a = bodies.inv_mass[a];
+    c.spin_a = bodies.inv_inertia[a] * bodies.radius[a];
+    if (key.wall) {
+      const WallGeometry& wall = walls[key.other];
+      gap = (xa - wall.point).dot(wall.normal) - bodies.radius[a];
+      c.nx = -wall.normal.x();
+      c.ny = -wall.normal.y();
+      c.b = bodies.identity_index();
+      c.lever_b = 0.0;
+      c.inv_mass_b = 0.0;
+      c.spin_b = 0.0;
+    } else {
+      const int b = key.other;
+      const Vec2& xb = bodies.predicted[b];
+      const double dx = minimum_image(xb.x() - xa.x(), periodic_width);
+      const double dy = xb.y() - xa.y();
+      const double distance = std::sqrt(dx * dx + dy * dy);
+      // Coincident centres have no normal; any unit vector keeps the solve well defined.
+      c.nx = distance > 0.0 ? dx / distance : 0.0;
+      c.ny = distance > 0.0 ? dy / distance : 1.0;
+      gap = distance - bodies.radius[a] - bodies.radius[b];
+      c.b = b;
+      c.lever_b = bodies.radius[b];
+      c.inv_mass_b = bodies.inv_mass[b];
+      c.spin_b = bodies.inv_inertia[b] * bodies.radius[b];
+    }
+    const double w_nn = c.inv_mass_a + c.inv_mass_b;
+    const double w_tt = w_nn + c.spin_a * c.lever_a + c.spin_b * c.lever_b;
+    c.normal_mass = 1.0 / w_nn;
+    c.tangent_mass = 1.0 / w_tt;
+    c.bias = std::max(0.0, gap) * inv_h;
+    gaps_[k] = gap;
+  }
+}
+
+}  // namespace nscd::detail

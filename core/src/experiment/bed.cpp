@@ -1,0 +1,172 @@
+#include "nscd/experiment/bed.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "nscd/random.hpp"
+
+namespace nscd {
+namespace {
+
+// Area of the part of a disk (centre height y, radius r) between two horizontal lines.
+double disk_area_below(double y, double r, double line) {
+  const double d = std::clamp(line - y, -r, r);  // signed distance of the line above the centre
+  // Area of the disk below height y + d: a circular segment.
+  return r * r * std::acos(-d / r) + d * std::sqrt(r * r - d * d);
+}
+
+double draw_diameter(Random& random, double size_ratio) {
+  const double smallest = 2.0 / (1.0 + size_ratio);  // so that the mean diameter is 1
+  return random.uniform(smallest, size_ratio * smallest);
+}
+
+// Fixed grains of the same size distribution glued along y = 0, spread evenly over the period:
+// gaps between them stay far below the smallest grain, so nothing falls through.
+Status add_rough_base(World& world, const BedSettings& settings, Random& random) {
+  std::vector<double> diameters;
+  double length = 0.0;
+  while (true) {
+    const double d = draw_diameter(random, settings.size_ratio);
+    if (length + d > settings.width) break;
+    diameters.push_back(d);
+    length += d;
+  }
+  const double gap = (settings.width - length) / static_cast<double>(diameters.size());
+  double x = 0.0;
+  for (const double d : diameters) {
+    DiskDef def;
+    def.position = Vec2(x + 0.5 * d, 0.0);
+    def.radius = 0.5 * d;
+    def.fixed = true;
+    Result<BodyId> added = world.add_disk(def);
+    if (!added.ok()) return added.status();
+    x += d + gap;
+  }
+  return {};
+}
+
+// The rain: a loose lattice of sites a little wider than the largest grain, starting just
+// above the base, filled in a random order and jittered so that no two grains touch.
+Status add_rain(World& world, const BedSettings& settings, Random& random) {
+  const double smallest = 2.0 / (1.0 + settings.size_ratio);
+  const double largest = settings.size_ratio * smallest;
+  const double spacing = 1.1 * largest;
+  const int per_row = std::max(1, static_cast<int>(settings.width / spacing));
+  const double pitch = settings.width / per_row;
+  const double first_row = largest + spacing;  // above the base grains, whose tops are < d/2
+  for (int i = 0; i < settings.grains; ++i) {
+    const int row = i / per_row;
+    const int column = i % per_row;
+    const double d = draw_diameter(random, settings.size_ratio);
+    const double room = 0.5 * (pitch - d);
+    DiskDef def;
+    def.radius = 0.5 * d;
+    def.position =
+        Vec2((column + 0.5) * pitch + random.uniform(-room, room) * 0.9, first_row + row * spacing);
+    def.velocity = Vec2(random.uniform(-0.1, 0.1), random.uniform(-0.1, 0.1));
+    Result<BodyId> added = world.add_disk(def);
+    if (!added.ok()) return added.status();
+  }
+  return {};
+}
+
+}  // namespace
+
+Status validate(const BedSettings& settings) {
+  Status status;
+  if (settings.grains < 1 || settings.grains > 100000) {
+    status.add("grains", "must be an integer in [1, 100000]");
+  }
+  if (!(settings.size_ratio >= 1.0 && settings.size_ratio <= 3.0)) {
+    status.add("size_ratio", "must be a number in [1, 3]");
+  }
+  if (!(settings.width >= 4.0 && settings.width <= 10000.0)) {
+    status.add("width", "must be a number in [4, 10000] D");
+  }
+  if (!(settings.settle_energy > 0.0 && settings.settle_energy <= 1.0)) {
+    status.add("settle_energy", "must be a number in (0, 1] m g D");
+  }
+  if (settings.settle_patience < 1 || settings.settle_patience > 100000) {
+    status.add("settle_patience", "must be an integer in [1, 100000]");
+  }
+  if (settings.max_settle_steps < 1 || settings.max_settle_steps > 100000000) {
+    status.add("max_settle_steps", "must be an integer in [1, 1e8]");
+  }
+  return status;
+}
+
+Result<BedReport> prepare_bed(World& world, const BedSettings& settings,
+                              const SettleProgress& progress) {
+  Status status = validate(settings);
+  if (world.body_count() != 0) status.add("world", "must be empty");
+  if (std::abs(world.settings().periodic_width - settings.width) > 1e-12) {
+    status.add("width", "must equal the world's periodic width");
+  }
+  if (!status.ok()) return status;
+
+  Random random(settings.seed);
+  status.merge(add_rough_base(world, settings, random));
+  if (!status.ok()) return status;
+  BedReport report;
+  report.base_grains = world.body_count();
+  status.merge(add_rain(world, settings, random));
+  if (!status.ok()) return status;
+  report.free_grains = world.body_count() - report.base_grains;
+
+  int calm_steps = 0;
+  while (report.settle_steps < settings.max_settle_steps) {
+    const StepReport step = world.step();
+    ++report.settle_steps;
+    report.final_energy = world.kinetic_energy() / report.free_grains;
+    if (progress.callback && report.settle_steps % progress.every == 0) {
+      progress.callback(step, report.final_energy);
+    }
+    calm_steps = report.final_energy < settings.settle_energy ? calm_steps + 1 : 0;
+    if (calm_steps >= settings.settle_patience) {
+      report.settled = true;
+      break;
+    }
+  }
+  report.height = surface_height(world);
+  report.solid_fraction = solid_fraction(world, 2.0, report.height - 2.0);
+  return report;
+}
+
+double surface_height(const World& world) {
+  const double width = world.settings().periodic_width;
+  const int columns = std::max(1, static_cast<int>(width / 2.0));
+  std::vector<double> top(columns, 0.0);
+  std::vector<char> filled(columns, 0);
+  for (int i = 0; i < world.body_count(); ++i) {
+    const BodyId id{i};
+    if (world.is_fixed(id)) continue;
+    const Vec2 p = world.position(id);
+    const int column = std::clamp(static_cast<int>(p.x() / width * columns), 0, columns - 1);
+    top[column] = std::max(top[column], p.y() + world.radius(id));
+    filled[column] = 1;
+  }
+  double sum = 0.0;
+  int count = 0;
+  for (int c = 0; c < columns; ++c) {
+    if (filled[c] == 0) continue;
+    sum += top[c];
+    ++count;
+  }
+  return count > 0 ? sum / count : 0.0;
+}
+
+double solid_fraction(const World& world, double low, double high) {
+  const double width = world.settings().periodic_width;
+  if (!(high > low) || !(width > 0.0)) return 0.0;
+  double covered = 0.0;
+  for (int i = 0; i < world.body_count(); ++i) {
+    const BodyId id{i};
+    const double y = world.position(id).y();
+    const double r = world.radius(id);
+    covered += disk_area_below(y, r, high) - disk_area_below(y, r, low);
+  }
+  return covered / (width * (high - low));
+}
+
+}  // namespace nscd

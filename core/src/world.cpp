@@ -1,0 +1,349 @@
+// The stage driver: one function per stage of the Moreau–Jean step, called in order by step().
+#include "nscd/world.hpp"
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+
+#include "bodies.hpp"
+#include "collision/cell_list.hpp"
+#include "contact/contact_set.hpp"
+#include "solver/gauss_seidel.hpp"
+
+namespace nscd {
+
+using detail::BodySet;
+using detail::BodyState;
+using detail::ContactSet;
+using detail::PairKey;
+using detail::WallGeometry;
+
+struct World::Impl {
+  explicit Impl(const WorldSettings& world_settings)
+      : settings(world_settings), solver(world_settings.solver) {}
+
+  WorldSettings settings;
+  BodySet bodies;
+  std::vector<WallGeometry> walls;
+  ContactSet contacts;
+  detail::CellList cell_list;
+  detail::GaussSeidelSolver solver;
+  std::vector<detail::DiskPair> pair_scratch;
+  std::vector<Vec2> positions_at_rebuild;
+  int steps_since_rebuild = 0;
+  bool candidates_stale = true;
+  std::int64_t step_count = 0;
+  double max_radius = 0.0;
+
+  double wrap_x(double x) const {
+    const double width = settings.periodic_width;
+    if (width <= 0.0) return x;
+    x -= width * std::floor(x / width);
+    return x < width ? x : 0.0;  // x just below 0 can round up to exactly W
+  }
+
+  // Stage 1: the configuration at which contacts are detected, X_k + (1 - theta) h V_k.
+  void predict_positions() {
+    const double lead = (1.0 - settings.theta) * settings.time_step;
+    for (int i = 0; i < bodies.count(); ++i) {
+      const BodyState& s = bodies.states[i];
+      bodies.predicted[i] = bodies.position[i] + lead * Vec2(s.vx, s.vy);
+      bodies.angle[i] += lead * s.w;
+    }
+  }
+
+  // A pair that was not a candidate at the last rebuild was farther than r_a + r_b + alert;
+  // while no body has moved alert/2 (counting the step ahead), it cannot be touching.
+  bool candidates_expired() const {
+    if (candidates_stale || steps_since_rebuild >= settings.rebuild_every) return true;
+    const double half_alert = 0.5 * settings.alert_distance;
+    for (int i = 0; i < bodies.count(); ++i) {
+      if (bodies.fixed[i] != 0) continue;
+      const Vec2 moved = bodies.predicted[i] - positions_at_rebuild[i];
+      const double dx = detail::minimum_image(moved.x(), settings.periodic_width);
+      const BodyState& s = bodies.states[i];
+      const double ahead = settings.time_step * std::sqrt(s.vx * s.vx + s.vy * s.vy);
+      if (std::sqrt(dx * dx + moved.y() * moved.y()) + ahead > half_alert) return true;
+    }
+    return false;
+  }
+
+  void rebuild_candidates() {
+    detail::PairQuery query;
+    query.positions = bodies.predicted;
+    query.radii = bodies.radius;
+    query.fixed = bodies.fixed;
+    query.periodic_width = settings.periodic_width;
+    query.alert_distance = settings.alert_distance;
+    cell_list.find_pairs(query, pair_scratch);
+
+    std::vector<PairKey> keys;
+    keys.reserve(pair_scratch.size() + 16);
+    for (const detail::DiskPair& pair : pair_scratch) keys.push_back({pair.a, pair.b, false});
+    for (int w = 0; w < static_cast<int>(walls.size()); ++w) {
+      for (int i = 0; i < bodies.count(); ++i) {
+        if (bodies.fixed[i] != 0) continue;
+        const double gap =
+            (bodies.predicted[i] - walls[w].point).dot(walls[w].normal) - bodies.radius[i];
+        if (gap < settings.alert_distance) keys.push_back({i, w, true});
+      }
+    }
+    contacts.rebuild(std::move(keys));
+    positions_at_rebuild = bodies.predicted;
+    steps_since_rebuild = 0;
+    candidates_stale = false;
+  }
+
+  // Stage 2: candidates (rebuilt when expired) and their geometry at the predicted positions.
+  bool detect_contacts() {
+    const bool rebuild = candidates_expired();
+    if (rebuild) rebuild_candidates();
+    ++steps_since_rebuild;
+    contacts.update_geometry(bodies, walls, settings.periodic_width, settings.time_step);
+    return rebuild;
+  }
+
+  // Stage 3: V_free = V_k + h g for the free bodies.
+  void integrate_free_velocities() {
+    const double dvx = settings.time_step * settings.gravity.x();
+    const double dvy = settings.time_step * settings.gravity.y();
+    for (int i = 0; i < bodies.count(); ++i) {
+      if (bodies.fixed[i] != 0) continue;
+      bodies.states[i].vx += dvx;
+      bodies.states[i].vy += dvy;
+    }
+  }
+
+  // Stage 4: the contact problem, warm-started from the previous impulses.
+  detail::SolveReport solve_contacts() {
+    detail::GaussSeidelSolver::apply_impulses(contacts.constraints(), bodies.states);
+    return solver.solve(contacts.constraints(), bodies.states, settings.friction);
+  }
+
+  // Stage 5: X_{k+1} = X_mid + theta h V_{k+1}, x wrapped into the period.
+  void integrate_positions() {
+    const double lag = settings.theta * settings.time_step;
+    for (int i = 0; i < bodies.count(); ++i) {
+      const BodyState& s = bodies.states[i];
+      const Vec2 next = bodies.predicted[i] + lag * Vec2(s.vx, s.vy);
+      bodies.position[i] = Vec2(wrap_x(next.x()), next.y());
+      bodies.angle[i] += lag * s.w;
+    }
+  }
+
+  StepReport step() {
+    using Clock = std::chrono::steady_clock;
+    StepReport report;
+    const auto start = Clock::now();
+    predict_positions();
+    report.rebuilt = detect_contacts();
+    const auto detected = Clock::now();
+    integrate_free_velocities();
+    const detail::SolveReport solve = solve_contacts();
+    integrate_positions();
+    const auto solved = Clock::now();
+
+    report.step = ++step_count;
+    report.sweeps = solve.sweeps;
+    report.residual = solve.residual;
+    report.converged = solve.converged;
+    report.candidates = contacts.size();
+    report.active_contacts = static_cast<int>(
+        std::count_if(contacts.constraints().begin(), contacts.constraints().end(),
+                      [](const detail::ContactConstraint& c) { return c.rn > 0.0; }));
+    report.detection_time = detected - start;
+    report.solve_time = solved - detected;
+    return report;
+  }
+};
+
+World::World(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+World::World(World&&) noexcept = default;
+World& World::operator=(World&&) noexcept = default;
+World::~World() = default;
+
+Result<World> World::create(const WorldSettings& settings) {
+  Status status = validate(settings);
+  if (!status.ok()) return status;
+  return World(std::make_unique<Impl>(settings));
+}
+
+Result<BodyId> World::add_disk(const DiskDef& def) {
+  Status status;
+  if (!std::isfinite(def.radius) || def.radius <= 0.0 || def.radius > 1e3) {
+    status.add("radius", "must be a finite number in (0, 1000] D");
+  }
+  if (!def.position.allFinite()) status.add("position", "must be finite");
+  if (!def.velocity.allFinite() || !std::isfinite(def.angular_velocity)) {
+    status.add("velocity", "must be finite");
+  }
+  const double width = impl_->settings.periodic_width;
+  const double largest = std::max(impl_->max_radius, def.radius);
+  if (status.ok() && width > 0.0 &&
+      width < 2.0 * (2.0 * largest + impl_->settings.alert_distance)) {
+    status.add("radius",
+               "too large for the periodic width: the width must be at least twice "
+               "the contact range 2 r_max + alert_distance");
+  }
+  if (!status.ok()) return status;
+
+  impl_->max_radius = largest;
+  impl_->bodies.add(Vec2(impl_->wrap_x(def.position.x()), def.position.y()), def.radius,
+                    def.velocity, def.angular_velocity, def.fixed);
+  impl_->positions_at_rebuild.push_back(impl_->bodies.position.back());
+  impl_->candidates_stale = true;
+  return BodyId{impl_->bodies.count() - 1};
+}
+
+Result<WallId> World::add_wall(const WallDef& def) {
+  if (!def.point.allFinite() || !def.normal.allFinite() || def.normal.norm() < 1e-12) {
+    return Status::failure("wall", "needs a finite point and a finite, non-zero normal");
+  }
+  impl_->walls.push_back({def.point, def.normal.normalized()});
+  impl_->candidates_stale = true;
+  return WallId{static_cast<std::int32_t>(impl_->walls.size()) - 1};
+}
+
+StepReport World::step() {
+  return impl_->step();
+}
+
+void World::set_gravity(const Vec2& gravity) {
+  impl_->settings.gravity = gravity;
+}
+
+Status World::set_friction(double friction) {
+  WorldSettings changed = impl_->settings;
+  changed.friction = friction;
+  Status status = validate(changed);
+  if (status.ok()) impl_->settings.friction = friction;
+  return status;
+}
+
+void World::set_velocity(BodyId body, const Vec2& velocity, double angular_velocity) {
+  assert(body.valid() && body.index < body_count());
+  if (impl_->bodies.fixed[body.index] != 0) return;
+  impl_->bodies.states[body.index] = {velocity.x(), velocity.y(), angular_velocity, 0.0};
+}
+
+const WorldSettings& World::settings() const {
+  return impl_->settings;
+}
+int World::body_count() const {
+  return impl_->bodies.count();
+}
+std::int64_t World::step_count() const {
+  return impl_->step_count;
+}
+double World::time() const {
+  return static_cast<double>(impl_->step_count) * impl_->settings.time_step;
+}
+
+Vec2 World::position(BodyId body) const {
+  return impl_->bodies.position[body.index];
+}
+Vec2 World::velocity(BodyId body) const {
+  const BodyState& s = impl_->bodies.states[body.index];
+  return {s.vx, s.vy};
+}
+double World::angle(BodyId body) const {
+  return impl_->bodies.angle[body.index];
+}
+double World::angular_velocity(BodyId body) const {
+  return impl_->bodies.states[body.index].w;
+}
+double World::radius(BodyId body) const {
+  return impl_->bodies.radius[body.index];
+}
+bool World::is_fixed(BodyId body) const {
+  return impl_->bodies.fixed[body.index] != 0;
+}
+
+std::vector<ContactView> World::active_contacts() const {
+  const BodySet& bodies = impl_->bodies;
+  const double inv_h = 1.0 / impl_->settings.time_step;
+  std::vector<ContactView> views;
+  const auto constraints = impl_->contacts.constraints();
+  const auto keys = impl_->contacts.keys();
+  const auto gaps = impl_->contacts.gaps();
+  for (std::size_t k = 0; k < constraints.size(); ++k) {
+    const detail::ContactConstraint& c = constraints[k];
+    if (!(c.rn > 0.0)) continue;
+    ContactView view;
+    view.a = BodyId{keys[k].a};
+    view.b = keys[k].wall ? BodyId{} : BodyId{keys[k].other};
+    view.wall = keys[k].wall ? WallId{keys[k].other} : WallId{};
+    view.normal = Vec2(c.nx, c.ny);
+    view.gap = gaps[k];
+    const Vec2 point = bodies.predicted[keys[k].a] + (c.lever_a + 0.5 * gaps[k]) * view.normal;
+    view.point = Vec2(impl_->wrap_x(point.x()), point.y());
+    view.normal_force = c.rn * inv_h;
+    view.tangential_force = c.rt * inv_h;
+    views.push_back(view);
+  }
+  return views;
+}
+
+double World::kinetic_energy() const {
+  const BodySet& bodies = impl_->bodies;
+  double energy = 0.0;
+  for (int i = 0; i < bodies.count(); ++i) {
+    if (bodies.fixed[i] != 0) continue;
+    const BodyState& s = bodies.states[i];
+    energy += 0.5 * (s.vx * s.vx + s.vy * s.vy) / bodies.inv_mass[i] +
+              0.5 * s.w * s.w / bodies.inv_inertia[i];
+  }
+  return energy;
+}
+
+double World::max_speed() const {
+  double speed = 0.0;
+  for (int i = 0; i < impl_->bodies.count(); ++i) {
+    const BodyState& s = impl_->bodies.states[i];
+    speed = std::max(speed, std::hypot(s.vx, s.vy));
+  }
+  return speed;
+}
+
+Snapshot World::snapshot(double theta_degrees) const {
+  const BodySet& bodies = impl_->bodies;
+  Snapshot snapshot;
+  snapshot.step = impl_->step_count;
+  snapshot.theta_degrees = theta_degrees;
+  snapshot.width = impl_->settings.periodic_width;
+  snapshot.friction = impl_->settings.friction;
+  snapshot.grains.reserve(bodies.count());
+  for (int i = 0; i < bodies.count(); ++i) {
+    snapshot.grains.push_back({bodies.position[i], bodies.radius[i], bodies.fixed[i] != 0});
+  }
+  for (const ContactView& view : active_contacts()) {
+    if (!view.b.valid()) continue;  // walls are not grains: the analysis sees grains only
+    snapshot.contacts.push_back({view.a.index, view.b.index, view.point, view.normal,
+                                 view.normal_force, view.tangential_force});
+  }
+  return snapshot;
+}
+
+std::uint64_t World::state_hash() const {
+  // FNV-1a over the exact bits of every position, angle and velocity.
+  std::uint64_t hash = 0xcbf29ce484222325ull;
+  auto mix = [&hash](double value) {
+    const auto bits = std::bit_cast<std::uint64_t>(value);
+    for (int byte = 0; byte < 8; ++byte) {
+      hash ^= (bits >> (8 * byte)) & 0xffu;
+      hash *= 0x100000001b3ull;
+    }
+  };
+  const BodySet& bodies = impl_->bodies;
+  for (int i = 0; i < bodies.count(); ++i) {
+    mix(bodies.position[i].x());
+    mix(bodies.position[i].y());
+    mix(bodies.angle[i]);
+    mix(bodies.states[i].vx);
+    mix(bodies.states[i].vy);
+    mix(bodies.states[i].w);
+  }
+  return hash;
+}
+
+}  // namespace nscd
