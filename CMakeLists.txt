@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.25)
-project(granular_texture VERSION 0.1.0 LANGUAGES CXX)
+project(granular_texture VERSION 0.1.0 LANGUAGES C CXX)
 
 option(GRANULAR_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(GRANULAR_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
@@ -26,7 +26,8 @@ endif()
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
 add_subdirectory(core)
-add_subdirectory(apps)
+add_subdirectory(api)
+add_subdirectory(server)
 
 if(GRANULAR_BUILD_TESTS OR GRANULAR_BUILD_BENCHMARKS)
   enable_testing()

@@ -5,6 +5,8 @@ add_library(nscd_core
   src/contact/contact_set.cpp
   src/solver/gauss_seidel.cpp
   src/experiment/bed.cpp
+  src/experiment/tilt.cpp
+  src/analysis/texture.cpp
 )
 add_library(nscd::core ALIAS nscd_core)
 target_include_directories(nscd_core

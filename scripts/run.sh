@@ -8,4 +8,4 @@ cd "$(dirname "$0")/.."
 scripts/setup.sh
 cmake --preset release >/dev/null
 cmake --build --preset release -j "$(nproc)" --target granular-demo
-exec build/release/apps/granular-demo "$@"
+exec build/release/server/granular-demo "$@"

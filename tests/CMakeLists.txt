@@ -11,12 +11,21 @@ if(GRANULAR_BUILD_TESTS)
     core/pile_test.cpp
     core/determinism_test.cpp
     core/settings_test.cpp
+    core/texture_test.cpp
   )
   # White-box tests reach the engine's private headers (cell list, solver) too.
   target_include_directories(core_tests PRIVATE ${PROJECT_SOURCE_DIR}/core/src)
   target_link_libraries(core_tests PRIVATE nscd::core GTest::gtest_main granular_warnings
                                            granular_sanitizers)
   gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60)
+
+  add_executable(api_tests
+    api/run_params_test.cpp
+    api/texture_json_test.cpp
+  )
+  target_link_libraries(api_tests PRIVATE nscd::api GTest::gtest_main granular_warnings
+                                          granular_sanitizers)
+  gtest_discover_tests(api_tests DISCOVERY_TIMEOUT 60)
 endif()
 
 if(GRANULAR_BUILD_BENCHMARKS)

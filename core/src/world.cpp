@@ -284,6 +284,19 @@ std::vector<ContactView> World::active_contacts() const {
   return views;
 }
 
+ContactSummary World::summarise_contacts() const {
+  ContactSummary summary;
+  const double friction = impl_->settings.friction;
+  double sum = 0.0;
+  for (const detail::ContactConstraint& c : impl_->contacts.constraints()) {
+    if (!(c.rn > 0.0)) continue;
+    ++summary.active;
+    if (friction > 0.0) sum += std::min(1.0, std::abs(c.rt) / (friction * c.rn));
+  }
+  if (summary.active > 0) summary.mean_mobilisation = sum / summary.active;
+  return summary;
+}
+
 double World::kinetic_energy() const {
   const BodySet& bodies = impl_->bodies;
   double energy = 0.0;

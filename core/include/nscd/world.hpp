@@ -62,6 +62,12 @@ struct StepReport {
   std::chrono::nanoseconds solve_time{0};
 };
 
+/// Counts over the contacts of the last step that carry a normal force.
+struct ContactSummary {
+  int active = 0;
+  double mean_mobilisation = 0.0;  ///< mean |f_T| / (mu f_N); 0 when none or mu = 0
+};
+
 class World {
  public:
   static Result<World> create(const WorldSettings& settings);
@@ -98,6 +104,7 @@ class World {
 
   /// The contacts of the last step with a positive normal force.
   std::vector<ContactView> active_contacts() const;
+  ContactSummary summarise_contacts() const;
   /// Translational plus rotational kinetic energy of the free bodies, in m g D.
   double kinetic_energy() const;
   /// Largest speed of a free body, in sqrt(g D).

@@ -78,12 +78,20 @@ inline void solve_one(ContactConstraint& c, std::span<BodyState> states, double 
 
 template <bool kCheck>
 CheckSums sweep(std::span<ContactConstraint> contacts, std::span<BodyState> states,
-                std::span<const std::int32_t> order, double friction) {
+                std::span<const std::int32_t> order, bool backward, double friction) {
   CheckSums sums;
-  if (order.empty()) {
+  if (order.empty() && !backward) {
     for (ContactConstraint& c : contacts) solve_one<kCheck>(c, states, friction, sums);
-  } else {
+  } else if (order.empty()) {
+    for (auto c = contacts.rbegin(); c != contacts.rend(); ++c) {
+      solve_one<kCheck>(*c, states, friction, sums);
+    }
+  } else if (!backward) {
     for (const std::int32_t k : order) solve_one<kCheck>(contacts[k], states, friction, sums);
+  } else {
+    for (auto k = order.rbegin(); k != order.rend(); ++k) {
+      solve_one<kCheck>(contacts[*k], states, friction, sums);
+    }
   }
   return sums;
 }
@@ -104,7 +112,7 @@ void GaussSeidelSolver::apply_impulses(std::span<const ContactConstraint> contac
 
 void GaussSeidelSolver::sweep_once(std::span<ContactConstraint> contacts,
                                    std::span<BodyState> states, double friction) {
-  sweep<false>(contacts, states, {}, friction);
+  sweep<false>(contacts, states, {}, false, friction);
 }
 
 SolveReport GaussSeidelSolver::solve(std::span<ContactConstraint> contacts,
@@ -133,12 +141,16 @@ SolveReport GaussSeidelSolver::solve(std::span<ContactConstraint> contacts,
   while (report.sweeps < settings_.max_sweeps) {
     ++report.sweeps;
     const bool check = report.sweeps % settings_.check_every == 0 ||
-                       report.sweeps == settings_.max_sweeps || report.sweeps == 1;
+                       report.sweeps == settings_.max_sweeps ||
+                       (report.sweeps == 1 && settings_.check_first_sweep);
+    // Symmetric Gauss–Seidel: every other sweep runs backward, so that force information
+    // crosses the packing as fast downward as upward whatever the list order is.
+    const bool backward = settings_.symmetric && report.sweeps % 2 == 0;
     if (!check) {
-      sweep<false>(contacts, states, order_, friction);
+      sweep<false>(contacts, states, order_, backward, friction);
       continue;
     }
-    const CheckSums sums = sweep<true>(contacts, states, order_, friction);
+    const CheckSums sums = sweep<true>(contacts, states, order_, backward, friction);
     if (sums.loaded == 0 || sums.impulse_squared <= 0.0) {
       // Nothing carries load: every contact is open and stays open under this sweep.
       report.residual = 0.0;

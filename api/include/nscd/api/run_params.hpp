@@ -1,0 +1,123 @@
+// The parameters of one run, as `POST /runs` and `granular run params.json` take them (SPEC
+// section 4), and their mapping to the core's TiltSettings.
+//
+// Wire contract:
+// - The body is a JSON object; every field is optional and takes the paper's value when missing
+//   (or when it is `null`, so a form may send empty inputs as null).
+// - Every unknown field is an error naming it ("unknown field"); a value of the wrong JSON type
+//   is an error naming its field ("must be an integer", "must be a number", "must be a string").
+//   Integer fields accept a JSON number with an integral value (8000 or 8000.0, not 8000.5).
+// - Out-of-range values are errors naming the field; the API's ranges are stricter than the
+//   core's (one run must fit a 2-core machine). All errors are collected, not only the first.
+// - Field names in errors are exactly the JSON names below. A body that is not an object is
+//   reported with the empty field name "" (the whole document).
+//
+// Units (SPEC section 1): lengths in D, time in sqrt(D/g), energies in m g D, angles in degrees.
+#pragma once
+
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <string_view>
+
+#include "nscd/experiment/tilt.hpp"
+#include "nscd/settings.hpp"
+#include "nscd/status.hpp"
+
+namespace nscd::api {
+
+struct RunParams {
+  /// Free label, at most 200 characters (Unicode code points), no control characters.
+  std::string name;
+  /// Seed of the bed (diameters, lattice, jitter) and of the shuffled sweep order.
+  /// Range [0, 2^53] (exact in a JavaScript number). Default 1.
+  std::uint64_t seed = 1;
+  /// Free grains. Range [10, 20000]. Paper: 8000.
+  int grains = 8000;
+  /// d_max / d_min. Range [1, 3]. Paper: 1.5.
+  double size_ratio = 1.5;
+  /// Periodic width of the bed, in D. Range [4, 400]. Paper: 200.
+  double width = 200.0;
+  /// Coulomb friction mu during the tilt. Range [0, 2]. Paper: 0.5.
+  double friction = 0.5;
+  /// Friction of the rain that prepares the bed. Range [0, 2]. Default 0.1 (gives the
+  /// paper's solid fraction 0.82; see TiltSettings::preparation_friction).
+  double preparation_friction = 0.1;
+  /// Degrees of tilt per step. Range (0, 0.05]; also (theta_max - theta_start) / tilt_rate
+  /// must not exceed 2e6 steps. Paper: 1e-3.
+  double tilt_rate = 1e-3;
+  /// Time step h, in sqrt(D/g). Range (0, 0.1]. Default 0.02.
+  double time_step = 0.02;
+  /// Relative tolerance of the Gauss–Seidel solver. Range [1e-8, 1e-1]. Default 1e-4.
+  double tolerance = 1e-4;
+  /// Cap on Gauss–Seidel sweeps per step (solver.max_sweeps). Range [1, 100000]. Default 2000.
+  int max_iterations = 2000;
+  /// Sweeps between two convergence checks. Range [1, max_iterations]. Default 5.
+  int check_every = 5;
+  /// Slope at the start of the tilt, degrees. Range [0, 60). Default 0.
+  double theta_start = 0.0;
+  /// Slope at which the run stops without an avalanche, degrees. Range (theta_start, 80].
+  /// Default 40.
+  double theta_max = 40.0;
+  /// Width of the averaging window [theta_c - window, theta_c], degrees. Range (0, 20].
+  /// Paper: 3.
+  double window = 3.0;
+  /// Degrees between two contact snapshots. Range [tilt_rate, window]. Default 0.1.
+  double snapshot_every = 0.1;
+  /// Steps between two recorded points of the series. Range [1, 10000]. Default 1.
+  int series_every = 1;
+  /// Onset: mean kinetic energy per free grain above which the bed moves, in m g D.
+  /// Range (0, 1]. Default 1e-4.
+  double onset_energy = 1e-4;
+  /// Onset: degrees of tilt the energy must stay above onset_energy. Range [0, 10].
+  /// Default 0.25.
+  double onset_persistence = 0.25;
+  /// Degrees recorded past the confirmed onset. Range [0, 10]. Default 0.25.
+  double onset_run_past = 0.25;
+  /// Gauss–Seidel visiting order: JSON "ordered" (default) or "shuffled".
+  SweepOrder sweep_order = SweepOrder::ordered;
+
+  friend bool operator==(const RunParams&, const RunParams&) = default;
+};
+
+/// Largest accepted seed: 2^53, the largest integer every JSON reader holds exactly.
+inline constexpr std::uint64_t kMaxSeed = std::uint64_t{1} << 53;
+/// Largest number of tilt steps, (theta_max - theta_start) / tilt_rate.
+inline constexpr double kMaxTiltSteps = 2e6;
+/// Longest name, in Unicode code points.
+inline constexpr std::size_t kMaxNameLength = 200;
+
+/// Reads a request body. Missing (or null) fields take their defaults; every unknown field,
+/// wrong type and out-of-range value is reported, each under its JSON name. Never throws.
+Result<RunParams> parse_run_params(const nlohmann::json& body);
+
+/// Every out-of-range field of `params`, named by its JSON name.
+Status validate(const RunParams& params);
+
+/// Every field, under its JSON name: parse_run_params(to_json(p)) == p for valid p.
+nlohmann::json to_json(const RunParams& params);
+
+/// to_json(RunParams{}): the paper's parameters, for the web form and the docs.
+nlohmann::json default_params_json();
+
+/// A JSON Schema (draft 2020-12) of the request body: per field its type, default, bounds,
+/// unit and description. Cross-field bounds (check_every <= max_iterations, theta_max >
+/// theta_start, snapshot_every in [tilt_rate, window], the tilt-step cap) are in descriptions.
+nlohmann::json params_schema_json();
+
+/// "ordered" / "shuffled".
+std::string_view to_string(SweepOrder order);
+
+/// The core's settings of the run. bed.seed and world.solver.order_seed are both `seed`;
+/// world.periodic_width is `width`; the rest of the core's settings keep their defaults.
+TiltSettings to_tilt_settings(const RunParams& params);
+
+/// Key of the prepared bed: 16 lower-case hex digits of the 64-bit FNV-1a of the canonical
+/// JSON (sorted keys, shortest round-trip numbers) of exactly the fields that determine it:
+/// grains, size_ratio, width, seed, preparation_friction, time_step, tolerance,
+/// max_iterations, check_every, sweep_order, plus a protocol version. Runs that differ only
+/// in friction, the tilt, the window, the onset or the name share it. Stable across runs and
+/// platforms.
+std::string bed_cache_key(const RunParams& params);
+
+}  // namespace nscd::api

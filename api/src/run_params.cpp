@@ -1,0 +1,464 @@
+#include "nscd/api/run_params.hpp"
+
+#include <array>
+#include <charconv>
+#include <cmath>
+#include <cstdint>
+#include <set>
+#include <string>
+#include <type_traits>
+#include <variant>
+
+namespace nscd::api {
+namespace {
+
+using nlohmann::json;
+
+using Member = std::variant<std::string RunParams::*, std::uint64_t RunParams::*, int RunParams::*,
+                            double RunParams::*, SweepOrder RunParams::*>;
+
+/// One field of the body: its JSON name, where it lives, its static range (cross-field bounds
+/// are checked apart), its unit and a sentence for the docs.
+struct Field {
+  const char* name;
+  Member member;
+  double low;
+  double high;
+  bool low_open;
+  bool high_open;
+  const char* unit;
+  const char* description;
+};
+
+constexpr double kMaxSeedAsDouble = 9007199254740992.0;  // 2^53
+
+// clang-format off
+const std::array<Field, 21> kFields{{
+  {"name", &RunParams::name, 0, 0, false, false, "",
+   "Free label, at most 200 characters, no control characters."},
+  {"seed", &RunParams::seed, 0, kMaxSeedAsDouble, false, false, "",
+   "Seed of the bed (diameters, lattice, jitter) and of the shuffled sweep order."},
+  {"grains", &RunParams::grains, 10, 20000, false, false, "",
+   "Free grains of the bed. Paper: 8000."},
+  {"size_ratio", &RunParams::size_ratio, 1, 3, false, false, "",
+   "d_max / d_min of the uniform diameter distribution (mean diameter D). Paper: 1.5."},
+  {"width", &RunParams::width, 4, 400, false, false, "D",
+   "Periodic width of the bed. Paper: 200 D."},
+  {"friction", &RunParams::friction, 0, 2, false, false, "",
+   "Coulomb friction coefficient mu during the tilt. Paper: 0.5."},
+  {"preparation_friction", &RunParams::preparation_friction, 0, 2, false, false, "",
+   "Friction of the rain that prepares the bed (runs differing only in mu share a bed)."},
+  {"tilt_rate", &RunParams::tilt_rate, 0, 0.05, true, false, "degrees per step",
+   "Tilt per step. (theta_max - theta_start) / tilt_rate must not exceed 2e6 steps. "
+   "Paper: 1e-3."},
+  {"time_step", &RunParams::time_step, 0, 0.1, true, false, "sqrt(D/g)",
+   "Time step h of the Moreau-Jean scheme."},
+  {"tolerance", &RunParams::tolerance, 1e-8, 1e-1, false, false, "",
+   "Relative tolerance of the Gauss-Seidel solver."},
+  {"max_iterations", &RunParams::max_iterations, 1, 100000, false, false, "sweeps",
+   "Cap on Gauss-Seidel sweeps per step."},
+  {"check_every", &RunParams::check_every, 1, 100000, false, false, "sweeps",
+   "Sweeps between two convergence checks; at most max_iterations."},
+  {"theta_start", &RunParams::theta_start, 0, 60, false, true, "degrees",
+   "Slope at the start of the tilt."},
+  {"theta_max", &RunParams::theta_max, 0, 80, true, false, "degrees",
+   "Slope at which the run stops if no avalanche started; greater than theta_start."},
+  {"window", &RunParams::window, 0, 20, true, false, "degrees",
+   "Width of the averaging window [theta_c - window, theta_c]. Paper: 3."},
+  {"snapshot_every", &RunParams::snapshot_every, 0, 20, true, false, "degrees",
+   "Tilt between two contact snapshots; in [tilt_rate, window]."},
+  {"series_every", &RunParams::series_every, 1, 10000, false, false, "steps",
+   "Steps between two recorded points of the series."},
+  {"onset_energy", &RunParams::onset_energy, 0, 1, true, false, "m g D",
+   "Onset: mean kinetic energy per free grain above which the bed is moving."},
+  {"onset_persistence", &RunParams::onset_persistence, 0, 10, false, false, "degrees",
+   "Onset: tilt during which the energy must stay above onset_energy."},
+  {"onset_run_past", &RunParams::onset_run_past, 0, 10, false, false, "degrees",
+   "Tilt recorded after the onset is confirmed."},
+  {"sweep_order", &RunParams::sweep_order, 0, 0, false, false, "",
+   "Order in which the Gauss-Seidel loop visits the contacts: \"ordered\" or \"shuffled\"."},
+}};
+// clang-format on
+
+/// Shortest round-trip text of a double ("0.05", "1e-08", "20000").
+std::string format_number(double value) {
+  std::array<char, 64> buffer{};
+  const auto [end, error] = std::to_chars(buffer.data(), buffer.data() + buffer.size(), value);
+  if (error != std::errc{}) return "?";
+  return std::string(buffer.data(), end);
+}
+
+std::string format_integer(double value) {
+  return std::to_string(static_cast<std::int64_t>(value));
+}
+
+bool is_integer_field(const Field& field) {
+  return std::holds_alternative<int RunParams::*>(field.member) ||
+         std::holds_alternative<std::uint64_t RunParams::*>(field.member);
+}
+
+std::string range_message(const Field& field) {
+  if (is_integer_field(field)) {
+    return "must be an integer in [" + format_integer(field.low) + ", " +
+           format_integer(field.high) + "]" + (field.unit[0] ? std::string(" ") + field.unit : "");
+  }
+  return std::string("must be a number in ") + (field.low_open ? "(" : "[") +
+         format_number(field.low) + ", " + format_number(field.high) +
+         (field.high_open ? ")" : "]") + (field.unit[0] ? std::string(" ") + field.unit : "");
+}
+
+bool in_range(const Field& field, double value) {
+  const bool above_low = field.low_open ? value > field.low : value >= field.low;
+  const bool below_high = field.high_open ? value < field.high : value <= field.high;
+  return above_low && below_high;  // false for NaN
+}
+
+// --- name: UTF-8, length in code points, no control characters -------------------------------
+
+/// Checks the name; returns an empty string when it is acceptable, else the message.
+std::string name_problem(const std::string& name) {
+  std::size_t code_points = 0;
+  bool control = false;
+  const auto* bytes = reinterpret_cast<const unsigned char*>(name.data());
+  const std::size_t size = name.size();
+  for (std::size_t i = 0; i < size;) {
+    const unsigned char lead = bytes[i];
+    std::uint32_t code = 0;
+    std::size_t length = 0;
+    if (lead < 0x80) {
+      code = lead;
+      length = 1;
+    } else if (lead >= 0xC2 && lead <= 0xDF) {
+      code = lead & 0x1Fu;
+      length = 2;
+    } else if (lead >= 0xE0 && lead <= 0xEF) {
+      code = lead & 0x0Fu;
+      length = 3;
+    } else if (lead >= 0xF0 && lead <= 0xF4) {
+      code = lead & 0x07u;
+      length = 4;
+    } else {
+      return "must be valid UTF-8";
+    }
+    if (i + length > size) return "must be valid UTF-8";
+    for (std::size_t k = 1; k < length; ++k) {
+      const unsigned char next = bytes[i + k];
+      if ((next & 0xC0u) != 0x80u) return "must be valid UTF-8";
+      code = (code << 6) | (next & 0x3Fu);
+    }
+    // Reject overlong forms, surrogates and code points past U+10FFFF.
+    if ((length == 3 && code < 0x800) || (length == 4 && code < 0x10000) || code > 0x10FFFF ||
+        (code >= 0xD800 && code <= 0xDFFF)) {
+      return "must be valid UTF-8";
+    }
+    if (code < 0x20 || code == 0x7F || (code >= 0x80 && code <= 0x9F)) control = true;
+    ++code_points;
+    i += length;
+  }
+  if (control) return "must not contain control characters";
+  if (code_points > kMaxNameLength) {
+    return "must be at most " + std::to_string(kMaxNameLength) + " characters";
+  }
+  return {};
+}
+
+// --- reading one JSON value ---------------------------------------------------------------------
+
+/// An integral JSON number inside the field's static range, or the message that rejects it.
+/// Every integer bound is at most 2^53, so the value fits an int64 exactly.
+std::variant<std::int64_t, std::string> read_integer(const Field& field, const json& value) {
+  if (value.is_number_unsigned()) {
+    const auto number = value.get<std::uint64_t>();
+    if (number < static_cast<std::uint64_t>(field.low) ||
+        number > static_cast<std::uint64_t>(field.high)) {
+      return range_message(field);
+    }
+    return static_cast<std::int64_t>(number);
+  }
+  if (value.is_number_integer()) {
+    const auto number = value.get<std::int64_t>();
+    if (number < static_cast<std::int64_t>(field.low) ||
+        number > static_cast<std::int64_t>(field.high)) {
+      return range_message(field);
+    }
+    return number;
+  }
+  if (value.is_number_float()) {
+    const auto number = value.get<double>();
+    if (!std::isfinite(number) || std::floor(number) != number) return "must be an integer";
+    if (!(number >= field.low && number <= field.high)) return range_message(field);
+    return static_cast<std::int64_t>(number);
+  }
+  return "must be an integer";
+}
+
+/// Reads `value` into the field of `params`; returns an empty string or the message.
+std::string read_field(const Field& field, const json& value, RunParams& params) {
+  return std::visit(
+      [&](auto member) -> std::string {
+        using T = std::remove_cvref_t<decltype(params.*member)>;
+        if constexpr (std::is_same_v<T, std::string>) {
+          if (!value.is_string()) return "must be a string";
+          params.*member = value.get<std::string>();
+          return {};
+        } else if constexpr (std::is_same_v<T, double>) {
+          if (!value.is_number()) return "must be a number";
+          params.*member = value.get<double>();
+          return {};
+        } else if constexpr (std::is_same_v<T, SweepOrder>) {
+          const std::string message = "must be \"ordered\" or \"shuffled\"";
+          if (!value.is_string()) return message;
+          const auto& text = value.get_ref<const std::string&>();
+          if (text == "ordered") {
+            params.*member = SweepOrder::ordered;
+          } else if (text == "shuffled") {
+            params.*member = SweepOrder::shuffled;
+          } else {
+            return message;
+          }
+          return {};
+        } else {
+          auto number = read_integer(field, value);
+          if (auto* message = std::get_if<std::string>(&number)) return *message;
+          params.*member = static_cast<T>(std::get<std::int64_t>(number));
+          return {};
+        }
+      },
+      field.member);
+}
+
+/// The field's value as a double (for the range checks), NaN for a non-numeric field.
+double numeric_value(const Field& field, const RunParams& params) {
+  return std::visit(
+      [&](auto member) -> double {
+        using T = std::remove_cvref_t<decltype(params.*member)>;
+        if constexpr (std::is_same_v<T, double>) {
+          return params.*member;
+        } else if constexpr (std::is_same_v<T, int> || std::is_same_v<T, std::uint64_t>) {
+          return static_cast<double>(params.*member);
+        } else {
+          return std::nan("");
+        }
+      },
+      field.member);
+}
+
+json field_json(const Field& field, const RunParams& params) {
+  return std::visit(
+      [&](auto member) -> json {
+        using T = std::remove_cvref_t<decltype(params.*member)>;
+        if constexpr (std::is_same_v<T, SweepOrder>) {
+          return std::string(to_string(params.*member));
+        } else {
+          return params.*member;
+        }
+      },
+      field.member);
+}
+
+/// Every range error of `params`, except for the fields in `skip` (already rejected while
+/// parsing); cross-field bounds are checked only when both ends are themselves valid.
+Status validate_except(const RunParams& params, const std::set<std::string>& skip) {
+  Status status;
+  std::set<std::string> bad = skip;
+  for (const Field& field : kFields) {
+    if (skip.count(field.name) != 0) continue;
+    const std::string_view name = field.name;
+    if (name == "name") {
+      if (std::string message = name_problem(params.name); !message.empty()) {
+        status.add(field.name, std::move(message));
+        bad.insert(field.name);
+      }
+      continue;
+    }
+    if (name == "sweep_order") {
+      if (params.sweep_order != SweepOrder::ordered && params.sweep_order != SweepOrder::shuffled) {
+        status.add(field.name, "must be \"ordered\" or \"shuffled\"");
+        bad.insert(field.name);
+      }
+      continue;
+    }
+    if (!in_range(field, numeric_value(field, params))) {
+      status.add(field.name, range_message(field));
+      bad.insert(field.name);
+    }
+  }
+
+  const auto good = [&](const char* name) { return bad.count(name) == 0; };
+  if (good("check_every") && good("max_iterations") && params.check_every > params.max_iterations) {
+    status.add("check_every", "must be an integer in [1, max_iterations] = [1, " +
+                                  std::to_string(params.max_iterations) + "] sweeps");
+    bad.insert("check_every");
+  }
+  if (good("theta_max") && good("theta_start") && !(params.theta_max > params.theta_start)) {
+    status.add("theta_max", "must be a number in (theta_start, 80] = (" +
+                                format_number(params.theta_start) + ", 80] degrees");
+    bad.insert("theta_max");
+  }
+  if (good("snapshot_every") && good("tilt_rate") && good("window") &&
+      !(params.snapshot_every >= params.tilt_rate && params.snapshot_every <= params.window)) {
+    status.add("snapshot_every", "must be a number in [tilt_rate, window] = [" +
+                                     format_number(params.tilt_rate) + ", " +
+                                     format_number(params.window) + "] degrees");
+  }
+  if (good("tilt_rate") && good("theta_start") && good("theta_max")) {
+    const double steps = (params.theta_max - params.theta_start) / params.tilt_rate;
+    if (steps > kMaxTiltSteps) {
+      status.add("tilt_rate", "gives (theta_max - theta_start) / tilt_rate = " +
+                                  format_number(std::ceil(steps)) +
+                                  " tilt steps, more than the 2000000 allowed");
+    }
+  }
+  return status;
+}
+
+constexpr std::uint64_t kFnvOffset = 0xcbf29ce484222325ull;
+constexpr std::uint64_t kFnvPrime = 0x100000001b3ull;
+
+std::uint64_t fnv1a(std::string_view text) {
+  std::uint64_t hash = kFnvOffset;
+  for (const char c : text) {
+    hash ^= static_cast<unsigned char>(c);
+    hash *= kFnvPrime;
+  }
+  return hash;
+}
+
+/// Bumped whenever the preparation protocol changes, so that old cached beds are not reused.
+constexpr int kBedProtocolVersion = 1;
+
+}  // namespace
+
+std::string_view to_string(SweepOrder order) {
+  switch (order) {
+    case SweepOrder::ordered:
+      return "ordered";
+    case SweepOrder::shuffled:
+      return "shuffled";
+  }
+  return "ordered";
+}
+
+Result<RunParams> parse_run_params(const json& body) {
+  if (!body.is_object()) return Status::failure("", "the request body must be a JSON object");
+  RunParams params;
+  Status status;
+  std::set<std::string> rejected;
+  for (const auto& [key, value] : body.items()) {
+    const Field* field = nullptr;
+    for (const Field& candidate : kFields) {
+      if (key == candidate.name) field = &candidate;
+    }
+    if (field == nullptr) {
+      status.add(key, "unknown field");
+      continue;
+    }
+    if (value.is_null()) continue;  // null means the default
+    if (std::string message = read_field(*field, value, params); !message.empty()) {
+      status.add(key, std::move(message));
+      rejected.insert(key);
+    }
+  }
+  status.merge(validate_except(params, rejected));
+  if (!status.ok()) return status;
+  return params;
+}
+
+Status validate(const RunParams& params) {
+  return validate_except(params, {});
+}
+
+json to_json(const RunParams& params) {
+  json out = json::object();
+  for (const Field& field : kFields) out[field.name] = field_json(field, params);
+  return out;
+}
+
+json default_params_json() {
+  return to_json(RunParams{});
+}
+
+json params_schema_json() {
+  const RunParams defaults;
+  json properties = json::object();
+  for (const Field& field : kFields) {
+    json property = {{"description", field.description}, {"default", field_json(field, defaults)}};
+    const std::string_view name = field.name;
+    if (name == "name") {
+      property["type"] = "string";
+      property["maxLength"] = kMaxNameLength;
+    } else if (name == "sweep_order") {
+      property["type"] = "string";
+      property["enum"] = json::array({"ordered", "shuffled"});
+    } else {
+      const bool integer = is_integer_field(field);
+      property["type"] = integer ? "integer" : "number";
+      const auto bound = [&](double value) -> json {
+        if (integer) return static_cast<std::int64_t>(value);
+        return value;
+      };
+      property[field.low_open ? "exclusiveMinimum" : "minimum"] = bound(field.low);
+      property[field.high_open ? "exclusiveMaximum" : "maximum"] = bound(field.high);
+      if (field.unit[0] != '\0') property["x-unit"] = field.unit;
+    }
+    properties[field.name] = std::move(property);
+  }
+  return {{"$schema", "https://json-schema.org/draft/2020-12/schema"},
+          {"title", "Run parameters"},
+          {"type", "object"},
+          {"additionalProperties", false},
+          {"properties", std::move(properties)}};
+}
+
+TiltSettings to_tilt_settings(const RunParams& params) {
+  TiltSettings settings;
+  settings.bed.grains = params.grains;
+  settings.bed.size_ratio = params.size_ratio;
+  settings.bed.width = params.width;
+  settings.bed.seed = params.seed;
+
+  settings.world.friction = params.friction;
+  settings.world.time_step = params.time_step;
+  settings.world.periodic_width = params.width;
+  settings.world.solver.tolerance = params.tolerance;
+  settings.world.solver.max_sweeps = params.max_iterations;
+  settings.world.solver.check_every = params.check_every;
+  settings.world.solver.order = params.sweep_order;
+  settings.world.solver.order_seed = params.seed;
+
+  settings.preparation_friction = params.preparation_friction;
+  settings.tilt_rate = params.tilt_rate;
+  settings.theta_start = params.theta_start;
+  settings.theta_max = params.theta_max;
+  settings.window = params.window;
+  settings.snapshot_every = params.snapshot_every;
+  settings.series_every = params.series_every;
+  settings.onset.energy = params.onset_energy;
+  settings.onset.persistence = params.onset_persistence;
+  settings.onset.run_past = params.onset_run_past;
+  return settings;
+}
+
+std::string bed_cache_key(const RunParams& params) {
+  const json canonical = {{"version", kBedProtocolVersion},
+                          {"grains", params.grains},
+                          {"size_ratio", params.size_ratio},
+                          {"width", params.width},
+                          {"seed", params.seed},
+                          {"preparation_friction", params.preparation_friction},
+                          {"time_step", params.time_step},
+                          {"tolerance", params.tolerance},
+                          {"max_iterations", params.max_iterations},
+                          {"check_every", params.check_every},
+                          {"sweep_order", std::string(to_string(params.sweep_order))}};
+  // nlohmann::json keeps object keys sorted and prints doubles in a fixed shortest form.
+  const std::uint64_t hash = fnv1a(canonical.dump());
+  static constexpr char kHex[] = "0123456789abcdef";
+  std::string key(16, '0');
+  for (int i = 15; i >= 0; --i) {
+    key[static_cast<std::size_t>(i)] = kHex[(hash >> (4 * (15 - i))) & 0xFu];
+  }
+  return key;
+}
+
+}  // namespace nscd::api

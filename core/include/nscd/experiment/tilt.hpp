@@ -1,0 +1,125 @@
+// The tilt experiment of the paper: a bed prepared by random rain is tilted by rotating
+// gravity in the bed frame, g(theta) = (sin theta, -cos theta), by `tilt_rate` degrees per step
+// until a surface avalanche starts (theta_c) or theta_max is reached. It records the series of
+// Fig. 1 and keeps the contact snapshots of the averaging window [theta_c - window, theta_c].
+//
+// Onset criterion (it does not use any expected value of theta_c): the mean kinetic energy per
+// free grain, in m g D, must exceed `onset.energy` and then stay above it for
+// `onset.persistence` degrees of tilt. Precursor bursts rise above the threshold and die within
+// a fraction of that; a flow keeps growing. theta_c is the slope where the persistent episode
+// began. The run goes on `onset.run_past` degrees past confirmation, then stops.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string_view>
+#include <vector>
+
+#include "nscd/experiment/bed.hpp"
+#include "nscd/settings.hpp"
+#include "nscd/snapshot.hpp"
+#include "nscd/status.hpp"
+#include "nscd/types.hpp"
+
+namespace nscd {
+
+struct OnsetSettings {
+  /// Mean kinetic energy per free grain above which the bed is moving, in m g D. Range
+  /// (0, 1]. Default 1e-4.
+  double energy = 1e-4;
+  /// Degrees of tilt the energy must stay above `energy` for the motion to count as the
+  /// avalanche. Range [0, 10]. Default 0.25.
+  double persistence = 0.25;
+  /// Degrees of tilt recorded after the onset is confirmed. Range [0, 10]. Default 0.25.
+  double run_past = 0.25;
+};
+
+struct TiltSettings {
+  BedSettings bed;
+  /// Engine settings; world.friction is the tilt's mu, world.gravity and periodic_width are
+  /// set by the experiment.
+  WorldSettings world;
+  /// Friction of the rain: the bed is prepared with it and then relaxed with world.friction,
+  /// so runs that differ only in mu start from the same packing (and share a cached bed).
+  /// The paper does not say how its rain was made; 0.1 gives its solid fraction, 0.82 (a rain
+  /// at mu = 0.5 settles at 0.80 and fails far below the paper's 20 degrees: docs/reproduction.md).
+  /// Range [0, 10]. Default 0.1.
+  double preparation_friction = 0.1;
+  /// Degrees per step. Range (0, 0.1]. Paper: 1e-3.
+  double tilt_rate = 1e-3;
+  /// Slope at the start, degrees. Range [0, 80).
+  double theta_start = 0.0;
+  /// The run stops here if no avalanche has started, degrees. Range (theta_start, 80].
+  double theta_max = 40.0;
+  /// Width of the averaging window below theta_c, degrees. Range (0, 20]. Paper: 3.
+  double window = 3.0;
+  /// Degrees between two contact snapshots. Range [tilt_rate, window].
+  double snapshot_every = 0.1;
+  /// Steps between two points of the series. Range [1, 10000].
+  int series_every = 1;
+  OnsetSettings onset;
+};
+
+Status validate(const TiltSettings& settings);
+
+/// One point of the series of Fig. 1 (and of the solver's diagnostics).
+struct SeriesPoint {
+  std::int64_t step;      ///< steps since the tilt started
+  double theta;           ///< degrees
+  double mean_eta;        ///< over active contacts (0 when there are none)
+  double kinetic_energy;  ///< mean per free grain, translational + rotational, in m g D
+  std::int32_t contacts;  ///< active contacts
+  std::int32_t sweeps;    ///< Gauss–Seidel sweeps of the step
+  double residual;        ///< final relative residual of the step
+};
+
+/// A prepared bed: enough to restart the tilt without the rain.
+struct BedState {
+  BedReport report;
+  std::vector<DiskDef> disks;  ///< base grains (fixed) first, then the free grains
+};
+
+enum class TiltPhase : std::uint8_t { bed, relax, tilt, done };
+std::string_view to_string(TiltPhase phase);
+
+struct TiltProgress {
+  TiltPhase phase = TiltPhase::bed;
+  double fraction = 0.0;  ///< of the whole run, a best estimate in [0, 1]
+  std::int64_t step = 0;  ///< steps of the current phase
+  double theta = 0.0;
+  int sweeps = 0;
+  double mean_energy = 0.0;
+};
+
+struct TiltObserver {
+  int progress_every = 200;  ///< steps between two progress calls
+  std::function<void(const TiltProgress&)> on_progress;
+  /// Polled every step; returning true stops the run, which then reports a failure.
+  std::function<bool()> should_stop;
+};
+
+struct TiltResult {
+  BedReport bed;
+  bool avalanched = false;
+  std::optional<double> theta_c;
+  std::int64_t onset_step = -1;  ///< tilt step at theta_c
+  double window_low = 0.0;       ///< the averaging window actually used
+  double window_high = 0.0;
+  std::vector<SeriesPoint> series;
+  std::vector<Snapshot> snapshots;  ///< those inside the window, in increasing theta
+  std::int64_t relax_steps = 0;
+  std::int64_t tilt_steps = 0;
+  double bed_seconds = 0.0;  ///< 0 when the bed came from a cache
+  double relax_seconds = 0.0;
+  double tilt_seconds = 0.0;
+};
+
+/// Rains and settles the bed of `settings` with the preparation friction.
+Result<BedState> prepare_tilt_bed(const TiltSettings& settings, const TiltObserver& observer = {});
+
+/// Runs the experiment from a prepared bed (from prepare_tilt_bed or a cache of it).
+Result<TiltResult> run_tilt(const TiltSettings& settings, const BedState& bed,
+                            const TiltObserver& observer = {});
+
+}  // namespace nscd

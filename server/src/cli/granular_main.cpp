@@ -1,0 +1,203 @@
+// granular: one tilt experiment without the server (SPEC section 6).
+//   granular run [params.json] --out run.h5 [--texture texture.json] [--bed-cache DIR]
+// Same parameters, defaults and validation as POST /runs. Progress goes to stderr, one line
+// every couple of seconds (readable in a terminal and in a log); the texture document goes to
+// stdout unless --texture names a file.
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <string_view>
+
+#include "jobs/experiment.hpp"
+#include "nscd/api/run_params.hpp"
+
+namespace {
+
+constexpr const char* kUsage =
+    "usage: granular run [params.json] --out run.h5 [--texture texture.json] [--bed-cache DIR]\n"
+    "       granular --help\n"
+    "\n"
+    "Runs one tilt experiment of Staron & Radjai (2005): rains a bed, tilts it by rotating\n"
+    "gravity until it avalanches, analyses the contacts of the window below theta_c, and\n"
+    "writes the run's HDF5 file. params.json holds any of the parameters of POST /runs (every\n"
+    "one optional, the paper's values by default); '-' reads it from standard input.\n"
+    "\n"
+    "  --out FILE        the run's HDF5 file (required)\n"
+    "  --texture FILE    write the texture JSON there instead of standard output\n"
+    "  --bed-cache DIR   cache of prepared beds (default: data/beds, shared with the server)\n"
+    "  --no-bed-cache    always rain a new bed\n";
+
+struct Options {
+  std::optional<std::string> params_file;
+  std::string out;
+  std::optional<std::string> texture;
+  std::string bed_cache = "data/beds";
+};
+
+int fail(const std::string& message, int code) {
+  std::fprintf(stderr, "granular: %s\n", message.c_str());
+  return code;
+}
+
+std::optional<std::string> read_text(const std::string& path) {
+  std::ostringstream text;
+  if (path == "-") {
+    text << std::cin.rdbuf();
+    return text.str();
+  }
+  std::ifstream file(path, std::ios::binary);
+  if (!file) return std::nullopt;
+  text << file.rdbuf();
+  return text.str();
+}
+
+std::string format_seconds(double seconds) {
+  char text[32];
+  if (seconds < 120) {
+    std::snprintf(text, sizeof text, "%.0fs", seconds);
+  } else {
+    std::snprintf(text, sizeof text, "%.0fm%02.0fs", std::floor(seconds / 60),
+                  std::fmod(seconds, 60.0));
+  }
+  return text;
+}
+
+// Prints a progress line at most every two seconds, and at every change of phase.
+class ProgressPrinter {
+ public:
+  explicit ProgressPrinter(const nscd::TiltSettings& settings) : settings_(settings) {}
+
+  void operator()(const nscd::TiltProgress& p) {
+    const auto now = Clock::now();
+    if (p.phase != phase_) {
+      phase_ = p.phase;
+      phase_start_ = now;
+    } else if (now - last_ < std::chrono::seconds(2)) {
+      return;
+    }
+    last_ = now;
+    const double elapsed = std::chrono::duration<double>(now - start_).count();
+    const double in_phase = std::chrono::duration<double>(now - phase_start_).count();
+    std::string left = "?";
+    const double done = p.theta - settings_.theta_start;
+    if (p.phase == nscd::TiltPhase::tilt && done > 0.0) {
+      // The avalanche comes before theta_max: this bounds what is left.
+      left = "<=" + format_seconds(in_phase * (settings_.theta_max - p.theta) / done);
+    }
+    std::fprintf(stderr,
+                 "[%s] theta %.3f deg  step %lld  sweeps %d  energy/grain %.2e  elapsed %s  "
+                 "left %s\n",
+                 std::string(nscd::to_string(p.phase)).c_str(), p.theta,
+                 static_cast<long long>(p.step), p.sweeps, p.mean_energy,
+                 format_seconds(elapsed).c_str(), left.c_str());
+  }
+
+ private:
+  using Clock = std::chrono::steady_clock;
+  nscd::TiltSettings settings_;
+  Clock::time_point start_ = Clock::now();
+  Clock::time_point last_ = start_;
+  Clock::time_point phase_start_ = start_;
+  std::optional<nscd::TiltPhase> phase_;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) return fail(std::string("missing command\n") + kUsage, 2);
+  const std::string_view command = argv[1];
+  if (command == "--help" || command == "-h" || command == "help") {
+    std::fputs(kUsage, stdout);
+    return 0;
+  }
+  if (command != "run") return fail("unknown command '" + std::string(command) + "'\n" + kUsage, 2);
+
+  Options options;
+  bool use_cache = true;
+  for (int i = 2; i < argc; ++i) {
+    const std::string_view arg = argv[i];
+    auto value = [&](std::string& target) {
+      if (i + 1 >= argc) return false;
+      target = argv[++i];
+      return true;
+    };
+    std::string text;
+    if (arg == "--out") {
+      if (!value(options.out)) return fail("--out needs a file", 2);
+    } else if (arg == "--texture") {
+      if (!value(text)) return fail("--texture needs a file", 2);
+      options.texture = text;
+    } else if (arg == "--bed-cache") {
+      if (!value(options.bed_cache)) return fail("--bed-cache needs a folder", 2);
+    } else if (arg == "--no-bed-cache") {
+      use_cache = false;
+    } else if (arg == "--help" || arg == "-h") {
+      std::fputs(kUsage, stdout);
+      return 0;
+    } else if ((arg.empty() || arg[0] != '-' || arg == "-") && !options.params_file) {
+      options.params_file = std::string(arg);
+    } else {
+      return fail("unknown argument '" + std::string(arg) + "'\n" + kUsage, 2);
+    }
+  }
+  if (options.out.empty()) return fail(std::string("--out is required\n") + kUsage, 2);
+
+  nlohmann::json body = nlohmann::json::object();
+  if (options.params_file) {
+    const std::optional<std::string> text = read_text(*options.params_file);
+    if (!text) return fail("cannot read " + *options.params_file, 2);
+    body = nlohmann::json::parse(*text, nullptr, false);
+    if (body.is_discarded()) return fail(*options.params_file + " is not valid JSON", 2);
+  }
+  nscd::Result<nscd::api::RunParams> params = nscd::api::parse_run_params(body);
+  if (!params.ok()) {
+    for (const nscd::FieldError& error : params.status().errors()) {
+      std::fprintf(stderr, "granular: parameter %s: %s\n", error.field.c_str(),
+                   error.message.c_str());
+    }
+    return 2;
+  }
+
+  ProgressPrinter printer(nscd::api::to_tilt_settings(params.value()));
+  nscd::TiltObserver observer;
+  observer.progress_every = 50;
+  observer.on_progress = [&printer](const nscd::TiltProgress& p) { printer(p); };
+
+  nscd::jobs::ExperimentPaths paths;
+  if (use_cache) paths.bed_cache = options.bed_cache;
+  paths.run_file = options.out;
+  nscd::Result<nscd::jobs::ExperimentOutcome> outcome =
+      nscd::jobs::run_experiment(params.value(), paths, observer);
+  if (!outcome.ok()) return fail(outcome.status().to_string(), 1);
+
+  const nscd::jobs::ExperimentOutcome& o = outcome.value();
+  const nscd::TiltResult& r = o.result;
+  std::fprintf(stderr,
+               "granular: %s; theta_c %s; bed %s (%d grains, height %.2f D, solid fraction "
+               "%.3f); %zu snapshots in [%.3f, %.3f]\n",
+               r.avalanched ? "avalanche" : "no avalanche before theta_max",
+               r.theta_c ? std::to_string(*r.theta_c).c_str() : "none",
+               o.bed_from_cache ? "from cache" : "rained", r.bed.free_grains, r.bed.height,
+               r.bed.solid_fraction, r.snapshots.size(), r.window_low, r.window_high);
+  std::fprintf(stderr,
+               "granular: wall time bed %.1fs, relax %.1fs (%lld steps), tilt %.1fs (%lld "
+               "steps), analysis %.2fs, write %.2fs\n",
+               r.bed_seconds, r.relax_seconds, static_cast<long long>(r.relax_steps),
+               r.tilt_seconds, static_cast<long long>(r.tilt_steps), o.analysis_seconds,
+               o.write_seconds);
+
+  if (options.texture) {
+    std::ofstream file(*options.texture, std::ios::binary | std::ios::trunc);
+    file << o.texture_json << '\n';
+    if (!file) return fail("cannot write " + *options.texture, 1);
+  } else {
+    std::fwrite(o.texture_json.data(), 1, o.texture_json.size(), stdout);
+    std::fputc('\n', stdout);
+  }
+  return 0;
+}

@@ -1,0 +1,524 @@
+#include "storage/run_file.hpp"
+
+#include <hdf5.h>
+
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <mutex>
+#include <system_error>
+
+namespace nscd::storage {
+namespace {
+
+// The HDF5 library may be built without thread safety: every call of this module holds it.
+std::mutex& hdf5_mutex() {
+  static std::mutex mutex;
+  return mutex;
+}
+
+void silence_hdf5_errors() {
+  static std::once_flag once;
+  std::call_once(once, [] { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); });
+}
+
+// An HDF5 identifier closed on scope exit.
+class Id {
+ public:
+  Id(hid_t id, herr_t (*close)(hid_t)) : id_(id), close_(close) {}
+  Id(const Id&) = delete;
+  Id& operator=(const Id&) = delete;
+  Id(Id&& other) noexcept : id_(other.id_), close_(other.close_) { other.id_ = -1; }
+  Id& operator=(Id&&) = delete;
+  ~Id() {
+    if (id_ >= 0) close_(id_);
+  }
+  hid_t get() const { return id_; }
+  bool ok() const { return id_ >= 0; }
+
+ private:
+  hid_t id_;
+  herr_t (*close_)(hid_t);
+};
+
+double or_nan(const std::optional<double>& value) {
+  return value.value_or(std::nan(""));
+}
+
+class Writer {
+ public:
+  bool ok = true;
+
+  Id group(hid_t parent, const char* name) {
+    Id id(H5Gcreate2(parent, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
+    ok = ok && id.ok();
+    return id;
+  }
+
+  template <class T>
+  void dataset(hid_t parent, const char* name, hid_t type, const T* data, hsize_t rows,
+               hsize_t columns = 1) {
+    const hsize_t dims[2] = {rows, columns};
+    Id space(H5Screate_simple(columns == 1 ? 1 : 2, dims, nullptr), H5Sclose);
+    Id set(H5Dcreate2(parent, name, type, space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+           H5Dclose);
+    ok = ok && space.ok() && set.ok();
+    if (ok && rows * columns > 0) {
+      ok = H5Dwrite(set.get(), type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data) >= 0;
+    }
+  }
+  void doubles(hid_t parent, const char* name, const std::vector<double>& values,
+               hsize_t columns = 1) {
+    dataset(parent, name, H5T_NATIVE_DOUBLE, values.data(), values.size() / columns, columns);
+  }
+  void ints(hid_t parent, const char* name, const std::vector<std::int64_t>& values,
+            hsize_t columns = 1) {
+    dataset(parent, name, H5T_NATIVE_INT64, values.data(), values.size() / columns, columns);
+  }
+
+  void attribute(hid_t object, const char* name, double value) {
+    scalar_attribute(object, name, H5T_NATIVE_DOUBLE, &value);
+  }
+  void attribute(hid_t object, const char* name, std::int64_t value) {
+    scalar_attribute(object, name, H5T_NATIVE_INT64, &value);
+  }
+  void attribute(hid_t object, const char* name, const std::string& value) {
+    Id type(H5Tcopy(H5T_C_S1), H5Tclose);
+    ok = ok && type.ok() && H5Tset_size(type.get(), std::max<std::size_t>(1, value.size())) >= 0;
+    ok = ok && H5Tset_cset(type.get(), H5T_CSET_UTF8) >= 0;
+    std::string padded = value.empty() ? std::string(1, '\0') : value;
+    scalar_attribute(object, name, type.get(), padded.data());
+  }
+
+  // A string too large for an attribute's 64 KiB limit: a scalar dataset of a fixed string.
+  void text_dataset(hid_t parent, const char* name, const std::string& value) {
+    Id type(H5Tcopy(H5T_C_S1), H5Tclose);
+    ok = ok && type.ok() && H5Tset_size(type.get(), std::max<std::size_t>(1, value.size())) >= 0;
+    ok = ok && H5Tset_cset(type.get(), H5T_CSET_UTF8) >= 0;
+    Id space(H5Screate(H5S_SCALAR), H5Sclose);
+    Id set(H5Dcreate2(parent, name, type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+           H5Dclose);
+    ok = ok && set.ok();
+    std::string padded = value.empty() ? std::string(1, '\0') : value;
+    if (ok) ok = H5Dwrite(set.get(), type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, padded.data()) >= 0;
+  }
+
+ private:
+  void scalar_attribute(hid_t object, const char* name, hid_t type, const void* value) {
+    Id space(H5Screate(H5S_SCALAR), H5Sclose);
+    Id attribute(H5Acreate2(object, name, type, space.get(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
+    ok = ok && attribute.ok() && H5Awrite(attribute.get(), type, value) >= 0;
+  }
+};
+
+void write_series(Writer& w, hid_t file, std::span<const SeriesPoint> series) {
+  Id group = w.group(file, "series");
+  std::vector<std::int64_t> step, contacts, iterations;
+  std::vector<double> theta, mean_eta, energy, residual;
+  for (const SeriesPoint& p : series) {
+    step.push_back(p.step);
+    theta.push_back(p.theta);
+    mean_eta.push_back(p.mean_eta);
+    energy.push_back(p.kinetic_energy);
+    contacts.push_back(p.contacts);
+    iterations.push_back(p.sweeps);
+    residual.push_back(p.residual);
+  }
+  w.ints(group.get(), "step", step);
+  w.doubles(group.get(), "theta", theta);
+  w.doubles(group.get(), "mean_eta", mean_eta);
+  w.doubles(group.get(), "kinetic_energy", energy);
+  w.ints(group.get(), "contacts", contacts);
+  w.ints(group.get(), "iterations", iterations);
+  w.doubles(group.get(), "residual", residual);
+}
+
+void write_snapshot(Writer& w, hid_t parent, const Snapshot& snapshot) {
+  char name[32];
+  std::snprintf(name, sizeof name, "%06lld", static_cast<long long>(snapshot.step));
+  Id group = w.group(parent, name);
+  w.attribute(group.get(), "theta", snapshot.theta_degrees);
+  w.attribute(group.get(), "step", static_cast<std::int64_t>(snapshot.step));
+  w.attribute(group.get(), "width", snapshot.width);
+  w.attribute(group.get(), "friction", snapshot.friction);
+  std::vector<double> position, radius;
+  std::vector<std::uint8_t> fixed;
+  for (const GrainRecord& g : snapshot.grains) {
+    position.push_back(g.position.x());
+    position.push_back(g.position.y());
+    radius.push_back(g.radius);
+    fixed.push_back(g.fixed ? 1 : 0);
+  }
+  w.doubles(group.get(), "grain_position", position, 2);
+  w.doubles(group.get(), "grain_radius", radius);
+  w.dataset(group.get(), "grain_fixed", H5T_NATIVE_UINT8, fixed.data(), fixed.size());
+  std::vector<std::int32_t> grains;
+  std::vector<double> normal, force, point;
+  for (const ContactRecord& c : snapshot.contacts) {
+    grains.push_back(c.a);
+    grains.push_back(c.b);
+    normal.push_back(c.normal.x());
+    normal.push_back(c.normal.y());
+    force.push_back(c.normal_force);
+    force.push_back(c.tangential_force);
+    point.push_back(c.point.x());
+    point.push_back(c.point.y());
+  }
+  w.dataset(group.get(), "contact_grains", H5T_NATIVE_INT32, grains.data(), grains.size() / 2, 2);
+  w.doubles(group.get(), "contact_normal", normal, 2);
+  w.doubles(group.get(), "contact_force", force, 2);
+  w.doubles(group.get(), "contact_point", point, 2);
+}
+
+void write_principal(Writer& w, hid_t object, const char* prefix,
+                     const std::optional<PrincipalValues>& values) {
+  const std::string p(prefix);
+  w.attribute(object, (p + "lambda1").c_str(), values ? values->lambda1 : std::nan(""));
+  w.attribute(object, (p + "lambda2").c_str(), values ? values->lambda2 : std::nan(""));
+  w.attribute(object, (p + "anisotropy").c_str(), values ? values->anisotropy : std::nan(""));
+  w.attribute(object, (p + "direction").c_str(), values ? values->direction_degrees : std::nan(""));
+}
+
+void write_texture(Writer& w, hid_t file, const TextureReport& t, const std::string& document) {
+  Id group = w.group(file, "texture");
+  const hid_t g = group.get();
+  w.attribute(g, "theta_c", or_nan(t.theta_c));
+  w.attribute(g, "window_low", t.window_low);
+  w.attribute(g, "window_high", t.window_high);
+  w.attribute(g, "snapshots", static_cast<std::int64_t>(t.snapshots));
+  w.attribute(g, "contacts", t.contacts);
+  w.attribute(g, "includes_base_contacts", static_cast<std::int64_t>(t.includes_base_contacts));
+  w.attribute(g, "mean_eta", or_nan(t.mean_eta));
+  w.attribute(g, "gravity_direction", t.gravity_direction_degrees);
+  w.attribute(g, "stress_direction", t.stress ? t.stress->direction_degrees : std::nan(""));
+  write_principal(w, g, "fabric_all_", t.fabric_all);
+  w.attribute(g, "weak_fraction_c005", or_nan(t.weak_fraction_c005));
+  w.attribute(g, "very_weak_fraction_c005", or_nan(t.very_weak_fraction_c005));
+  w.attribute(g, "strong_fraction", or_nan(t.strong_fraction));
+
+  w.doubles(g, "xi", t.xi);
+  w.doubles(g, "p_xi", t.p_xi);
+  std::vector<double> mean_force, lambda1, lambda2, anisotropy, direction;
+  for (const auto& f : t.mean_force) mean_force.push_back(or_nan(f));
+  for (const auto& f : t.fabric) {
+    lambda1.push_back(f ? f->lambda1 : std::nan(""));
+    lambda2.push_back(f ? f->lambda2 : std::nan(""));
+    anisotropy.push_back(f ? f->anisotropy : std::nan(""));
+    direction.push_back(f ? f->direction_degrees : std::nan(""));
+  }
+  w.doubles(g, "mean_force", mean_force);
+  Id fabric = w.group(g, "fabric");
+  w.doubles(fabric.get(), "lambda1", lambda1);
+  w.doubles(fabric.get(), "lambda2", lambda2);
+  w.doubles(fabric.get(), "anisotropy", anisotropy);
+  w.doubles(fabric.get(), "direction", direction);
+
+  Id polar = w.group(g, "eta_polar");
+  std::vector<double> eta;
+  for (const auto& e : t.eta_polar.eta) eta.push_back(or_nan(e));
+  w.doubles(polar.get(), "phi", t.eta_polar.phi_degrees);
+  w.doubles(polar.get(), "eta", eta);
+  w.ints(polar.get(), "count", t.eta_polar.count);
+
+  Id pdf = w.group(g, "force_pdf");
+  w.attribute(pdf.get(), "xi", t.force_pdf.xi);
+  w.doubles(pdf.get(), "edges", t.force_pdf.edges);
+  w.doubles(pdf.get(), "density", t.force_pdf.density);
+
+  w.text_dataset(g, "document", document);
+}
+
+std::filesystem::path temporary_name(const std::filesystem::path& path) {
+  return path.string() + ".partial";
+}
+
+Status finish_atomically(bool ok, const std::filesystem::path& temporary,
+                         const std::filesystem::path& path, const char* what) {
+  std::error_code error;
+  if (!ok) {
+    std::filesystem::remove(temporary, error);
+    return Status::failure("storage", std::string("could not write the ") + what + " file " +
+                                          path.filename().string() +
+                                          " (disk full or not writable?)");
+  }
+  std::filesystem::rename(temporary, path, error);
+  if (error) {
+    std::filesystem::remove(temporary, error);
+    return Status::failure("storage", std::string("could not move the ") + what +
+                                          " file into place: " + error.message());
+  }
+  return {};
+}
+
+// Reading helpers.
+bool read_doubles(hid_t parent, const char* name, std::vector<double>& out) {
+  Id set(H5Dopen2(parent, name, H5P_DEFAULT), H5Dclose);
+  if (!set.ok()) return false;
+  Id space(H5Dget_space(set.get()), H5Sclose);
+  const hssize_t count = H5Sget_simple_extent_npoints(space.get());
+  if (count < 0) return false;
+  out.resize(static_cast<std::size_t>(count));
+  return count == 0 ||
+         H5Dread(set.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) >= 0;
+}
+
+bool read_ints(hid_t parent, const char* name, std::vector<std::int64_t>& out) {
+  Id set(H5Dopen2(parent, name, H5P_DEFAULT), H5Dclose);
+  if (!set.ok()) return false;
+  Id space(H5Dget_space(set.get()), H5Sclose);
+  const hssize_t count = H5Sget_simple_extent_npoints(space.get());
+  if (count < 0) return false;
+  out.resize(static_cast<std::size_t>(count));
+  return count == 0 ||
+         H5Dread(set.get(), H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) >= 0;
+}
+
+bool read_attribute(hid_t object, const char* name, double& out) {
+  Id attribute(H5Aopen(object, name, H5P_DEFAULT), H5Aclose);
+  return attribute.ok() && H5Aread(attribute.get(), H5T_NATIVE_DOUBLE, &out) >= 0;
+}
+
+bool read_text(hid_t object, const char* name, bool dataset, std::string& out) {
+  Id handle(dataset ? H5Dopen2(object, name, H5P_DEFAULT) : H5Aopen(object, name, H5P_DEFAULT),
+            dataset ? H5Dclose : H5Aclose);
+  if (!handle.ok()) return false;
+  Id type(dataset ? H5Dget_type(handle.get()) : H5Aget_type(handle.get()), H5Tclose);
+  const std::size_t size = H5Tget_size(type.get());
+  if (size == 0) return false;
+  out.assign(size, '\0');
+  const herr_t status =
+      dataset ? H5Dread(handle.get(), type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data())
+              : H5Aread(handle.get(), type.get(), out.data());
+  while (!out.empty() && out.back() == '\0') out.pop_back();
+  return status >= 0;
+}
+
+Result<Id> open_file(const std::filesystem::path& path) {
+  Id file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
+  if (!file.ok()) return Status::failure("storage", "cannot open " + path.filename().string());
+  return file;
+}
+
+}  // namespace
+
+Status write_run_file(const std::filesystem::path& path, const RunFileContent& content) {
+  std::lock_guard lock(hdf5_mutex());
+  silence_hdf5_errors();
+  const std::filesystem::path temporary = temporary_name(path);
+  Writer w;
+  {
+    Id file(H5Fcreate(temporary.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
+    w.ok = file.ok();
+    if (w.ok) {
+      w.attribute(file.get(), "params_json", content.params_json);
+      // Each parameter also as its own root attribute, for h5py users.
+      const nlohmann::json params = nlohmann::json::parse(content.params_json, nullptr, false);
+      if (params.is_object()) {
+        for (const auto& [name, value] : params.items()) {
+          if (value.is_number_integer()) {
+            w.attribute(file.get(), name.c_str(), value.get<std::int64_t>());
+          } else if (value.is_number()) {
+            w.attribute(file.get(), name.c_str(), value.get<double>());
+          } else if (value.is_string()) {
+            w.attribute(file.get(), name.c_str(), value.get<std::string>());
+          } else if (value.is_boolean()) {
+            w.attribute(file.get(), name.c_str(), static_cast<std::int64_t>(value.get<bool>()));
+          }
+        }
+      }
+      w.attribute(file.get(), "program_version", content.program_version);
+      if (content.result != nullptr) {
+        const TiltResult& r = *content.result;
+        w.attribute(file.get(), "theta_c", or_nan(r.theta_c));
+        w.attribute(file.get(), "avalanched", static_cast<std::int64_t>(r.avalanched));
+        w.attribute(file.get(), "bed_height", r.bed.height);
+        w.attribute(file.get(), "bed_solid_fraction", r.bed.solid_fraction);
+        write_series(w, file.get(), r.series);
+        Id snapshots = w.group(file.get(), "snapshots");
+        for (const Snapshot& snapshot : r.snapshots) write_snapshot(w, snapshots.get(), snapshot);
+      }
+      if (content.texture != nullptr) {
+        write_texture(w, file.get(), *content.texture, content.texture_json);
+      }
+      w.ok = w.ok && H5Fflush(file.get(), H5F_SCOPE_GLOBAL) >= 0;
+    }
+  }
+  return finish_atomically(w.ok, temporary, path, "run");
+}
+
+Result<std::vector<Snapshot>> read_snapshots(const std::filesystem::path& path) {
+  std::lock_guard lock(hdf5_mutex());
+  silence_hdf5_errors();
+  Result<Id> file = open_file(path);
+  if (!file.ok()) return file.status();
+  Id group(H5Gopen2(file.value().get(), "snapshots", H5P_DEFAULT), H5Gclose);
+  if (!group.ok()) return Status::failure("storage", "no /snapshots in the file");
+  H5G_info_t info;
+  if (H5Gget_info(group.get(), &info) < 0) return Status::failure("storage", "bad /snapshots");
+  std::vector<Snapshot> snapshots;
+  for (hsize_t k = 0; k < info.nlinks; ++k) {
+    char name[64];
+    if (H5Lget_name_by_idx(group.get(), ".", H5_INDEX_NAME, H5_ITER_INC, k, name, sizeof name,
+                           H5P_DEFAULT) < 0) {
+      return Status::failure("storage", "bad snapshot name");
+    }
+    Id one(H5Gopen2(group.get(), name, H5P_DEFAULT), H5Gclose);
+    Snapshot snapshot;
+    double step = 0.0;
+    std::vector<double> position, radius, normal, force, point;
+    std::vector<std::int64_t> fixed, grains;
+    const bool ok = one.ok() && read_attribute(one.get(), "theta", snapshot.theta_degrees) &&
+                    read_attribute(one.get(), "width", snapshot.width) &&
+                    read_attribute(one.get(), "friction", snapshot.friction) &&
+                    read_attribute(one.get(), "step", step) &&
+                    read_doubles(one.get(), "grain_position", position) &&
+                    read_doubles(one.get(), "grain_radius", radius) &&
+                    read_ints(one.get(), "grain_fixed", fixed) &&
+                    read_ints(one.get(), "contact_grains", grains) &&
+                    read_doubles(one.get(), "contact_normal", normal) &&
+                    read_doubles(one.get(), "contact_force", force) &&
+                    read_doubles(one.get(), "contact_point", point);
+    if (!ok || position.size() != 2 * radius.size() || fixed.size() != radius.size() ||
+        normal.size() != grains.size() || force.size() != grains.size() ||
+        point.size() != grains.size()) {
+      return Status::failure("storage", std::string("bad snapshot ") + name);
+    }
+    snapshot.step = static_cast<std::int64_t>(step);
+    for (std::size_t i = 0; i < radius.size(); ++i) {
+      snapshot.grains.push_back(
+          {Vec2(position[2 * i], position[2 * i + 1]), radius[i], fixed[i] != 0});
+    }
+    for (std::size_t c = 0; c < grains.size() / 2; ++c) {
+      snapshot.contacts.push_back(
+          {static_cast<std::int32_t>(grains[2 * c]), static_cast<std::int32_t>(grains[2 * c + 1]),
+           Vec2(point[2 * c], point[2 * c + 1]), Vec2(normal[2 * c], normal[2 * c + 1]),
+           force[2 * c], force[2 * c + 1]});
+    }
+    snapshots.push_back(std::move(snapshot));
+  }
+  return snapshots;
+}
+
+Result<std::vector<SeriesPoint>> read_series(const std::filesystem::path& path) {
+  std::lock_guard lock(hdf5_mutex());
+  silence_hdf5_errors();
+  Result<Id> file = open_file(path);
+  if (!file.ok()) return file.status();
+  Id group(H5Gopen2(file.value().get(), "series", H5P_DEFAULT), H5Gclose);
+  std::vector<std::int64_t> step, contacts, iterations;
+  std::vector<double> theta, mean_eta, energy, residual;
+  const bool ok = group.ok() && read_ints(group.get(), "step", step) &&
+                  read_doubles(group.get(), "theta", theta) &&
+                  read_doubles(group.get(), "mean_eta", mean_eta) &&
+                  read_doubles(group.get(), "kinetic_energy", energy) &&
+                  read_ints(group.get(), "contacts", contacts) &&
+                  read_ints(group.get(), "iterations", iterations) &&
+                  read_doubles(group.get(), "residual", residual);
+  const std::size_t n = step.size();
+  if (!ok || theta.size() != n || mean_eta.size() != n || energy.size() != n ||
+      contacts.size() != n || iterations.size() != n || residual.size() != n) {
+    return Status::failure("storage", "bad /series in the file");
+  }
+  std::vector<SeriesPoint> series(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    series[k] = {step[k],
+                 theta[k],
+                 mean_eta[k],
+                 energy[k],
+                 static_cast<std::int32_t>(contacts[k]),
+                 static_cast<std::int32_t>(iterations[k]),
+                 residual[k]};
+  }
+  return series;
+}
+
+Result<std::string> read_texture_json(const std::filesystem::path& path) {
+  std::lock_guard lock(hdf5_mutex());
+  silence_hdf5_errors();
+  Result<Id> file = open_file(path);
+  if (!file.ok()) return file.status();
+  Id group(H5Gopen2(file.value().get(), "texture", H5P_DEFAULT), H5Gclose);
+  std::string document;
+  if (!group.ok() || !read_text(group.get(), "document", true, document)) {
+    return Status::failure("storage", "no /texture/document in the file");
+  }
+  return document;
+}
+
+Status write_bed_file(const std::filesystem::path& path, const BedState& bed,
+                      const std::string& key) {
+  std::lock_guard lock(hdf5_mutex());
+  silence_hdf5_errors();
+  const std::filesystem::path temporary = temporary_name(path);
+  Writer w;
+  {
+    Id file(H5Fcreate(temporary.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
+    w.ok = file.ok();
+    if (w.ok) {
+      const hid_t f = file.get();
+      w.attribute(f, "key", key);
+      w.attribute(f, "free_grains", static_cast<std::int64_t>(bed.report.free_grains));
+      w.attribute(f, "base_grains", static_cast<std::int64_t>(bed.report.base_grains));
+      w.attribute(f, "height", bed.report.height);
+      w.attribute(f, "solid_fraction", bed.report.solid_fraction);
+      w.attribute(f, "settle_steps", bed.report.settle_steps);
+      w.attribute(f, "final_energy", bed.report.final_energy);
+      std::vector<double> state;  // x, y, r, vx, vy, w per disk
+      std::vector<std::uint8_t> fixed;
+      for (const DiskDef& d : bed.disks) {
+        state.insert(state.end(), {d.position.x(), d.position.y(), d.radius, d.velocity.x(),
+                                   d.velocity.y(), d.angular_velocity});
+        fixed.push_back(d.fixed ? 1 : 0);
+      }
+      w.doubles(f, "disks", state, 6);
+      w.dataset(f, "fixed", H5T_NATIVE_UINT8, fixed.data(), fixed.size());
+      w.ok = w.ok && H5Fflush(f, H5F_SCOPE_GLOBAL) >= 0;
+    }
+  }
+  return finish_atomically(w.ok, temporary, path, "bed");
+}
+
+Result<BedState> read_bed_file(const std::filesystem::path& path, const std::string& key) {
+  std::lock_guard lock(hdf5_mutex());
+  silence_hdf5_errors();
+  std::error_code error;
+  if (!std::filesystem::exists(path, error)) return Status::failure("storage", "no cached bed");
+  Result<Id> file = open_file(path);
+  if (!file.ok()) return file.status();
+  const hid_t f = file.value().get();
+  std::string stored_key;
+  if (!read_text(f, "key", false, stored_key) || stored_key != key) {
+    return Status::failure("storage", "the cached bed was made for other parameters");
+  }
+  BedState bed;
+  double free_grains = 0, base_grains = 0, settle_steps = 0;
+  std::vector<double> state;
+  std::vector<std::int64_t> fixed;
+  const bool ok = read_attribute(f, "free_grains", free_grains) &&
+                  read_attribute(f, "base_grains", base_grains) &&
+                  read_attribute(f, "height", bed.report.height) &&
+                  read_attribute(f, "solid_fraction", bed.report.solid_fraction) &&
+                  read_attribute(f, "settle_steps", settle_steps) &&
+                  read_attribute(f, "final_energy", bed.report.final_energy) &&
+                  read_doubles(f, "disks", state) && read_ints(f, "fixed", fixed);
+  if (!ok || state.size() != 6 * fixed.size()) {
+    return Status::failure("storage", "the cached bed file is damaged");
+  }
+  bed.report.free_grains = static_cast<int>(free_grains);
+  bed.report.base_grains = static_cast<int>(base_grains);
+  bed.report.settle_steps = static_cast<std::int64_t>(settle_steps);
+  bed.report.settled = true;
+  for (std::size_t i = 0; i < fixed.size(); ++i) {
+    DiskDef d;
+    d.position = Vec2(state[6 * i], state[6 * i + 1]);
+    d.radius = state[6 * i + 2];
+    d.velocity = Vec2(state[6 * i + 3], state[6 * i + 4]);
+    d.angular_velocity = state[6 * i + 5];
+    d.fixed = fixed[i] != 0;
+    bed.disks.push_back(d);
+  }
+  return bed;
+}
+
+}  // namespace nscd::storage

@@ -1,0 +1,51 @@
+// The HDF5 file of one run (SPEC section 5), readable by h5py:
+//   /                 attributes: every run parameter, "params_json", "program_version"
+//   /series/<name>    1-D datasets of equal length: step, theta, mean_eta, kinetic_energy,
+//                     contacts, iterations, residual
+//   /snapshots/<NNNNNN>  (zero-padded tilt step) attributes theta, step; datasets
+//                     grain_position (N x 2), grain_radius (N), grain_fixed (N, uint8),
+//                     contact_grains (Nc x 2, int32), contact_normal (Nc x 2),
+//                     contact_force (Nc x 2: f_N, f_T), contact_point (Nc x 2)
+//   /texture          the statistics of SPEC section 3 as datasets and attributes (a null of
+//                     the JSON is NaN here), and "document": the exact JSON the API serves
+// Files are written under a temporary name and renamed into place, so a reader never sees a
+// partial file.
+#pragma once
+
+#include <filesystem>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "nscd/analysis/texture.hpp"
+#include "nscd/experiment/tilt.hpp"
+#include "nscd/snapshot.hpp"
+#include "nscd/status.hpp"
+
+namespace nscd::storage {
+
+struct RunFileContent {
+  std::string params_json;  ///< the run's full parameters as a JSON object
+  std::string program_version;
+  const TiltResult* result = nullptr;
+  const TextureReport* texture = nullptr;
+  std::string texture_json;  ///< the document of GET /runs/{id}/texture
+};
+
+Status write_run_file(const std::filesystem::path& path, const RunFileContent& content);
+
+/// The snapshots stored in a run file, in increasing step.
+Result<std::vector<Snapshot>> read_snapshots(const std::filesystem::path& path);
+/// The series stored in a run file.
+Result<std::vector<SeriesPoint>> read_series(const std::filesystem::path& path);
+/// The texture document stored in a run file.
+Result<std::string> read_texture_json(const std::filesystem::path& path);
+
+/// A prepared bed, cached so that runs differing only in the tilt or the friction skip the
+/// rain. Written atomically like run files.
+Status write_bed_file(const std::filesystem::path& path, const BedState& bed,
+                      const std::string& key);
+/// Fails when the file is missing, unreadable or was written for another key.
+Result<BedState> read_bed_file(const std::filesystem::path& path, const std::string& key);
+
+}  // namespace nscd::storage

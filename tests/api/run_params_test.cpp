@@ -1,0 +1,661 @@
+// The wire contract of a run's parameters: defaults, strict parsing, ranges named by their
+// JSON field, the mapping to the core's settings, the bed cache key; and the problem envelope.
+#include "nscd/api/run_params.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdint>
+#include <limits>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "nscd/api/errors.hpp"
+#include "nscd/experiment/bed.hpp"
+#include "nscd/experiment/tilt.hpp"
+#include "nscd/settings.hpp"
+
+namespace nscd::api {
+namespace {
+
+using nlohmann::json;
+
+std::vector<std::string> fields_of(const Status& status) {
+  std::vector<std::string> fields;
+  for (const FieldError& error : status.errors()) fields.push_back(error.field);
+  return fields;
+}
+
+/// The errors of parsing `body` (empty when it parses).
+Status errors_of(const json& body) {
+  Result<RunParams> parsed = parse_run_params(body);
+  if (parsed.ok()) return {};
+  return parsed.status();
+}
+
+std::string message_for(const Status& status, const std::string& field) {
+  for (const FieldError& error : status.errors()) {
+    if (error.field == field) return error.message;
+  }
+  return "<no error for " + field + ">";
+}
+
+/// A run whose every field differs from the default, and is valid.
+RunParams changed_params() {
+  RunParams p;
+  p.name = "mu = 0.3, ξ test";
+  p.seed = 123456789012345ull;
+  p.grains = 1234;
+  p.size_ratio = 1.25;
+  p.width = 64.5;
+  p.friction = 0.3;
+  p.preparation_friction = 0.7;
+  p.tilt_rate = 2.5e-3;
+  p.time_step = 0.0125;
+  p.tolerance = 3e-6;
+  p.max_iterations = 777;
+  p.check_every = 7;
+  p.theta_start = 12.5;
+  p.theta_max = 33.3;
+  p.window = 2.5;
+  p.snapshot_every = 0.05;
+  p.series_every = 9;
+  p.onset_energy = 3.3e-5;
+  p.onset_persistence = 0.4;
+  p.onset_run_past = 1.5;
+  p.sweep_order = SweepOrder::shuffled;
+  return p;
+}
+
+TEST(RunParams, DefaultsAreThePapersValues) {
+  const RunParams p;
+  EXPECT_EQ(p.name, "");
+  EXPECT_EQ(p.seed, 1u);
+  EXPECT_EQ(p.grains, 8000);
+  EXPECT_EQ(p.size_ratio, 1.5);
+  EXPECT_EQ(p.width, 200.0);
+  EXPECT_EQ(p.friction, 0.5);
+  EXPECT_EQ(p.preparation_friction, 0.1);
+  EXPECT_EQ(p.tilt_rate, 1e-3);
+  EXPECT_EQ(p.time_step, 0.02);
+  EXPECT_EQ(p.tolerance, 1e-4);
+  EXPECT_EQ(p.max_iterations, 2000);
+  EXPECT_EQ(p.check_every, 5);
+  EXPECT_EQ(p.theta_start, 0.0);
+  EXPECT_EQ(p.theta_max, 40.0);
+  EXPECT_EQ(p.window, 3.0);
+  EXPECT_EQ(p.snapshot_every, 0.1);
+  EXPECT_EQ(p.series_every, 1);
+  EXPECT_EQ(p.onset_energy, 1e-4);
+  EXPECT_EQ(p.onset_persistence, 0.25);
+  EXPECT_EQ(p.onset_run_past, 0.25);
+  EXPECT_EQ(p.sweep_order, SweepOrder::ordered);
+  EXPECT_TRUE(validate(p).ok()) << validate(p).to_string();
+}
+
+TEST(RunParams, EmptyBodyGivesTheDefaults) {
+  Result<RunParams> parsed = parse_run_params(json::object());
+  ASSERT_TRUE(parsed.ok()) << parsed.status().to_string();
+  EXPECT_EQ(parsed.value(), RunParams{});
+}
+
+TEST(RunParams, NullTakesTheDefault) {
+  Result<RunParams> parsed = parse_run_params({{"grains", nullptr}, {"name", nullptr}});
+  ASSERT_TRUE(parsed.ok()) << parsed.status().to_string();
+  EXPECT_EQ(parsed.value(), RunParams{});
+}
+
+TEST(RunParams, DefaultParamsJsonHasEveryFieldWithItsDefault) {
+  const json defaults = default_params_json();
+  EXPECT_EQ(defaults, to_json(RunParams{}));
+  EXPECT_EQ(defaults.size(), 21u);
+  EXPECT_EQ(defaults["grains"], 8000);
+  EXPECT_EQ(defaults["tilt_rate"], 1e-3);
+  EXPECT_EQ(defaults["sweep_order"], "ordered");
+  EXPECT_EQ(defaults["name"], "");
+}
+
+TEST(RunParams, RoundTripOfDefaultsAndOfEveryFieldChanged) {
+  for (const RunParams& p : {RunParams{}, changed_params()}) {
+    ASSERT_TRUE(validate(p).ok()) << validate(p).to_string();
+    Result<RunParams> direct = parse_run_params(to_json(p));
+    ASSERT_TRUE(direct.ok()) << direct.status().to_string();
+    EXPECT_EQ(direct.value(), p);
+    // Through the text too, as a stored run is read back.
+    Result<RunParams> text = parse_run_params(json::parse(to_json(p).dump()));
+    ASSERT_TRUE(text.ok()) << text.status().to_string();
+    EXPECT_EQ(text.value(), p);
+  }
+}
+
+TEST(RunParams, ToJsonShowsEveryField) {
+  const json out = to_json(changed_params());
+  std::set<std::string> keys;
+  for (const auto& [key, value] : out.items()) keys.insert(key);
+  const std::set<std::string> expected{"name",
+                                       "seed",
+                                       "grains",
+                                       "size_ratio",
+                                       "width",
+                                       "friction",
+                                       "preparation_friction",
+                                       "tilt_rate",
+                                       "time_step",
+                                       "tolerance",
+                                       "max_iterations",
+                                       "check_every",
+                                       "theta_start",
+                                       "theta_max",
+                                       "window",
+                                       "snapshot_every",
+                                       "series_every",
+                                       "onset_energy",
+                                       "onset_persistence",
+                                       "onset_run_past",
+                                       "sweep_order"};
+  EXPECT_EQ(keys, expected);
+  EXPECT_EQ(out["seed"], 123456789012345ull);
+  EXPECT_EQ(out["sweep_order"], "shuffled");
+}
+
+TEST(RunParams, BodyThatIsNotAnObjectIsRejected) {
+  for (const json& body :
+       {json::array({1, 2}), json("grains"), json(3), json(nullptr), json(true)}) {
+    const Status status = errors_of(body);
+    ASSERT_EQ(status.errors().size(), 1u) << body.dump();
+    EXPECT_EQ(status.errors()[0].field, "");
+  }
+}
+
+TEST(RunParams, EveryUnknownFieldIsNamed) {
+  const Status status =
+      errors_of({{"grain", 8000}, {"Friction", 0.3}, {"extra", json::object()}, {"grains", 100}});
+  ASSERT_EQ(status.errors().size(), 3u) << status.to_string();
+  std::vector<std::string> fields = fields_of(status);
+  std::sort(fields.begin(), fields.end());
+  EXPECT_EQ(fields, (std::vector<std::string>{"Friction", "extra", "grain"}));
+  for (const FieldError& error : status.errors()) EXPECT_EQ(error.message, "unknown field");
+}
+
+struct TypeCase {
+  const char* field;
+  json value;
+  const char* message;
+};
+
+TEST(RunParams, WrongTypesAreNamed) {
+  const std::vector<TypeCase> cases{
+      {"grains", 8000.5, "must be an integer"},
+      {"grains", "8000", "must be an integer"},
+      {"grains", true, "must be an integer"},
+      {"grains", json::array({8000}), "must be an integer"},
+      {"seed", "1", "must be an integer"},
+      {"seed", 0.5, "must be an integer"},
+      {"max_iterations", 10.25, "must be an integer"},
+      {"check_every", json::object(), "must be an integer"},
+      {"series_every", false, "must be an integer"},
+      {"size_ratio", "1.5", "must be a number"},
+      {"friction", true, "must be a number"},
+      {"window", json::array({3}), "must be a number"},
+      {"tilt_rate", json::object(), "must be a number"},
+      {"name", 3, "must be a string"},
+      {"name", json::array({"a"}), "must be a string"},
+      {"sweep_order", 1, "must be \"ordered\" or \"shuffled\""},
+      {"sweep_order", "random", "must be \"ordered\" or \"shuffled\""},
+  };
+  for (const TypeCase& c : cases) {
+    const Status status = errors_of({{c.field, c.value}});
+    ASSERT_EQ(status.errors().size(), 1u)
+        << c.field << " = " << c.value.dump() << ": " << status.to_string();
+    EXPECT_EQ(status.errors()[0].field, c.field);
+    EXPECT_EQ(status.errors()[0].message, c.message) << c.field << " = " << c.value.dump();
+  }
+}
+
+TEST(RunParams, IntegralFloatsAreIntegers) {
+  Result<RunParams> parsed = parse_run_params(json::parse(R"({"grains": 8000.0, "seed": 1e3})"));
+  ASSERT_TRUE(parsed.ok()) << parsed.status().to_string();
+  EXPECT_EQ(parsed.value().grains, 8000);
+  EXPECT_EQ(parsed.value().seed, 1000u);
+}
+
+TEST(RunParams, HugeNumbersAreCleanRangeErrors) {
+  const std::vector<std::string> bodies{
+      R"({"grains": 1e308})",
+      R"({"grains": -1e308})",
+      R"({"grains": 18446744073709551615})",
+      R"({"grains": 99999999999999999999999})",
+      R"({"grains": -9223372036854775808})",
+      R"({"max_iterations": 4294967296})",
+      R"({"seed": 1e308})",
+      R"({"seed": -1})",
+      R"({"seed": 9007199254740993})",
+      R"({"seed": 18446744073709551615})",
+      R"({"width": 1e308})",
+      R"({"tilt_rate": -1e308})",
+  };
+  for (const std::string& text : bodies) {
+    const json body = json::parse(text);
+    const Status status = errors_of(body);
+    ASSERT_EQ(status.errors().size(), 1u) << text << ": " << status.to_string();
+    EXPECT_EQ(status.errors()[0].field, body.begin().key()) << text;
+    EXPECT_NE(status.errors()[0].message.find("must be"), std::string::npos) << text;
+  }
+  Result<RunParams> largest = parse_run_params(json::parse(R"({"seed": 9007199254740992})"));
+  ASSERT_TRUE(largest.ok());
+  EXPECT_EQ(largest.value().seed, kMaxSeed);
+}
+
+/// One value that must be rejected, alone in the body, under its own field.
+struct RangeCase {
+  const char* field;
+  json value;
+};
+
+TEST(RunParams, OutOfRangeValuesAreNamedForEveryField) {
+  const std::vector<RangeCase> cases{
+      {"name", std::string(201, 'a')},
+      {"name", "two\nlines"},
+      {"name", "tab\there"},
+      {"name", "del\x7f"},
+      {"seed", -1},
+      {"seed", 9007199254740993ull},
+      {"grains", 9},
+      {"grains", 20001},
+      {"grains", 0},
+      {"grains", -8000},
+      {"size_ratio", 0.999},
+      {"size_ratio", 3.001},
+      {"size_ratio", -1.5},
+      {"width", 3.99},
+      {"width", 400.5},
+      {"width", 0},
+      {"friction", -0.01},
+      {"friction", 2.01},
+      {"preparation_friction", -0.01},
+      {"preparation_friction", 2.01},
+      {"tilt_rate", 0},
+      {"tilt_rate", -1e-3},
+      {"tilt_rate", 0.0501},
+      {"time_step", 0},
+      {"time_step", -0.02},
+      {"time_step", 0.1001},
+      {"tolerance", 9e-9},
+      {"tolerance", 0},
+      {"tolerance", 0.11},
+      {"max_iterations", 0},
+      {"max_iterations", 100001},
+      {"check_every", 0},
+      {"check_every", 100001},
+      {"check_every", 2001},  // above the default max_iterations
+      {"theta_start", -0.1},
+      {"theta_start", 60},
+      {"theta_start", 75},
+      {"theta_max", 0},
+      {"theta_max", -5},
+      {"theta_max", 80.1},
+      {"window", 0},
+      {"window", -3},
+      {"window", 20.1},
+      {"snapshot_every", 0},
+      {"snapshot_every", 0.0009},  // below the default tilt_rate
+      {"snapshot_every", 3.1},     // above the default window
+      {"snapshot_every", 20.1},
+      {"series_every", 0},
+      {"series_every", 10001},
+      {"onset_energy", 0},
+      {"onset_energy", -1e-4},
+      {"onset_energy", 1.01},
+      {"onset_persistence", -0.1},
+      {"onset_persistence", 10.1},
+      {"onset_run_past", -0.1},
+      {"onset_run_past", 10.1},
+      {"sweep_order", ""},
+      {"sweep_order", "Ordered"},
+  };
+  std::set<std::string> covered;
+  for (const RangeCase& c : cases) {
+    covered.insert(c.field);
+    const Status status = errors_of({{c.field, c.value}});
+    ASSERT_EQ(status.errors().size(), 1u)
+        << c.field << " = " << c.value.dump() << ": " << status.to_string();
+    EXPECT_EQ(status.errors()[0].field, c.field) << c.value.dump();
+    EXPECT_NE(status.errors()[0].message.find("must"), std::string::npos);
+  }
+  // The table covers every field of the body.
+  std::set<std::string> all;
+  const json defaults = default_params_json();
+  for (const auto& [key, value] : defaults.items()) all.insert(key);
+  EXPECT_EQ(covered, all);
+}
+
+TEST(RunParams, BoundaryValuesAreAccepted) {
+  const std::vector<json> bodies{
+      {{"grains", 10}},
+      {{"grains", 20000}},
+      {{"seed", 0}},
+      {{"size_ratio", 1}},
+      {{"size_ratio", 3}},
+      {{"width", 4}},
+      {{"width", 400}},
+      {{"friction", 0}},
+      {{"friction", 2}},
+      {{"preparation_friction", 0}},
+      {{"preparation_friction", 2}},
+      {{"tilt_rate", 0.05}},
+      {{"time_step", 0.1}},
+      {{"tolerance", 1e-8}},
+      {{"tolerance", 0.1}},
+      {{"max_iterations", 1}, {"check_every", 1}},
+      {{"max_iterations", 100000}, {"check_every", 100000}},
+      {{"check_every", 2000}},
+      {{"theta_start", 39.9}},
+      {{"theta_start", 59.99}, {"theta_max", 80}},
+      {{"theta_max", 80}},
+      {{"theta_max", 0.5}},
+      {{"window", 20}},
+      {{"window", 0.1}},
+      {{"snapshot_every", 0.001}},
+      {{"snapshot_every", 3}},
+      {{"series_every", 1}},
+      {{"series_every", 10000}},
+      {{"onset_energy", 1}},
+      {{"onset_persistence", 0}},
+      {{"onset_persistence", 10}},
+      {{"onset_run_past", 0}},
+      {{"onset_run_past", 10}},
+      {{"sweep_order", "shuffled"}},
+      {{"name", std::string(200, 'x')}},
+  };
+  for (const json& body : bodies) {
+    EXPECT_TRUE(errors_of(body).ok()) << body.dump() << ": " << errors_of(body).to_string();
+  }
+}
+
+TEST(RunParams, NameCountsCharactersAndRejectsInvalidUtf8) {
+  std::string greek;
+  for (int i = 0; i < 200; ++i) greek += "ξ";  // 400 bytes, 200 characters
+  EXPECT_TRUE(errors_of({{"name", greek}}).ok());
+  EXPECT_EQ(fields_of(errors_of({{"name", greek + "ξ"}})), std::vector<std::string>{"name"});
+
+  RunParams p;
+  p.name = "bad \xC3";  // truncated sequence: only a C++ caller can make it
+  EXPECT_EQ(fields_of(validate(p)), std::vector<std::string>{"name"});
+  p.name = "\xC0\xAF";  // overlong "/"
+  EXPECT_EQ(fields_of(validate(p)), std::vector<std::string>{"name"});
+  p.name = "\xED\xA0\x80";  // a surrogate
+  EXPECT_EQ(fields_of(validate(p)), std::vector<std::string>{"name"});
+  p.name = "\xC2\x85";  // C1 control (NEL)
+  EXPECT_EQ(fields_of(validate(p)), std::vector<std::string>{"name"});
+  p.name = "run \xF0\x9F\x8C\x8B ok";  // an emoji
+  EXPECT_TRUE(validate(p).ok());
+}
+
+TEST(RunParams, CrossFieldBounds) {
+  EXPECT_EQ(fields_of(errors_of({{"max_iterations", 10}, {"check_every", 11}})),
+            std::vector<std::string>{"check_every"});
+  EXPECT_EQ(fields_of(errors_of({{"theta_start", 30}, {"theta_max", 30}})),
+            std::vector<std::string>{"theta_max"});
+  EXPECT_EQ(fields_of(errors_of({{"theta_start", 30}, {"theta_max", 20}})),
+            std::vector<std::string>{"theta_max"});
+  EXPECT_EQ(fields_of(errors_of({{"tilt_rate", 0.01}, {"snapshot_every", 0.005}})),
+            std::vector<std::string>{"snapshot_every"});
+  EXPECT_EQ(fields_of(errors_of({{"window", 1}, {"snapshot_every", 1.5}})),
+            std::vector<std::string>{"snapshot_every"});
+  EXPECT_TRUE(errors_of({{"window", 1}, {"snapshot_every", 1}}).ok());
+}
+
+TEST(RunParams, TiltStepCapIsReportedOnTiltRate) {
+  // 2^-16 degrees per step over 30.517578125 degrees is exactly 2e6 steps.
+  const double rate = 1.0 / 65536.0;
+  EXPECT_TRUE(errors_of({{"tilt_rate", rate}, {"theta_max", 30.517578125}}).ok());
+  const Status over = errors_of({{"tilt_rate", rate}, {"theta_max", 30.6}});
+  EXPECT_EQ(fields_of(over), std::vector<std::string>{"tilt_rate"});
+  EXPECT_EQ(fields_of(errors_of({{"tilt_rate", 1e-5}})), std::vector<std::string>{"tilt_rate"});
+  // Starting higher shortens the tilt.
+  EXPECT_TRUE(errors_of({{"tilt_rate", 1e-5}, {"theta_start", 25}, {"theta_max", 40}}).ok());
+}
+
+TEST(RunParams, AllErrorsAreCollectedAtOnce) {
+  const Status status = errors_of({{"grains", 5},
+                                   {"friction", "high"},
+                                   {"colour", "red"},
+                                   {"width", 1000},
+                                   {"seed", 1.5},
+                                   {"window", 0},
+                                   {"sweep_order", "backwards"},
+                                   {"time_step", 1}});
+  std::vector<std::string> fields = fields_of(status);
+  std::sort(fields.begin(), fields.end());
+  EXPECT_EQ(fields, (std::vector<std::string>{"colour", "friction", "grains", "seed", "sweep_order",
+                                              "time_step", "width", "window"}))
+      << status.to_string();
+}
+
+TEST(RunParams, NoSecondErrorFromARejectedPartner) {
+  // check_every would exceed the default max_iterations, but the user's max_iterations was
+  // rejected: only that is reported.
+  EXPECT_EQ(fields_of(errors_of({{"max_iterations", "many"}, {"check_every", 5000}})),
+            std::vector<std::string>{"max_iterations"});
+  EXPECT_EQ(fields_of(errors_of({{"theta_start", 70}, {"theta_max", 50}})),
+            std::vector<std::string>{"theta_start"});
+  EXPECT_EQ(fields_of(errors_of({{"tilt_rate", 0}, {"snapshot_every", 0.1}})),
+            std::vector<std::string>{"tilt_rate"});
+}
+
+TEST(RunParams, MessagesGiveTheRange) {
+  EXPECT_EQ(message_for(errors_of({{"grains", 5}}), "grains"), "must be an integer in [10, 20000]");
+  EXPECT_EQ(message_for(errors_of({{"tilt_rate", 1}}), "tilt_rate"),
+            "must be a number in (0, 0.05] degrees per step");
+  EXPECT_EQ(message_for(errors_of({{"theta_start", 60}}), "theta_start"),
+            "must be a number in [0, 60) degrees");
+  EXPECT_EQ(message_for(errors_of({{"check_every", 2001}}), "check_every"),
+            "must be an integer in [1, max_iterations] = [1, 2000] sweeps");
+}
+
+TEST(RunParams, ValidateNamesFieldsByTheirJsonNames) {
+  RunParams p;
+  p.grains = 5;
+  p.max_iterations = 0;
+  p.onset_energy = std::numeric_limits<double>::quiet_NaN();
+  p.width = std::numeric_limits<double>::infinity();
+  p.sweep_order = static_cast<SweepOrder>(7);
+  std::vector<std::string> fields = fields_of(validate(p));
+  std::sort(fields.begin(), fields.end());
+  EXPECT_EQ(fields, (std::vector<std::string>{"grains", "max_iterations", "onset_energy",
+                                              "sweep_order", "width"}));
+}
+
+TEST(RunParams, ToTiltSettingsMapsEveryField) {
+  const RunParams p = changed_params();
+  const TiltSettings s = to_tilt_settings(p);
+  EXPECT_EQ(s.bed.grains, p.grains);
+  EXPECT_EQ(s.bed.size_ratio, p.size_ratio);
+  EXPECT_EQ(s.bed.width, p.width);
+  EXPECT_EQ(s.bed.seed, p.seed);
+  EXPECT_EQ(s.world.friction, p.friction);
+  EXPECT_EQ(s.world.time_step, p.time_step);
+  EXPECT_EQ(s.world.periodic_width, p.width);
+  EXPECT_EQ(s.world.solver.tolerance, p.tolerance);
+  EXPECT_EQ(s.world.solver.max_sweeps, p.max_iterations);
+  EXPECT_EQ(s.world.solver.check_every, p.check_every);
+  EXPECT_EQ(s.world.solver.order, SweepOrder::shuffled);
+  EXPECT_EQ(s.world.solver.order_seed, p.seed);
+  EXPECT_EQ(s.preparation_friction, p.preparation_friction);
+  EXPECT_EQ(s.tilt_rate, p.tilt_rate);
+  EXPECT_EQ(s.theta_start, p.theta_start);
+  EXPECT_EQ(s.theta_max, p.theta_max);
+  EXPECT_EQ(s.window, p.window);
+  EXPECT_EQ(s.snapshot_every, p.snapshot_every);
+  EXPECT_EQ(s.series_every, p.series_every);
+  EXPECT_EQ(s.onset.energy, p.onset_energy);
+  EXPECT_EQ(s.onset.persistence, p.onset_persistence);
+  EXPECT_EQ(s.onset.run_past, p.onset_run_past);
+  // The defaults map to the core's defaults, apart from the periodic width.
+  const TiltSettings d = to_tilt_settings(RunParams{});
+  const TiltSettings core;
+  EXPECT_EQ(d.bed.grains, core.bed.grains);
+  EXPECT_EQ(d.tilt_rate, core.tilt_rate);
+  EXPECT_EQ(d.window, core.window);
+  EXPECT_EQ(d.world.solver.max_sweeps, core.world.solver.max_sweeps);
+  EXPECT_EQ(d.world.periodic_width, 200.0);
+}
+
+TEST(RunParams, EveryAcceptedCornerPassesTheCoresValidation) {
+  RunParams low;
+  low.grains = 10;
+  low.seed = 0;
+  low.size_ratio = 1;
+  low.width = 4;
+  low.friction = 0;
+  low.preparation_friction = 0;
+  low.tilt_rate = 1e-5;
+  low.time_step = 1e-6;
+  low.tolerance = 1e-8;
+  low.max_iterations = 1;
+  low.check_every = 1;
+  low.theta_start = 0;
+  low.theta_max = 1;
+  low.window = 1e-3;
+  low.snapshot_every = 1e-5;
+  low.series_every = 1;
+  low.onset_energy = 1e-12;
+  low.onset_persistence = 0;
+  low.onset_run_past = 0;
+  RunParams high;
+  high.grains = 20000;
+  high.seed = kMaxSeed;
+  high.size_ratio = 3;
+  high.width = 400;
+  high.friction = 2;
+  high.preparation_friction = 2;
+  high.tilt_rate = 0.05;
+  high.time_step = 0.1;
+  high.tolerance = 0.1;
+  high.max_iterations = 100000;
+  high.check_every = 100000;
+  high.theta_start = 59.999;
+  high.theta_max = 80;
+  high.window = 20;
+  high.snapshot_every = 20;
+  high.series_every = 10000;
+  high.onset_energy = 1;
+  high.onset_persistence = 10;
+  high.onset_run_past = 10;
+  high.sweep_order = SweepOrder::shuffled;
+  for (const RunParams& p : {low, high, RunParams{}, changed_params()}) {
+    ASSERT_TRUE(validate(p).ok()) << validate(p).to_string();
+    const TiltSettings s = to_tilt_settings(p);
+    EXPECT_TRUE(nscd::validate(s.bed).ok()) << nscd::validate(s.bed).to_string();
+    EXPECT_TRUE(nscd::validate(s.world).ok()) << nscd::validate(s.world).to_string();
+    EXPECT_TRUE(nscd::validate(s).ok()) << nscd::validate(s).to_string();
+  }
+}
+
+TEST(RunParams, BedCacheKeyIgnoresTheTilt) {
+  const RunParams base;
+  const std::string key = bed_cache_key(base);
+  ASSERT_EQ(key.size(), 16u);
+  EXPECT_EQ(key.find_first_not_of("0123456789abcdef"), std::string::npos);
+  EXPECT_EQ(bed_cache_key(base), key);  // deterministic
+
+  std::vector<RunParams> same(9, base);
+  same[0].friction = 0.2;
+  same[1].tilt_rate = 2e-3;
+  same[2].theta_max = 30;
+  same[3].window = 2;
+  same[4].name = "another run";
+  same[5].theta_start = 5;
+  same[6].onset_energy = 1e-3;
+  same[7].snapshot_every = 0.5;
+  same[8].series_every = 10;
+  for (const RunParams& p : same) EXPECT_EQ(bed_cache_key(p), key) << to_json(p).dump();
+}
+
+TEST(RunParams, BedCacheKeyFollowsThePreparation) {
+  const RunParams base;
+  const std::string key = bed_cache_key(base);
+  std::vector<RunParams> other(10, base);
+  other[0].grains = 8001;
+  other[1].seed = 2;
+  other[2].width = 100;
+  other[3].size_ratio = 1.2;
+  other[4].preparation_friction = 0.3;
+  other[5].time_step = 0.01;
+  other[6].tolerance = 1e-5;
+  other[7].max_iterations = 1000;
+  other[8].check_every = 10;
+  other[9].sweep_order = SweepOrder::shuffled;
+  std::set<std::string> keys{key};
+  for (const RunParams& p : other) keys.insert(bed_cache_key(p));
+  EXPECT_EQ(keys.size(), other.size() + 1);  // all distinct
+}
+
+TEST(RunParams, BedCacheKeyIsStableAcrossBuilds) {
+  // Pinned: a change of this value invalidates every cached bed, so it must be deliberate
+  // (bump the protocol version in run_params.cpp and update it here). It is the FNV-1a 64 of
+  // {"check_every":5,"grains":8000,"max_iterations":2000,"preparation_friction":0.1,"seed":1,
+  //  "size_ratio":1.5,"sweep_order":"ordered","time_step":0.02,"tolerance":0.0001,"version":1,
+  //  "width":200.0} (no spaces), which any language can recompute.
+  EXPECT_EQ(bed_cache_key(RunParams{}), "b0c6c71561c47d18");
+}
+
+TEST(RunParams, SchemaListsEveryFieldWithItsBounds) {
+  const json schema = params_schema_json();
+  EXPECT_EQ(schema["type"], "object");
+  EXPECT_EQ(schema["additionalProperties"], false);
+  const json& properties = schema["properties"];
+  const json defaults = default_params_json();
+  EXPECT_EQ(properties.size(), defaults.size());
+  for (const auto& [key, value] : defaults.items()) {
+    ASSERT_TRUE(properties.contains(key)) << key;
+    EXPECT_EQ(properties[key]["default"], value) << key;
+  }
+  EXPECT_EQ(properties["grains"]["type"], "integer");
+  EXPECT_EQ(properties["grains"]["minimum"], 10);
+  EXPECT_EQ(properties["grains"]["maximum"], 20000);
+  EXPECT_EQ(properties["tilt_rate"]["exclusiveMinimum"], 0.0);
+  EXPECT_EQ(properties["theta_start"]["exclusiveMaximum"], 60.0);
+  EXPECT_EQ(properties["sweep_order"]["enum"], json::array({"ordered", "shuffled"}));
+}
+
+TEST(ProblemJson, ValidationProblemListsEveryField) {
+  const Status status = errors_of({{"grains", 5}, {"colour", "red"}});
+  const json problem = validation_problem_json(status);
+  EXPECT_EQ(problem["type"], std::string(kValidationProblemType));
+  EXPECT_EQ(problem["status"], 422);
+  EXPECT_EQ(problem["title"], "Unprocessable Content");
+  EXPECT_TRUE(problem["detail"].is_string());
+  ASSERT_EQ(problem["errors"].size(), 2u);
+  std::set<std::string> fields;
+  for (const json& error : problem["errors"]) {
+    EXPECT_EQ(error.size(), 2u);
+    EXPECT_TRUE(error["message"].is_string());
+    fields.insert(error["field"].get<std::string>());
+  }
+  EXPECT_EQ(fields, (std::set<std::string>{"grains", "colour"}));
+}
+
+TEST(ProblemJson, PlainProblemIsAboutBlankWithNoErrors) {
+  const json problem = problem_json(404, status_title(404), "no run with id 42");
+  EXPECT_EQ(problem, json({{"type", "about:blank"},
+                           {"title", "Not Found"},
+                           {"status", 404},
+                           {"detail", "no run with id 42"},
+                           {"errors", json::array()}}));
+  EXPECT_EQ(status_title(413), "Content Too Large");
+  EXPECT_EQ(status_title(599), "Error");
+}
+
+TEST(ProblemJson, ExplicitStatusAndBodyError) {
+  const json problem = validation_problem_json(errors_of(json::array()), 400);
+  EXPECT_EQ(problem["status"], 400);
+  EXPECT_EQ(problem["title"], "Bad Request");
+  ASSERT_EQ(problem["errors"].size(), 1u);
+  EXPECT_EQ(problem["errors"][0]["field"], "");
+  EXPECT_NO_THROW((void)problem.dump());
+}
+
+}  // namespace
+}  // namespace nscd::api
