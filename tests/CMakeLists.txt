@@ -12,6 +12,7 @@ if(GRANULAR_BUILD_TESTS)
     core/determinism_test.cpp
     core/settings_test.cpp
     core/texture_test.cpp
+    core/tilt_test.cpp
   )
   # White-box tests reach the engine's private headers (cell list, solver) too.
   target_include_directories(core_tests PRIVATE ${PROJECT_SOURCE_DIR}/core/src)
@@ -26,6 +27,13 @@ if(GRANULAR_BUILD_TESTS)
   target_link_libraries(api_tests PRIVATE nscd::api GTest::gtest_main granular_warnings
                                           granular_sanitizers)
   gtest_discover_tests(api_tests DISCOVERY_TIMEOUT 60)
+
+  add_executable(storage_tests
+    server/run_file_test.cpp
+  )
+  target_link_libraries(storage_tests PRIVATE nscd::jobs GTest::gtest_main granular_warnings
+                                              granular_sanitizers)
+  gtest_discover_tests(storage_tests DISCOVERY_TIMEOUT 60)
 endif()
 
 if(GRANULAR_BUILD_BENCHMARKS)

@@ -1,0 +1,149 @@
+// The tilt protocol on a small bed with a fast tilt: an avalanche at a plausible slope for
+// mu = 0.5, a clearly lower one for mu = 0.1 on the same packing, and the bookkeeping around it.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "nscd/experiment/tilt.hpp"
+
+namespace nscd {
+namespace {
+
+TiltSettings small_tilt() {
+  TiltSettings settings;
+  settings.bed.grains = 300;
+  settings.bed.width = 20.0;
+  settings.bed.seed = 2;
+  settings.tilt_rate = 0.02;
+  settings.theta_max = 40.0;
+  settings.window = 3.0;
+  settings.snapshot_every = 0.2;
+  return settings;
+}
+
+const BedState& small_bed() {
+  static const BedState bed = prepare_tilt_bed(small_tilt()).value();
+  return bed;
+}
+
+TEST(TiltExperiment, BedIsRestingAndDense) {
+  const BedReport& report = small_bed().report;
+  EXPECT_TRUE(report.settled);
+  EXPECT_EQ(report.free_grains, 300);
+  EXPECT_GT(report.base_grains, 15);
+  // 300 grains of mean area pi/4 over 20 D at about 0.82: some 14 to 16 D high.
+  EXPECT_NEAR(report.height, 300 * kPi / 4 / 20 / 0.82, 1.5);
+  EXPECT_GT(report.solid_fraction, 0.80);
+  EXPECT_LT(report.solid_fraction, 0.86);
+}
+
+TEST(TiltExperiment, AvalancheSlopeFallsWithFriction) {
+  TiltSettings rough = small_tilt();
+  rough.world.friction = 0.5;
+  const TiltResult at_half = run_tilt(rough, small_bed()).value();
+  ASSERT_TRUE(at_half.avalanched);
+  // Disks without rolling resistance at mu = 0.5: some 15 to 20 degrees (the paper: 20).
+  EXPECT_GT(*at_half.theta_c, 10.0);
+  EXPECT_LT(*at_half.theta_c, 30.0);
+
+  TiltSettings slippery = small_tilt();
+  slippery.world.friction = 0.1;
+  const TiltResult at_tenth = run_tilt(slippery, small_bed()).value();
+  ASSERT_TRUE(at_tenth.avalanched);
+  EXPECT_LT(*at_tenth.theta_c, 12.0);
+  EXPECT_LT(*at_tenth.theta_c, *at_half.theta_c - 3.0);
+}
+
+TEST(TiltExperiment, RecordsSeriesAndTheWindowsSnapshots) {
+  TiltSettings settings = small_tilt();
+  settings.series_every = 5;
+  const TiltResult result = run_tilt(settings, small_bed()).value();
+  ASSERT_TRUE(result.avalanched);
+  EXPECT_DOUBLE_EQ(result.window_high, *result.theta_c);
+  EXPECT_DOUBLE_EQ(result.window_low, *result.theta_c - 3.0);
+  // Series: every 5th step, theta advancing by 5 tilt steps, ending past theta_c.
+  ASSERT_GT(result.series.size(), 10u);
+  EXPECT_NEAR(result.series[1].theta - result.series[0].theta, 5 * 0.02, 1e-9);
+  EXPECT_GT(result.series.back().theta, *result.theta_c + 0.25);
+  for (const SeriesPoint& point : result.series) {
+    EXPECT_GE(point.mean_eta, 0.0);
+    EXPECT_LE(point.mean_eta, 1.0);
+    EXPECT_GT(point.contacts, 0);
+  }
+  // Snapshots every 0.2 degree inside [theta_c - 3, theta_c]: 15 of them, in order.
+  ASSERT_GE(result.snapshots.size(), 14u);
+  ASSERT_LE(result.snapshots.size(), 16u);
+  for (std::size_t k = 0; k < result.snapshots.size(); ++k) {
+    const Snapshot& snapshot = result.snapshots[k];
+    EXPECT_GE(snapshot.theta_degrees, result.window_low - 1e-9);
+    EXPECT_LE(snapshot.theta_degrees, result.window_high + 1e-9);
+    if (k > 0) {
+      EXPECT_GT(snapshot.theta_degrees, result.snapshots[k - 1].theta_degrees);
+    }
+    EXPECT_EQ(snapshot.grains.size(), small_bed().disks.size());
+    EXPECT_FALSE(snapshot.contacts.empty());
+    EXPECT_DOUBLE_EQ(snapshot.friction, 0.5);
+  }
+}
+
+TEST(TiltExperiment, SameSettingsGiveTheSameRun) {
+  const TiltResult first = run_tilt(small_tilt(), small_bed()).value();
+  const TiltResult second = run_tilt(small_tilt(), small_bed()).value();
+  EXPECT_EQ(first.theta_c, second.theta_c);
+  ASSERT_EQ(first.series.size(), second.series.size());
+  EXPECT_EQ(first.series.back().kinetic_energy, second.series.back().kinetic_energy);
+}
+
+TEST(TiltExperiment, NoAvalancheBeforeThetaMaxIsReported) {
+  TiltSettings settings = small_tilt();
+  settings.theta_max = 4.0;
+  const TiltResult result = run_tilt(settings, small_bed()).value();
+  EXPECT_FALSE(result.avalanched);
+  EXPECT_FALSE(result.theta_c.has_value());
+  EXPECT_NEAR(result.window_high, 4.0, 1e-9);
+  EXPECT_NEAR(result.series.back().theta, 4.0, 1e-9);
+  EXPECT_FALSE(result.snapshots.empty());
+}
+
+TEST(TiltExperiment, StopRequestEndsTheRun) {
+  int polls = 0;
+  TiltObserver observer;
+  observer.should_stop = [&polls] { return ++polls > 100; };
+  const Result<TiltResult> result = run_tilt(small_tilt(), small_bed(), observer);
+  ASSERT_FALSE(result.ok());
+  EXPECT_EQ(result.status().errors().front().message, "cancelled");
+}
+
+TEST(TiltExperiment, ProgressIsReportedByPhase) {
+  TiltObserver observer;
+  observer.progress_every = 50;
+  std::vector<TiltProgress> seen;
+  observer.on_progress = [&seen](const TiltProgress& p) { seen.push_back(p); };
+  ASSERT_TRUE(run_tilt(small_tilt(), small_bed(), observer).ok());
+  ASSERT_FALSE(seen.empty());
+  EXPECT_EQ(seen.back().phase, TiltPhase::done);
+  EXPECT_DOUBLE_EQ(seen.back().fraction, 1.0);
+  double last_fraction = 0.0;
+  for (const TiltProgress& p : seen) {
+    EXPECT_GE(p.fraction, last_fraction - 1e-12);
+    last_fraction = p.fraction;
+  }
+}
+
+TEST(TiltExperiment, BadSettingsNameTheirField) {
+  TiltSettings settings = small_tilt();
+  settings.tilt_rate = 0.0;
+  settings.theta_max = -1.0;
+  settings.snapshot_every = 100.0;
+  const Status status = validate(settings);
+  std::vector<std::string> fields;
+  for (const FieldError& error : status.errors()) fields.push_back(error.field);
+  EXPECT_NE(std::find(fields.begin(), fields.end(), "tilt_rate"), fields.end());
+  EXPECT_NE(std::find(fields.begin(), fields.end(), "theta_max"), fields.end());
+  EXPECT_NE(std::find(fields.begin(), fields.end(), "snapshot_every"), fields.end());
+  EXPECT_FALSE(run_tilt(settings, small_bed()).ok());
+}
+
+}  // namespace
+}  // namespace nscd

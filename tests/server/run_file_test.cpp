@@ -1,0 +1,223 @@
+// The run's HDF5 file has the layout of SPEC section 5, and every number of /texture can be
+// recomputed from /snapshots: with the analysis, and by hand for a few of them.
+#include <gtest/gtest.h>
+#include <hdf5.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "jobs/experiment.hpp"
+#include "nscd/api/texture_json.hpp"
+#include "storage/run_file.hpp"
+
+namespace nscd {
+namespace {
+
+namespace fs = std::filesystem;
+
+class TemporaryFolder {
+ public:
+  TemporaryFolder() {
+    char pattern[] = "/tmp/granular-test-XXXXXX";
+    path_ = ::mkdtemp(pattern);
+  }
+  ~TemporaryFolder() {
+    std::error_code error;
+    fs::remove_all(path_, error);
+  }
+  const fs::path& path() const { return path_; }
+
+ private:
+  fs::path path_;
+};
+
+api::RunParams tiny_run() {
+  api::RunParams params;
+  params.name = "tiny";
+  params.grains = 120;
+  params.width = 10.0;
+  params.tilt_rate = 0.05;
+  params.snapshot_every = 0.25;
+  params.theta_max = 40.0;
+  return params;
+}
+
+// One tiny experiment shared by the tests of a process; its folder goes at exit.
+struct TinyRun {
+  TinyRun() : file(folder.path() / "run.h5") {
+    outcome = jobs::run_experiment(tiny_run(), {folder.path() / "beds", file}).value();
+  }
+  TemporaryFolder folder;
+  fs::path file;
+  jobs::ExperimentOutcome outcome;
+};
+
+const TinyRun& tiny() {
+  static const TinyRun run;
+  return run;
+}
+
+bool has_link(hid_t parent, const char* path) {
+  return H5Lexists(parent, path, H5P_DEFAULT) > 0;
+}
+
+hsize_t rows_of(hid_t parent, const std::string& path, int* rank = nullptr) {
+  const hid_t set = H5Dopen2(parent, path.c_str(), H5P_DEFAULT);
+  EXPECT_GE(set, 0) << path;
+  const hid_t space = H5Dget_space(set);
+  hsize_t dims[2] = {0, 0};
+  const int r = H5Sget_simple_extent_dims(space, dims, nullptr);
+  if (rank != nullptr) *rank = r;
+  H5Sclose(space);
+  H5Dclose(set);
+  return dims[0];
+}
+
+TEST(RunFile, HasTheSpecLayout) {
+  const TinyRun& run = tiny();
+  ASSERT_TRUE(fs::exists(run.file));
+  EXPECT_FALSE(fs::exists(run.file.string() + ".partial"));
+  const hid_t file = H5Fopen(run.file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  ASSERT_GE(file, 0);
+  for (const char* attribute : {"params_json", "program_version", "grains", "friction", "tilt_rate",
+                                "seed", "name", "theta_c"}) {
+    EXPECT_GT(H5Aexists(file, attribute), 0) << attribute;
+  }
+  const std::size_t steps = run.outcome.result.series.size();
+  for (const char* name :
+       {"step", "theta", "mean_eta", "kinetic_energy", "contacts", "iterations", "residual"}) {
+    EXPECT_EQ(rows_of(file, std::string("series/") + name), steps) << name;
+  }
+  ASSERT_TRUE(has_link(file, "snapshots"));
+  ASSERT_FALSE(run.outcome.result.snapshots.empty());
+  for (const Snapshot& snapshot : run.outcome.result.snapshots) {
+    char name[32];
+    std::snprintf(name, sizeof name, "snapshots/%06lld", static_cast<long long>(snapshot.step));
+    ASSERT_TRUE(has_link(file, name)) << name;
+    const hid_t group = H5Gopen2(file, name, H5P_DEFAULT);
+    EXPECT_GT(H5Aexists(group, "theta"), 0);
+    EXPECT_GT(H5Aexists(group, "step"), 0);
+    int rank = 0;
+    EXPECT_EQ(rows_of(group, "grain_position", &rank), snapshot.grains.size());
+    EXPECT_EQ(rank, 2);
+    EXPECT_EQ(rows_of(group, "grain_radius"), snapshot.grains.size());
+    EXPECT_EQ(rows_of(group, "grain_fixed"), snapshot.grains.size());
+    for (const char* contact :
+         {"contact_grains", "contact_normal", "contact_force", "contact_point"}) {
+      EXPECT_EQ(rows_of(group, contact, &rank), snapshot.contacts.size()) << contact;
+      EXPECT_EQ(rank, 2) << contact;
+    }
+    H5Gclose(group);
+  }
+  for (const char* path :
+       {"texture/xi", "texture/p_xi", "texture/mean_force", "texture/fabric/anisotropy",
+        "texture/eta_polar/eta", "texture/force_pdf/density", "texture/document"}) {
+    EXPECT_TRUE(has_link(file, path)) << path;
+  }
+  EXPECT_EQ(rows_of(file, "texture/p_xi"), 101u);
+  H5Fclose(file);
+}
+
+TEST(RunFile, TextureIsRecomputedFromTheSnapshots) {
+  const TinyRun& run = tiny();
+  const Result<std::vector<Snapshot>> snapshots = storage::read_snapshots(run.file);
+  ASSERT_TRUE(snapshots.ok()) << snapshots.status().to_string();
+  const Result<std::string> stored = storage::read_texture_json(run.file);
+  ASSERT_TRUE(stored.ok());
+  const nlohmann::json document = nlohmann::json::parse(stored.value());
+  EXPECT_EQ(document.dump(), run.outcome.texture_json);
+
+  // With the analysis, from what the file holds: the same document, number for number.
+  const std::optional<double> theta_c =
+      document["theta_c"].is_null() ? std::nullopt
+                                    : std::optional<double>(document["theta_c"].get<double>());
+  const TextureReport recomputed =
+      analyse_texture(snapshots.value(), theta_c, document["window"][0], document["window"][1])
+          .value();
+  EXPECT_EQ(api::texture_to_json(recomputed).dump(), stored.value());
+
+  // By hand, from the raw contact forces: N_c, mean eta and p_xi at xi = 0 and 0.5.
+  const double mu = tiny_run().friction;
+  std::int64_t contacts = 0;
+  std::int64_t at_threshold = 0;
+  std::int64_t above_half = 0;
+  double eta_sum = 0.0;
+  for (const Snapshot& snapshot : snapshots.value()) {
+    for (const ContactRecord& c : snapshot.contacts) {
+      const double eta = std::min(1.0, std::abs(c.tangential_force) / (mu * c.normal_force));
+      ++contacts;
+      eta_sum += eta;
+      at_threshold += eta >= 1.0 - 1e-9 ? 1 : 0;
+      above_half += eta >= 0.5 - 1e-9 ? 1 : 0;
+    }
+  }
+  ASSERT_GT(contacts, 0);
+  EXPECT_EQ(document["contacts"].get<std::int64_t>(), contacts);
+  EXPECT_NEAR(document["mean_eta"].get<double>(), eta_sum / static_cast<double>(contacts), 1e-12);
+  EXPECT_NEAR(document["p_xi"][0].get<double>(),
+              static_cast<double>(at_threshold) / static_cast<double>(contacts), 1e-12);
+  EXPECT_NEAR(document["p_xi"][50].get<double>(),
+              static_cast<double>(above_half) / static_cast<double>(contacts), 1e-12);
+  EXPECT_EQ(document["snapshots"].get<int>(), static_cast<int>(snapshots.value().size()));
+}
+
+TEST(RunFile, SeriesReadBackExactly) {
+  const TinyRun& run = tiny();
+  const std::vector<SeriesPoint> series = storage::read_series(run.file).value();
+  const std::vector<SeriesPoint>& original = run.outcome.result.series;
+  ASSERT_EQ(series.size(), original.size());
+  for (std::size_t k = 0; k < series.size(); k += 7) {
+    EXPECT_EQ(series[k].step, original[k].step);
+    EXPECT_EQ(series[k].theta, original[k].theta);
+    EXPECT_EQ(series[k].kinetic_energy, original[k].kinetic_energy);
+    EXPECT_EQ(series[k].sweeps, original[k].sweeps);
+  }
+}
+
+TEST(BedCache, RunDifferingOnlyInFrictionReusesTheBed) {
+  const TinyRun& run = tiny();
+  EXPECT_FALSE(run.outcome.bed_from_cache);
+  api::RunParams slippery = tiny_run();
+  slippery.friction = 0.1;
+  TemporaryFolder out;
+  jobs::ExperimentPaths paths{run.folder.path() / "beds", out.path() / "slippery.h5"};
+  const jobs::ExperimentOutcome outcome = jobs::run_experiment(slippery, paths).value();
+  EXPECT_TRUE(outcome.bed_from_cache);
+  EXPECT_EQ(outcome.result.bed.height, run.outcome.result.bed.height);
+  EXPECT_EQ(outcome.result.bed_seconds, 0.0);
+  // A cached bed gives exactly the run a fresh rain gives.
+  const jobs::ExperimentOutcome again =
+      jobs::run_experiment(tiny_run(), {run.folder.path() / "beds", out.path() / "again.h5"})
+          .value();
+  EXPECT_TRUE(again.bed_from_cache);
+  EXPECT_EQ(again.texture_json, run.outcome.texture_json);
+}
+
+TEST(BedCache, AFileForOtherParametersIsRefused) {
+  const TinyRun& run = tiny();
+  fs::path bed_file;
+  for (const auto& entry : fs::directory_iterator(run.folder.path() / "beds")) {
+    bed_file = entry.path();
+  }
+  ASSERT_FALSE(bed_file.empty());
+  EXPECT_TRUE(storage::read_bed_file(bed_file, api::bed_cache_key(tiny_run())).ok());
+  EXPECT_FALSE(storage::read_bed_file(bed_file, "another-key").ok());
+  EXPECT_FALSE(storage::read_bed_file(run.folder.path() / "missing.h5", "k").ok());
+}
+
+TEST(RunFile, UnwritableDestinationFailsCleanly) {
+  const TinyRun& run = tiny();
+  storage::RunFileContent content;
+  content.params_json = "{}";
+  content.result = &run.outcome.result;
+  const Status status = storage::write_run_file("/nonexistent-folder/run.h5", content);
+  ASSERT_FALSE(status.ok());
+  EXPECT_EQ(status.errors().front().field, "storage");
+  EXPECT_FALSE(fs::exists("/nonexistent-folder/run.h5.partial"));
+}
+
+}  // namespace
+}  // namespace nscd
