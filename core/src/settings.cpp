@@ -3,26 +3,10 @@
 #include <cmath>
 #include <string>
 
+#include "range_check.hpp"
+
 namespace nscd {
-namespace {
-
-void check_range(Status& status, const char* field, double value, double low, double high,
-                 bool low_open) {
-  const bool below = low_open ? !(value > low) : !(value >= low);
-  if (!std::isfinite(value) || below || !(value <= high)) {
-    status.add(field, "must be a finite number in " + std::string(low_open ? "(" : "[") +
-                          std::to_string(low) + ", " + std::to_string(high) + "]");
-  }
-}
-
-void check_range(Status& status, const char* field, int value, int low, int high) {
-  if (value < low || value > high) {
-    status.add(field,
-               "must be an integer in [" + std::to_string(low) + ", " + std::to_string(high) + "]");
-  }
-}
-
-}  // namespace
+using detail::check_range;
 
 Status validate(const WorldSettings& settings) {
   Status status;

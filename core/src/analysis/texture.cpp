@@ -27,6 +27,8 @@
 #include <string>
 #include <utility>
 
+#include "range_check.hpp"
+
 namespace nscd {
 namespace {
 
@@ -34,14 +36,7 @@ constexpr double kDegrees = 180.0 / kPi;
 /// Bound on the number of bins of the force PDF (values beyond fall in the last one).
 constexpr std::int64_t kMaxPdfBins = 1000000;
 
-void check_range(Status& status, const char* field, double value, double low, double high,
-                 bool low_open) {
-  const bool below = low_open ? !(value > low) : !(value >= low);
-  if (!std::isfinite(value) || below || !(value <= high)) {
-    status.add(field, "must be a finite number in " + std::string(low_open ? "(" : "[") +
-                          std::to_string(low) + ", " + std::to_string(high) + "]");
-  }
-}
+using detail::check_range;
 
 /// The settings with every invalid field replaced by its default, for the functions that
 /// return no Status (depth_normalised_forces, network_view): they never divide by zero.

@@ -252,7 +252,9 @@ Status finish_atomically(bool ok, const std::filesystem::path& temporary,
 }
 
 // Reading helpers.
-bool read_doubles(hid_t parent, const char* name, std::vector<double>& out) {
+// Reads a whole dataset of any shape, converted by HDF5 to the type of `out`.
+template <class T>
+bool read_values(hid_t parent, const char* name, hid_t memory_type, std::vector<T>& out) {
   Id set(H5Dopen2(parent, name, H5P_DEFAULT), H5Dclose);
   if (!set.ok()) return false;
   Id space(H5Dget_space(set.get()), H5Sclose);
@@ -260,18 +262,15 @@ bool read_doubles(hid_t parent, const char* name, std::vector<double>& out) {
   if (count < 0) return false;
   out.resize(static_cast<std::size_t>(count));
   return count == 0 ||
-         H5Dread(set.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) >= 0;
+         H5Dread(set.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) >= 0;
+}
+
+bool read_doubles(hid_t parent, const char* name, std::vector<double>& out) {
+  return read_values(parent, name, H5T_NATIVE_DOUBLE, out);
 }
 
 bool read_ints(hid_t parent, const char* name, std::vector<std::int64_t>& out) {
-  Id set(H5Dopen2(parent, name, H5P_DEFAULT), H5Dclose);
-  if (!set.ok()) return false;
-  Id space(H5Dget_space(set.get()), H5Sclose);
-  const hssize_t count = H5Sget_simple_extent_npoints(space.get());
-  if (count < 0) return false;
-  out.resize(static_cast<std::size_t>(count));
-  return count == 0 ||
-         H5Dread(set.get(), H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) >= 0;
+  return read_values(parent, name, H5T_NATIVE_INT64, out);
 }
 
 bool read_attribute(hid_t object, const char* name, double& out) {
