@@ -3,8 +3,11 @@
 // Same parameters, defaults and validation as POST /runs. Progress goes to stderr, one line
 // every couple of seconds (readable in a terminal and in a log); the texture document goes to
 // stdout unless --texture names a file.
+#include <unistd.h>
+
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -146,6 +149,13 @@ int main(int argc, char** argv) {
     }
   }
   if (options.out.empty()) return fail(std::string("--out is required\n") + kUsage, 2);
+  // Refuse an unwritable destination now, not after minutes of simulation.
+  {
+    const std::filesystem::path out = std::filesystem::absolute(options.out);
+    if (::access(out.parent_path().c_str(), W_OK) != 0) {
+      return fail("cannot write into " + out.parent_path().string(), 2);
+    }
+  }
 
   nlohmann::json body = nlohmann::json::object();
   if (options.params_file) {
