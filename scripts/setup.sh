@@ -1,15 +1,40 @@
 #!/usr/bin/env bash
 # Installs what the project needs to build, run and test, from Debian packages only.
 # Idempotent: packages already present are skipped, and apt is not touched at all when
-# nothing is missing. The Docker image runs this same script, so CI tests what it ships.
+# nothing is missing. The Docker image runs this same script (its build stage without
+# arguments, its runtime stage with --runtime), so CI tests what it ships.
+#   scripts/setup.sh            everything: build, run, test
+#   scripts/setup.sh --build    what building needs (the image's build stage)
+#   scripts/setup.sh --runtime  only what the built server needs to run
 set -euo pipefail
 
-packages=(
+runtime_packages=(libcpp-httplib0.11 libhdf5-103-1 libsqlite3-0 curl ca-certificates)
+
+build_packages=(
   build-essential cmake ninja-build pkg-config git
   libeigen3-dev libcpp-httplib-dev nlohmann-json3-dev libsqlite3-dev libhdf5-dev
+)
+
+test_packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   clang-format clang-tidy curl
+  # The server's integration test (tests/integration): jq reads the API's JSON, h5ls checks
+  # the layout of a downloaded run file.
+  jq hdf5-tools
+  # The web page's browser test (tests/e2e): Node (its npm installs playwright-core) and
+  # Chromium. Not Debian's npm package: it conflicts with a NodeSource nodejs, which has npm.
+  nodejs chromium
 )
+
+case "${1:-}" in
+  "") packages=("${build_packages[@]}" "${test_packages[@]}") ;;
+  --build) packages=("${build_packages[@]}") ;;
+  --runtime) packages=("${runtime_packages[@]}") ;;
+  *)
+    echo "usage: scripts/setup.sh [--runtime]" >&2
+    exit 2
+    ;;
+esac
 
 missing=()
 for package in "${packages[@]}"; do

@@ -21,3 +21,34 @@ target_link_libraries(granular PRIVATE nscd::jobs granular_warnings granular_san
 
 add_executable(granular-demo src/cli/deposit_demo.cpp)
 target_link_libraries(granular-demo PRIVATE nscd::core granular_warnings granular_sanitizers)
+
+# The service (granular-server): everything but main() in a library that the tests link.
+# Debian's cpp-httplib is a compiled library built with OpenSSL, zlib and brotli support; its
+# pkg-config file carries the matching CPPHTTPLIB_*_SUPPORT definitions, which every user of
+# httplib.h must share (they change the layout of httplib's classes). Only
+# src/http/http_server.cpp and the HTTP tests include httplib.h.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(CPPHTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
+find_package(SQLite3 REQUIRED)
+find_package(Threads REQUIRED)
+
+add_library(nscd_server_lib
+  src/app/api_routes.cpp
+  src/app/application.cpp
+  src/http/http_server.cpp
+  src/jobs/worker_pool.cpp
+  src/storage/run_store.cpp)
+add_library(nscd::server ALIAS nscd_server_lib)
+# GCC 12 reports a false -Wmaybe-uninitialized inside <regex> (std::function in its NFA) when
+# optimising with the sanitizers; the route patterns are std::regex, like httplib's own.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  set_source_files_properties(src/http/http_server.cpp PROPERTIES
+    COMPILE_OPTIONS -Wno-maybe-uninitialized)
+endif()
+target_include_directories(nscd_server_lib PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/src>)
+target_link_libraries(nscd_server_lib
+  PUBLIC nscd::jobs SQLite::SQLite3 Threads::Threads
+  PRIVATE PkgConfig::CPPHTTPLIB granular_warnings granular_sanitizers)
+
+add_executable(granular-server src/main.cpp)
+target_link_libraries(granular-server PRIVATE nscd::server granular_warnings granular_sanitizers)

@@ -42,3 +42,45 @@ if(GRANULAR_BUILD_BENCHMARKS)
   target_include_directories(solver_bench PRIVATE ${PROJECT_SOURCE_DIR}/core/src)
   target_link_libraries(solver_bench PRIVATE nscd::core benchmark::benchmark granular_warnings)
 endif()
+
+# granular-server (issue 4): in-process API tests on an ephemeral port, the run store, and the
+# real binary driven by curl (tests/integration/*.sh). Names start with "server." and
+# "integration." so that `ctest -R 'server|integration'` picks them.
+if(GRANULAR_BUILD_TESTS)
+  add_executable(server_tests
+    server/server_test.cpp
+    server/run_store_test.cpp
+  )
+  target_link_libraries(server_tests PRIVATE nscd::server PkgConfig::CPPHTTPLIB GTest::gtest_main
+                                             granular_warnings granular_sanitizers)
+  target_compile_definitions(server_tests PRIVATE
+    GRANULAR_OPENAPI_PATH="${PROJECT_SOURCE_DIR}/api/openapi.yaml")
+  gtest_discover_tests(server_tests TEST_PREFIX "server." DISCOVERY_TIMEOUT 60
+                       PROPERTIES TIMEOUT 300)
+
+  file(GLOB granular_integration_scripts CONFIGURE_DEPENDS
+       ${CMAKE_CURRENT_SOURCE_DIR}/integration/*.sh)
+  foreach(script IN LISTS granular_integration_scripts)
+    get_filename_component(name ${script} NAME_WE)
+    add_test(NAME integration.${name}
+             COMMAND bash ${script} $<TARGET_FILE:granular-server>)
+    set_tests_properties(integration.${name} PROPERTIES TIMEOUT 600)
+  endforeach()
+endif()
+
+# End-to-end test of the web page (web/) against granular-server, in headless Chromium
+# (Debian's /usr/bin/chromium, driven by playwright-core from tests/e2e/package-lock.json; the
+# test runs `npm ci` itself when tests/e2e/node_modules is missing). Exit code 77 = skipped
+# (no Chromium; scripts/setup.sh installs it).
+if(GRANULAR_BUILD_TESTS AND TARGET granular-server)
+  find_program(GRANULAR_NODE_EXECUTABLE node)
+  if(GRANULAR_NODE_EXECUTABLE)
+    add_test(NAME web_e2e
+      COMMAND ${GRANULAR_NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/e2e/page.test.mjs
+              --server $<TARGET_FILE:granular-server> --web ${PROJECT_SOURCE_DIR}/web
+      WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/e2e)
+    set_tests_properties(web_e2e PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE 77 LABELS e2e)
+  else()
+    message(STATUS "node not found: the web_e2e test is not registered")
+  endif()
+endif()

@@ -115,6 +115,16 @@ TEST(TiltExperiment, StopRequestEndsTheRun) {
   EXPECT_EQ(result.status().errors().front().message, "cancelled");
 }
 
+TEST(TiltExperiment, StopRequestEndsTheRain) {
+  int polls = 0;
+  TiltObserver observer;
+  observer.should_stop = [&polls] { return ++polls > 10; };
+  const Result<BedState> bed = prepare_tilt_bed(small_tilt(), observer);
+  ASSERT_FALSE(bed.ok());
+  EXPECT_EQ(bed.status().errors().front().message, "cancelled");
+  EXPECT_EQ(polls, 11);
+}
+
 TEST(TiltExperiment, ProgressIsReportedByPhase) {
   TiltObserver observer;
   observer.progress_every = 50;

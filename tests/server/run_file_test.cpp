@@ -79,7 +79,9 @@ hsize_t rows_of(hid_t parent, const std::string& path, int* rank = nullptr) {
 TEST(RunFile, HasTheSpecLayout) {
   const TinyRun& run = tiny();
   ASSERT_TRUE(fs::exists(run.file));
-  EXPECT_FALSE(fs::exists(run.file.string() + ".partial"));
+  for (const auto& entry : fs::directory_iterator(run.folder.path())) {
+    EXPECT_EQ(entry.path().string().find(".partial"), std::string::npos) << entry.path();
+  }
   const hid_t file = H5Fopen(run.file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
   ASSERT_GE(file, 0);
   for (const char* attribute : {"params_json", "program_version", "grains", "friction", "tilt_rate",
@@ -164,6 +166,21 @@ TEST(RunFile, TextureIsRecomputedFromTheSnapshots) {
   EXPECT_EQ(document["snapshots"].get<int>(), static_cast<int>(snapshots.value().size()));
 }
 
+TEST(RunFile, OneSnapshotIsReadByItsStep) {
+  const TinyRun& run = tiny();
+  const std::vector<storage::SnapshotEntry> entries = storage::list_snapshots(run.file).value();
+  const std::vector<Snapshot>& kept = run.outcome.result.snapshots;
+  ASSERT_EQ(entries.size(), kept.size());
+  const std::size_t middle = kept.size() / 2;
+  EXPECT_EQ(entries[middle].step, kept[middle].step);
+  EXPECT_EQ(entries[middle].theta_degrees, kept[middle].theta_degrees);
+  const Snapshot one = storage::read_snapshot(run.file, kept[middle].step).value();
+  ASSERT_EQ(one.contacts.size(), kept[middle].contacts.size());
+  EXPECT_EQ(one.contacts.back().tangential_force, kept[middle].contacts.back().tangential_force);
+  EXPECT_EQ(one.grains.front().position, kept[middle].grains.front().position);
+  EXPECT_FALSE(storage::read_snapshot(run.file, -5).ok());
+}
+
 TEST(RunFile, SeriesReadBackExactly) {
   const TinyRun& run = tiny();
   const std::vector<SeriesPoint> series = storage::read_series(run.file).value();
@@ -216,7 +233,6 @@ TEST(RunFile, UnwritableDestinationFailsCleanly) {
   const Status status = storage::write_run_file("/nonexistent-folder/run.h5", content);
   ASSERT_FALSE(status.ok());
   EXPECT_EQ(status.errors().front().field, "storage");
-  EXPECT_FALSE(fs::exists("/nonexistent-folder/run.h5.partial"));
 }
 
 }  // namespace

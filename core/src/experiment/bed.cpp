@@ -119,6 +119,9 @@ Result<BedReport> prepare_bed(World& world, const BedSettings& settings,
     const StepReport step = world.step();
     ++report.settle_steps;
     report.final_energy = world.kinetic_energy() / report.free_grains;
+    if (progress.should_stop && progress.should_stop()) {
+      return Status::failure("run", "cancelled");
+    }
     if (progress.callback && report.settle_steps % progress.every == 0) {
       progress.callback(step, report.final_energy);
     }

@@ -165,6 +165,7 @@ Result<BedState> prepare_tilt_bed(const TiltSettings& settings, const TiltObserv
   progress.phase = TiltPhase::bed;
   SettleProgress settle;
   settle.every = observer.progress_every;
+  settle.should_stop = observer.should_stop;
   if (observer.on_progress) {
     settle.callback = [&](const StepReport& step, double energy) {
       progress.step = step.step;

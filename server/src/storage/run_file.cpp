@@ -4,10 +4,14 @@
 
 #include <nlohmann/json.hpp>
 
+#include <unistd.h>
+
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <mutex>
 #include <system_error>
+#include <thread>
 
 namespace nscd::storage {
 namespace {
@@ -229,8 +233,13 @@ void write_texture(Writer& w, hid_t file, const TextureReport& t, const std::str
   w.text_dataset(g, "document", document);
 }
 
+// Unique per writer (process, thread, call), so that two writers of one bed file (the CLI
+// and a server sharing a cache, or two workers) never truncate each other's partial file.
 std::filesystem::path temporary_name(const std::filesystem::path& path) {
-  return path.string() + ".partial";
+  static std::atomic<std::uint64_t> counter{0};
+  const auto thread = std::hash<std::thread::id>{}(std::this_thread::get_id());
+  return path.string() + "." + std::to_string(::getpid()) + "-" + std::to_string(thread % 100000) +
+         "-" + std::to_string(counter++) + ".partial";
 }
 
 Status finish_atomically(bool ok, const std::filesystem::path& temporary,
@@ -346,6 +355,62 @@ Status write_run_file(const std::filesystem::path& path, const RunFileContent& c
   return finish_atomically(w.ok, temporary, path, "run");
 }
 
+namespace {
+
+// The names of the groups under /snapshots, in increasing step (they are zero-padded).
+Result<std::vector<std::string>> snapshot_names(hid_t group) {
+  H5G_info_t info;
+  if (H5Gget_info(group, &info) < 0) return Status::failure("storage", "bad /snapshots");
+  std::vector<std::string> names;
+  for (hsize_t k = 0; k < info.nlinks; ++k) {
+    char name[64];
+    if (H5Lget_name_by_idx(group, ".", H5_INDEX_NAME, H5_ITER_INC, k, name, sizeof name,
+                           H5P_DEFAULT) < 0) {
+      return Status::failure("storage", "bad snapshot name");
+    }
+    names.emplace_back(name);
+  }
+  return names;
+}
+
+Result<Snapshot> read_snapshot_group(hid_t snapshots, const std::string& name) {
+  Id one(H5Gopen2(snapshots, name.c_str(), H5P_DEFAULT), H5Gclose);
+  Snapshot snapshot;
+  double step = 0.0;
+  std::vector<double> position, radius, normal, force, point;
+  std::vector<std::int64_t> fixed, grains;
+  const bool ok = one.ok() && read_attribute(one.get(), "theta", snapshot.theta_degrees) &&
+                  read_attribute(one.get(), "width", snapshot.width) &&
+                  read_attribute(one.get(), "friction", snapshot.friction) &&
+                  read_attribute(one.get(), "step", step) &&
+                  read_doubles(one.get(), "grain_position", position) &&
+                  read_doubles(one.get(), "grain_radius", radius) &&
+                  read_ints(one.get(), "grain_fixed", fixed) &&
+                  read_ints(one.get(), "contact_grains", grains) &&
+                  read_doubles(one.get(), "contact_normal", normal) &&
+                  read_doubles(one.get(), "contact_force", force) &&
+                  read_doubles(one.get(), "contact_point", point);
+  if (!ok || position.size() != 2 * radius.size() || fixed.size() != radius.size() ||
+      normal.size() != grains.size() || force.size() != grains.size() ||
+      point.size() != grains.size()) {
+    return Status::failure("storage", "bad snapshot " + name);
+  }
+  snapshot.step = static_cast<std::int64_t>(step);
+  for (std::size_t i = 0; i < radius.size(); ++i) {
+    snapshot.grains.push_back(
+        {Vec2(position[2 * i], position[2 * i + 1]), radius[i], fixed[i] != 0});
+  }
+  for (std::size_t c = 0; c < grains.size() / 2; ++c) {
+    snapshot.contacts.push_back(
+        {static_cast<std::int32_t>(grains[2 * c]), static_cast<std::int32_t>(grains[2 * c + 1]),
+         Vec2(point[2 * c], point[2 * c + 1]), Vec2(normal[2 * c], normal[2 * c + 1]), force[2 * c],
+         force[2 * c + 1]});
+  }
+  return snapshot;
+}
+
+}  // namespace
+
 Result<std::vector<Snapshot>> read_snapshots(const std::filesystem::path& path) {
   std::lock_guard lock(hdf5_mutex());
   silence_hdf5_errors();
@@ -353,50 +418,54 @@ Result<std::vector<Snapshot>> read_snapshots(const std::filesystem::path& path) 
   if (!file.ok()) return file.status();
   Id group(H5Gopen2(file.value().get(), "snapshots", H5P_DEFAULT), H5Gclose);
   if (!group.ok()) return Status::failure("storage", "no /snapshots in the file");
-  H5G_info_t info;
-  if (H5Gget_info(group.get(), &info) < 0) return Status::failure("storage", "bad /snapshots");
+  Result<std::vector<std::string>> names = snapshot_names(group.get());
+  if (!names.ok()) return names.status();
   std::vector<Snapshot> snapshots;
-  for (hsize_t k = 0; k < info.nlinks; ++k) {
-    char name[64];
-    if (H5Lget_name_by_idx(group.get(), ".", H5_INDEX_NAME, H5_ITER_INC, k, name, sizeof name,
-                           H5P_DEFAULT) < 0) {
-      return Status::failure("storage", "bad snapshot name");
-    }
-    Id one(H5Gopen2(group.get(), name, H5P_DEFAULT), H5Gclose);
-    Snapshot snapshot;
-    double step = 0.0;
-    std::vector<double> position, radius, normal, force, point;
-    std::vector<std::int64_t> fixed, grains;
-    const bool ok = one.ok() && read_attribute(one.get(), "theta", snapshot.theta_degrees) &&
-                    read_attribute(one.get(), "width", snapshot.width) &&
-                    read_attribute(one.get(), "friction", snapshot.friction) &&
-                    read_attribute(one.get(), "step", step) &&
-                    read_doubles(one.get(), "grain_position", position) &&
-                    read_doubles(one.get(), "grain_radius", radius) &&
-                    read_ints(one.get(), "grain_fixed", fixed) &&
-                    read_ints(one.get(), "contact_grains", grains) &&
-                    read_doubles(one.get(), "contact_normal", normal) &&
-                    read_doubles(one.get(), "contact_force", force) &&
-                    read_doubles(one.get(), "contact_point", point);
-    if (!ok || position.size() != 2 * radius.size() || fixed.size() != radius.size() ||
-        normal.size() != grains.size() || force.size() != grains.size() ||
-        point.size() != grains.size()) {
-      return Status::failure("storage", std::string("bad snapshot ") + name);
-    }
-    snapshot.step = static_cast<std::int64_t>(step);
-    for (std::size_t i = 0; i < radius.size(); ++i) {
-      snapshot.grains.push_back(
-          {Vec2(position[2 * i], position[2 * i + 1]), radius[i], fixed[i] != 0});
-    }
-    for (std::size_t c = 0; c < grains.size() / 2; ++c) {
-      snapshot.contacts.push_back(
-          {static_cast<std::int32_t>(grains[2 * c]), static_cast<std::int32_t>(grains[2 * c + 1]),
-           Vec2(point[2 * c], point[2 * c + 1]), Vec2(normal[2 * c], normal[2 * c + 1]),
-           force[2 * c], force[2 * c + 1]});
-    }
-    snapshots.push_back(std::move(snapshot));
+  for (const std::string& name : names.value()) {
+    Result<Snapshot> snapshot = read_snapshot_group(group.get(), name);
+    if (!snapshot.ok()) return snapshot.status();
+    snapshots.push_back(std::move(snapshot).value());
   }
   return snapshots;
+}
+
+Result<std::vector<SnapshotEntry>> list_snapshots(const std::filesystem::path& path) {
+  std::lock_guard lock(hdf5_mutex());
+  silence_hdf5_errors();
+  Result<Id> file = open_file(path);
+  if (!file.ok()) return file.status();
+  Id group(H5Gopen2(file.value().get(), "snapshots", H5P_DEFAULT), H5Gclose);
+  if (!group.ok()) return Status::failure("storage", "no /snapshots in the file");
+  Result<std::vector<std::string>> names = snapshot_names(group.get());
+  if (!names.ok()) return names.status();
+  std::vector<SnapshotEntry> entries;
+  for (const std::string& name : names.value()) {
+    Id one(H5Gopen2(group.get(), name.c_str(), H5P_DEFAULT), H5Gclose);
+    SnapshotEntry entry;
+    double step = 0.0;
+    if (!one.ok() || !read_attribute(one.get(), "theta", entry.theta_degrees) ||
+        !read_attribute(one.get(), "step", step)) {
+      return Status::failure("storage", "bad snapshot " + name);
+    }
+    entry.step = static_cast<std::int64_t>(step);
+    entries.push_back(entry);
+  }
+  return entries;
+}
+
+Result<Snapshot> read_snapshot(const std::filesystem::path& path, std::int64_t step) {
+  std::lock_guard lock(hdf5_mutex());
+  silence_hdf5_errors();
+  Result<Id> file = open_file(path);
+  if (!file.ok()) return file.status();
+  Id group(H5Gopen2(file.value().get(), "snapshots", H5P_DEFAULT), H5Gclose);
+  if (!group.ok()) return Status::failure("storage", "no /snapshots in the file");
+  char name[32];
+  std::snprintf(name, sizeof name, "%06lld", static_cast<long long>(step));
+  if (H5Lexists(group.get(), name, H5P_DEFAULT) <= 0) {
+    return Status::failure("step", "no snapshot at step " + std::to_string(step));
+  }
+  return read_snapshot_group(group.get(), name);
 }
 
 Result<std::vector<SeriesPoint>> read_series(const std::filesystem::path& path) {

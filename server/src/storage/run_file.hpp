@@ -8,8 +8,8 @@
 //                     contact_force (Nc x 2: f_N, f_T), contact_point (Nc x 2)
 //   /texture          the statistics of SPEC section 3 as datasets and attributes (a null of
 //                     the JSON is NaN here), and "document": the exact JSON the API serves
-// Files are written under a temporary name and renamed into place, so a reader never sees a
-// partial file.
+// Files are written under a temporary name (<name>.<writer>.partial) and renamed into place,
+// so a reader never sees a partial file.
 #pragma once
 
 #include <filesystem>
@@ -36,6 +36,14 @@ Status write_run_file(const std::filesystem::path& path, const RunFileContent& c
 
 /// The snapshots stored in a run file, in increasing step.
 Result<std::vector<Snapshot>> read_snapshots(const std::filesystem::path& path);
+/// Where a run file's snapshots were taken, in increasing step, without their data.
+struct SnapshotEntry {
+  std::int64_t step = 0;
+  double theta_degrees = 0.0;
+};
+Result<std::vector<SnapshotEntry>> list_snapshots(const std::filesystem::path& path);
+/// One snapshot of a run file, by its step.
+Result<Snapshot> read_snapshot(const std::filesystem::path& path, std::int64_t step);
 /// The series stored in a run file.
 Result<std::vector<SeriesPoint>> read_series(const std::filesystem::path& path);
 /// The texture document stored in a run file.

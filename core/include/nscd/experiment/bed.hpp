@@ -46,6 +46,8 @@ Status validate(const BedSettings& settings);
 struct SettleProgress {
   int every = 100;
   std::function<void(const StepReport&, double mean_energy)> callback;
+  /// Polled every step; returning true stops the settling, which then reports a failure.
+  std::function<bool()> should_stop;
 };
 
 /// Adds the base and the rain to an empty periodic world (its periodic_width must equal the

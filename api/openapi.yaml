@@ -1,0 +1,461 @@
+openapi: 3.1.0
+info:
+  title: granular-texture
+  version: 0.1.0
+  summary: Tilt experiments of Staron & Radjai (2005) as a service.
+  description: |
+    A queue of 2D contact-dynamics tilt experiments and their texture analysis (SPEC
+    sections 3 and 4). Runs are queued by `POST /runs`, run by the server's workers, and
+    their results served once they have succeeded.
+
+    Errors are RFC 9457 problem details (`application/problem+json`), always with an
+    `errors` array (field errors of a validation problem, else empty). Unknown body fields
+    and unknown query parameters are errors. Request bodies are at most 64 KiB and must carry
+    a Content-Length (chunked bodies are refused with 411).
+
+    When the server runs with `--token`, `POST /runs`, `POST /runs/{id}/cancel` and
+    `DELETE /runs/{id}` need `Authorization: Bearer <token>` (401 otherwise); reads need none.
+
+    Units: lengths in the mean grain diameter D, time in sqrt(D/g), energies in m g D, angles
+    in degrees. Times are RFC 3339 in UTC with milliseconds.
+servers:
+  - url: http://127.0.0.1:8080
+paths:
+  /healthz:
+    get:
+      summary: Liveness, and the counts of runs by status.
+      responses:
+        "200":
+          description: The server is up.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Health"}
+        "503":
+          description: The database does not answer.
+  /params:
+    get:
+      summary: The default run parameters and their JSON Schema (for forms).
+      responses:
+        "200":
+          description: "{defaults, schema}"
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  defaults: {$ref: "#/components/schemas/RunParams"}
+                  schema: {type: object, description: JSON Schema draft 2020-12 of RunParams.}
+  /runs:
+    post:
+      summary: Queue a run.
+      security: [{bearer: []}, {}]
+      requestBody:
+        description: Every field optional; missing or null fields take the paper's values. An
+          empty body takes every default.
+        content:
+          application/json:
+            schema: {$ref: "#/components/schemas/RunParams"}
+      responses:
+        "202":
+          description: Queued.
+          headers:
+            Location: {schema: {type: string, example: /runs/3f2a9c0d1b7e4a55}}
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Run"}
+        "400": {$ref: "#/components/responses/Problem"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "411": {$ref: "#/components/responses/Problem"}
+        "413": {$ref: "#/components/responses/Problem"}
+        "415": {$ref: "#/components/responses/Problem"}
+        "422": {$ref: "#/components/responses/ValidationProblem"}
+        "429":
+          description: The queue already holds --queue-limit queued runs.
+          headers:
+            Retry-After: {schema: {type: integer}, description: Seconds.}
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
+    get:
+      summary: List runs, newest first.
+      parameters:
+        - {name: limit, in: query, schema: {type: integer, minimum: 1, maximum: 100, default: 20}}
+        - name: page_token
+          in: query
+          description: The next_page_token of the previous page (opaque).
+          schema: {type: string}
+        - name: status
+          in: query
+          description: One status or a comma-separated list of them.
+          schema: {type: string, example: "queued,running"}
+      responses:
+        "200":
+          description: One page.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [runs, next_page_token]
+                properties:
+                  runs: {type: array, items: {$ref: "#/components/schemas/Run"}}
+                  next_page_token: {type: [string, "null"]}
+        "422": {$ref: "#/components/responses/ValidationProblem"}
+  /runs/{id}:
+    parameters:
+      - {$ref: "#/components/parameters/RunId"}
+    get:
+      summary: One run.
+      responses:
+        "200":
+          description: The run.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Run"}
+        "404": {$ref: "#/components/responses/Problem"}
+    delete:
+      summary: Remove a finished run (succeeded, failed or cancelled) and its files.
+      security: [{bearer: []}, {}]
+      responses:
+        "204": {description: Removed.}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/Problem"}
+        "409":
+          description: The run is queued or running (cancel it first).
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
+  /runs/{id}/texture:
+    parameters:
+      - {$ref: "#/components/parameters/RunId"}
+    get:
+      summary: The texture document of SPEC section 3 (the same as `granular run --texture`).
+      parameters:
+        - {name: If-None-Match, in: header, schema: {type: string}}
+      responses:
+        "200":
+          description: The document; ETag is strong and stable for the run.
+          headers:
+            ETag: {schema: {type: string}}
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Texture"}
+        "304": {description: Not modified (If-None-Match matched the ETag).}
+        "404": {$ref: "#/components/responses/Problem"}
+        "409": {$ref: "#/components/responses/NotSucceeded"}
+  /runs/{id}/series:
+    parameters:
+      - {$ref: "#/components/parameters/RunId"}
+    get:
+      summary: The per-step series of Fig. 1, as column arrays.
+      parameters:
+        - name: every
+          in: query
+          description: Keep points 0, every, 2 every, ... and the last one.
+          schema: {type: integer, minimum: 1, maximum: 1000000, default: 1}
+      responses:
+        "200":
+          description: The series.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Series"}
+        "404": {$ref: "#/components/responses/Problem"}
+        "409": {$ref: "#/components/responses/NotSucceeded"}
+        "422": {$ref: "#/components/responses/ValidationProblem"}
+  /runs/{id}/network:
+    parameters:
+      - {$ref: "#/components/parameters/RunId"}
+    get:
+      summary: A contact network snapshot of the window (Fig. 6).
+      parameters:
+        - name: theta
+          in: query
+          description: Degrees; the snapshot nearest to it. Default the middle snapshot of the
+            window.
+          schema: {type: number}
+      responses:
+        "200":
+          description: The snapshot.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Network"}
+        "404": {$ref: "#/components/responses/Problem"}
+        "409": {$ref: "#/components/responses/NotSucceeded"}
+        "422": {$ref: "#/components/responses/ValidationProblem"}
+  /runs/{id}/data.h5:
+    parameters:
+      - {$ref: "#/components/parameters/RunId"}
+    get:
+      summary: The run's HDF5 file (SPEC section 5).
+      responses:
+        "200":
+          description: The file.
+          content:
+            application/x-hdf5:
+              schema: {type: string, contentMediaType: application/x-hdf5}
+        "404": {$ref: "#/components/responses/Problem"}
+        "409": {$ref: "#/components/responses/NotSucceeded"}
+  /runs/{id}/cancel:
+    parameters:
+      - {$ref: "#/components/parameters/RunId"}
+    post:
+      summary: Cancel a queued or running run.
+      security: [{bearer: []}, {}]
+      responses:
+        "200":
+          description: Cancelled; a running experiment stops at its next step.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Run"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/Problem"}
+        "409":
+          description: The run is already finished.
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
+  /:
+    get:
+      summary: The web page (from --web DIR); `/?run={id}` opens it on a run. Other static
+        files of that folder are served under their names.
+      parameters:
+        - {name: run, in: query, schema: {type: string}}
+      responses:
+        "200":
+          description: index.html
+          content:
+            text/html: {}
+        "404": {$ref: "#/components/responses/Problem"}
+components:
+  securitySchemes:
+    bearer: {type: http, scheme: bearer}
+  parameters:
+    RunId:
+      name: id
+      in: path
+      required: true
+      description: An opaque run id (16 lower-case hex digits).
+      schema: {type: string}
+  responses:
+    Problem:
+      description: A problem.
+      content:
+        application/problem+json:
+          schema: {$ref: "#/components/schemas/Problem"}
+    ValidationProblem:
+      description: Field errors, each naming its body field or query parameter.
+      content:
+        application/problem+json:
+          schema: {$ref: "#/components/schemas/Problem"}
+    Unauthorized:
+      description: Missing or wrong bearer token.
+      headers:
+        WWW-Authenticate: {schema: {type: string}}
+      content:
+        application/problem+json:
+          schema: {$ref: "#/components/schemas/Problem"}
+    NotSucceeded:
+      description: The run has not succeeded (queued, running, failed or cancelled).
+      content:
+        application/problem+json:
+          schema: {$ref: "#/components/schemas/Problem"}
+  schemas:
+    Problem:
+      type: object
+      required: [type, title, status, detail, errors]
+      properties:
+        type: {type: string, description: "about:blank, or the validation problem type"}
+        title: {type: string}
+        status: {type: integer}
+        detail: {type: string}
+        errors:
+          type: array
+          items:
+            type: object
+            required: [field, message]
+            properties:
+              field: {type: string, description: "JSON name of the field (empty: the whole body)"}
+              message: {type: string}
+    RunParams:
+      type: object
+      additionalProperties: false
+      description: Ranges, units and defaults in GET /params (schema) and
+        api/include/nscd/api/run_params.hpp.
+      properties:
+        name: {type: string, maxLength: 200, default: ""}
+        seed: {type: integer, minimum: 0, maximum: 9007199254740992, default: 1}
+        grains: {type: integer, minimum: 10, maximum: 20000, default: 8000}
+        size_ratio: {type: number, minimum: 1, maximum: 3, default: 1.5}
+        width: {type: number, minimum: 4, maximum: 400, default: 200, description: In D.}
+        friction: {type: number, minimum: 0, maximum: 2, default: 0.5}
+        preparation_friction: {type: number, minimum: 0, maximum: 2, default: 0.1}
+        tilt_rate: {type: number, exclusiveMinimum: 0, maximum: 0.05, default: 0.001,
+                    description: Degrees per step.}
+        time_step: {type: number, exclusiveMinimum: 0, maximum: 0.1, default: 0.02}
+        tolerance: {type: number, minimum: 1.0e-8, maximum: 0.1, default: 0.0001}
+        max_iterations: {type: integer, minimum: 1, maximum: 100000, default: 2000}
+        check_every: {type: integer, minimum: 1, default: 5}
+        theta_start: {type: number, minimum: 0, exclusiveMaximum: 60, default: 0}
+        theta_max: {type: number, maximum: 80, default: 40}
+        window: {type: number, exclusiveMinimum: 0, maximum: 20, default: 3}
+        snapshot_every: {type: number, default: 0.1, description: "Degrees, in [tilt_rate, window]."}
+        series_every: {type: integer, minimum: 1, maximum: 10000, default: 1}
+        onset_energy: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.0001}
+        onset_persistence: {type: number, minimum: 0, maximum: 10, default: 0.25}
+        onset_run_past: {type: number, minimum: 0, maximum: 10, default: 0.25}
+        sweep_order: {type: string, enum: [ordered, shuffled], default: ordered}
+    Run:
+      type: object
+      required: [id, name, status, params, created_at, started_at, finished_at, progress,
+                 result, error]
+      properties:
+        id: {type: string}
+        name: {type: string}
+        status: {type: string, enum: [queued, running, succeeded, failed, cancelled]}
+        params: {$ref: "#/components/schemas/RunParams"}
+        created_at: {type: string, format: date-time}
+        started_at: {type: [string, "null"], format: date-time}
+        finished_at: {type: [string, "null"], format: date-time}
+        progress:
+          type: object
+          properties:
+            phase: {type: [string, "null"], enum: [bed, relax, tilt, done, null]}
+            fraction: {type: number, minimum: 0, maximum: 1}
+            step: {type: integer, description: Steps of the current phase.}
+            theta: {type: number}
+        result:
+          oneOf:
+            - type: "null"
+            - $ref: "#/components/schemas/RunResult"
+        error: {type: [string, "null"]}
+        attempts: {type: integer, description: Times a worker started the run (a restart after
+            a crash or a shutdown counts).}
+        links:
+          type: object
+          additionalProperties: {type: string}
+    RunResult:
+      type: object
+      properties:
+        theta_c: {type: [number, "null"], description: Null when no avalanche by theta_max.}
+        avalanched: {type: boolean}
+        window: {type: array, items: {type: number}, minItems: 2, maxItems: 2}
+        onset_step: {type: integer}
+        contacts: {type: integer, description: Pooled over the window's snapshots.}
+        snapshots: {type: integer}
+        mean_eta: {type: [number, "null"]}
+        bed_from_cache: {type: boolean}
+        bed:
+          type: object
+          properties:
+            free_grains: {type: integer}
+            base_grains: {type: integer}
+            height: {type: number}
+            solid_fraction: {type: number}
+            settled: {type: boolean}
+        relax_steps: {type: integer}
+        tilt_steps: {type: integer}
+        wall_seconds: {type: number}
+        bed_seconds: {type: number}
+        relax_seconds: {type: number}
+        tilt_seconds: {type: number}
+        analysis_seconds: {type: number}
+        write_seconds: {type: number}
+        program_version: {type: string}
+    Texture:
+      type: object
+      description: SPEC section 4; every per-xi array has the length of xi; undefined values
+        are null.
+      required: [theta_c, window, snapshots, contacts, mean_eta, xi, p_xi, mean_force, fabric,
+                 fabric_all, stress_direction, gravity_direction, eta_polar, force_pdf,
+                 weak_fraction_c005, very_weak_fraction_c005, strong_fraction]
+      properties:
+        theta_c: {type: [number, "null"]}
+        window: {type: array, items: {type: number}}
+        snapshots: {type: integer}
+        contacts: {type: integer}
+        mean_eta: {type: [number, "null"]}
+        xi: {type: array, items: {type: number}}
+        p_xi: {type: array, items: {type: number}}
+        mean_force: {type: array, items: {type: [number, "null"]}}
+        fabric: {$ref: "#/components/schemas/PrincipalArrays"}
+        fabric_all: {$ref: "#/components/schemas/Principal"}
+        stress_direction: {type: [number, "null"]}
+        gravity_direction: {type: number}
+        eta_polar:
+          type: object
+          properties:
+            phi: {type: array, items: {type: number}}
+            eta: {type: array, items: {type: [number, "null"]}}
+            count: {type: array, items: {type: integer}}
+        force_pdf:
+          type: object
+          properties:
+            xi: {type: number}
+            edges: {type: array, items: {type: number}}
+            density: {type: array, items: {type: number}}
+        weak_fraction_c005: {type: [number, "null"]}
+        very_weak_fraction_c005: {type: [number, "null"]}
+        strong_fraction: {type: [number, "null"]}
+    Principal:
+      type: object
+      properties:
+        lambda1: {type: [number, "null"]}
+        lambda2: {type: [number, "null"]}
+        anisotropy: {type: [number, "null"]}
+        direction: {type: [number, "null"]}
+    PrincipalArrays:
+      type: object
+      properties:
+        lambda1: {type: array, items: {type: [number, "null"]}}
+        lambda2: {type: array, items: {type: [number, "null"]}}
+        anisotropy: {type: array, items: {type: [number, "null"]}}
+        direction: {type: array, items: {type: [number, "null"]}}
+    Series:
+      type: object
+      properties:
+        every: {type: integer}
+        step: {type: array, items: {type: integer}}
+        theta: {type: array, items: {type: number}}
+        mean_eta: {type: array, items: {type: number}}
+        kinetic_energy: {type: array, items: {type: number}}
+        contacts: {type: array, items: {type: integer}}
+        iterations: {type: array, items: {type: integer}}
+        residual: {type: array, items: {type: number}}
+    Network:
+      type: object
+      properties:
+        theta: {type: number}
+        step: {type: integer}
+        width: {type: number}
+        snapshot_thetas: {type: array, items: {type: number},
+                          description: The slopes of every snapshot of the window.}
+        grains:
+          type: object
+          properties:
+            x: {type: array, items: {type: number}}
+            y: {type: array, items: {type: number}}
+            r: {type: array, items: {type: number}}
+            fixed: {type: array, items: {type: boolean}}
+        contacts:
+          type: object
+          properties:
+            a: {type: array, items: {type: integer}}
+            b: {type: array, items: {type: integer}}
+            force: {type: array, items: {type: number}, description: F / F_h.}
+            eta: {type: array, items: {type: number}}
+    Health:
+      type: object
+      properties:
+        status: {type: string, enum: [ok, error]}
+        version: {type: string}
+        schema_version: {type: integer}
+        workers: {type: integer}
+        busy_workers: {type: integer}
+        queue_limit: {type: integer}
+        runs:
+          type: object
+          properties:
+            queued: {type: integer}
+            running: {type: integer}
+            succeeded: {type: integer}
+            failed: {type: integer}
+            cancelled: {type: integer}

@@ -1,0 +1,512 @@
+#include "app/api_routes.hpp"
+
+#include <algorithm>
+#include <cctype>
+#include <charconv>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <random>
+#include <set>
+#include <string_view>
+#include <system_error>
+#include <vector>
+
+#include "jobs/experiment.hpp"
+#include "nscd/analysis/texture.hpp"
+#include "nscd/api/errors.hpp"
+#include "nscd/api/run_params.hpp"
+#include "nscd/api/texture_json.hpp"
+#include "storage/run_file.hpp"
+
+namespace nscd::app {
+namespace {
+
+using http::Request;
+using http::Response;
+using nlohmann::json;
+using storage::RunRecord;
+using storage::RunStatus;
+using storage::Transition;
+
+constexpr int kDefaultLimit = 20;
+constexpr int kMaxLimit = 100;
+constexpr int kMaxEvery = 1000000;
+
+Response problem(int status, const std::string& detail) {
+  return http::problem_response(status, detail);
+}
+
+Response validation_problem(const Status& errors, int status = 422) {
+  Response response;
+  response.status = status;
+  response.content_type = std::string(api::kProblemContentType);
+  response.body = api::validation_problem_json(errors, status).dump();
+  return response;
+}
+
+Response json_ok(const json& body, int status = 200) {
+  return http::json_response(status, body.dump());
+}
+
+std::string lower(std::string_view text) {
+  std::string out(text);
+  std::transform(out.begin(), out.end(), out.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return out;
+}
+
+// 16 hex digits from a random source: ids are unguessable and carry no meaning.
+std::string new_run_id() {
+  static std::mutex mutex;
+  static std::mt19937_64 engine = [] {
+    std::random_device device;
+    std::seed_seq seed{device(), device(), device(), device()};
+    return std::mt19937_64(seed);
+  }();
+  std::uint64_t value = 0;
+  {
+    std::lock_guard lock(mutex);
+    value = engine();
+  }
+  char text[17];
+  std::snprintf(text, sizeof text, "%016llx", static_cast<unsigned long long>(value));
+  return text;
+}
+
+// Constant-time comparison, so the token cannot be guessed byte by byte from timings.
+bool same_secret(std::string_view a, std::string_view b) {
+  unsigned char diff = a.size() == b.size() ? 0 : 1;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    diff |= static_cast<unsigned char>(a[i] ^ (i < b.size() ? b[i] : 0));
+  }
+  return diff == 0;
+}
+
+std::optional<Response> check_token(const ApiContext& context, const Request& request) {
+  if (context.token.empty()) return std::nullopt;
+  const std::string header = request.header("authorization").value_or("");
+  const std::string prefix = "bearer ";
+  if (header.size() > prefix.size() && lower(header.substr(0, prefix.size())) == prefix &&
+      same_secret(header.substr(prefix.size()), context.token)) {
+    return std::nullopt;
+  }
+  Response response = problem(401, header.empty() ? "this endpoint needs an Authorization: "
+                                                    "Bearer header"
+                                                  : "the bearer token is not valid");
+  response.headers.emplace_back("WWW-Authenticate", "Bearer realm=\"granular-server\"");
+  return response;
+}
+
+// Unknown query parameters are errors, like unknown body fields (SPEC section 4).
+Status check_query(const Request& request, std::initializer_list<std::string_view> allowed) {
+  Status status;
+  for (const auto& [name, value] : request.query) {
+    if (std::find(allowed.begin(), allowed.end(), name) == allowed.end()) {
+      status.add(name, "unknown query parameter");
+    }
+  }
+  return status;
+}
+
+std::optional<std::int64_t> parse_integer(const std::string& text) {
+  std::int64_t value = 0;
+  const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
+  if (error != std::errc() || end != text.data() + text.size()) return std::nullopt;
+  return value;
+}
+
+std::optional<double> parse_number(const std::string& text) {
+  if (text.empty()) return std::nullopt;
+  std::size_t used = 0;
+  try {
+    const double value = std::stod(text, &used);
+    if (used != text.size() || !std::isfinite(value)) return std::nullopt;
+    return value;
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+}
+
+json optional_time(const std::optional<std::int64_t>& ms) {
+  return ms ? json(storage::format_rfc3339(*ms)) : json(nullptr);
+}
+
+json run_to_json(const RunRecord& run) {
+  json params = json::parse(run.params_json, nullptr, false);
+  if (params.is_discarded()) params = nullptr;
+  json progress = {{"phase", run.progress.phase.empty() ? json(nullptr) : json(run.progress.phase)},
+                   {"fraction", run.progress.fraction},
+                   {"step", run.progress.step},
+                   {"theta", run.progress.theta}};
+  json result = nullptr;
+  if (!run.result_json.empty()) {
+    result = json::parse(run.result_json, nullptr, false);
+    if (result.is_discarded()) result = nullptr;
+  }
+  const std::string self = "/runs/" + run.id;
+  json links = {{"self", self}, {"page", "/?run=" + run.id}};
+  if (run.status == RunStatus::succeeded) {
+    links["texture"] = self + "/texture";
+    links["series"] = self + "/series";
+    links["network"] = self + "/network";
+    links["data"] = self + "/data.h5";
+  }
+  return {{"id", run.id},
+          {"name", run.name},
+          {"status", std::string(storage::to_string(run.status))},
+          {"params", std::move(params)},
+          {"created_at", storage::format_rfc3339(run.created_ms)},
+          {"started_at", optional_time(run.started_ms)},
+          {"finished_at", optional_time(run.finished_ms)},
+          {"progress", std::move(progress)},
+          {"result", std::move(result)},
+          {"error", run.error.empty() ? json(nullptr) : json(run.error)},
+          {"attempts", run.attempts},
+          {"links", std::move(links)}};
+}
+
+std::string encode_page_token(std::int64_t before) {
+  char text[24];
+  std::snprintf(text, sizeof text, "%llx", static_cast<unsigned long long>(before));
+  return text;
+}
+
+std::optional<std::int64_t> decode_page_token(const std::string& token) {
+  if (token.empty() || token.size() > 15) return std::nullopt;
+  std::int64_t value = 0;
+  const auto [end, error] = std::from_chars(token.data(), token.data() + token.size(), value, 16);
+  if (error != std::errc() || end != token.data() + token.size() || value <= 0) {
+    return std::nullopt;
+  }
+  return value;
+}
+
+// The run of the path, or the response that explains why there is none.
+struct Lookup {
+  std::optional<RunRecord> run;
+  std::optional<Response> failure;
+};
+
+Lookup find_run(const ApiContext& context, const Request& request) {
+  const std::string& id = request.path_params.at(0);
+  Result<std::optional<RunRecord>> found = context.store->get(id);
+  if (!found.ok()) return {std::nullopt, problem(503, found.status().to_string())};
+  if (!found.value()) return {std::nullopt, problem(404, "no run '" + id + "'")};
+  return {std::move(*found.value()), std::nullopt};
+}
+
+// The run of the path if it has succeeded (its file is there); 404 or 409 otherwise.
+Lookup find_finished_run(const ApiContext& context, const Request& request) {
+  Lookup lookup = find_run(context, request);
+  if (lookup.failure) return lookup;
+  if (lookup.run->status != RunStatus::succeeded) {
+    const std::string status(storage::to_string(lookup.run->status));
+    return {std::nullopt, problem(409, "run '" + lookup.run->id + "' is " + status +
+                                           "; its results are served once it has succeeded")};
+  }
+  return lookup;
+}
+
+bool etag_matches(const std::string& if_none_match, const std::string& etag) {
+  std::size_t start = 0;
+  while (start <= if_none_match.size()) {
+    std::size_t end = if_none_match.find(',', start);
+    if (end == std::string::npos) end = if_none_match.size();
+    std::string tag = if_none_match.substr(start, end - start);
+    tag.erase(0, tag.find_first_not_of(" \t"));
+    tag.erase(tag.find_last_not_of(" \t") + 1);
+    if (tag.rfind("W/", 0) == 0) tag.erase(0, 2);
+    if (tag == "*" || tag == etag) return true;
+    start = end + 1;
+  }
+  return false;
+}
+
+Response handle_healthz(const ApiContext& context, const Request&) {
+  Result<storage::StatusCounts> counts = context.store->counts();
+  if (!counts.ok()) {
+    return json_ok({{"status", "error"}, {"detail", counts.status().to_string()}}, 503);
+  }
+  const storage::StatusCounts& c = counts.value();
+  return json_ok({{"status", "ok"},
+                  {"version", jobs::program_version()},
+                  {"schema_version", context.store->schema_version()},
+                  {"workers", context.workers},
+                  {"busy_workers", context.pool->busy()},
+                  {"queue_limit", context.queue_limit},
+                  {"runs",
+                   {{"queued", c.queued},
+                    {"running", c.running},
+                    {"succeeded", c.succeeded},
+                    {"failed", c.failed},
+                    {"cancelled", c.cancelled}}}});
+}
+
+Response handle_params(const Request&) {
+  return json_ok({{"defaults", api::default_params_json()}, {"schema", api::params_schema_json()}});
+}
+
+Response handle_create(const ApiContext& context, const Request& request) {
+  if (auto denied = check_token(context, request)) return *denied;
+  if (const auto type = request.header("content-type")) {
+    const std::string media = lower(type->substr(0, type->find(';')));
+    const std::string trimmed = media.substr(0, media.find_last_not_of(" \t") + 1);
+    // `curl -d '{...}'` labels its body as a form: take it, the body must still be JSON.
+    if (trimmed != "application/json" && trimmed != "application/x-www-form-urlencoded" &&
+        !(trimmed.size() > 5 && trimmed.compare(trimmed.size() - 5, 5, "+json") == 0)) {
+      return problem(415, "the body must be application/json, not " + *type);
+    }
+  }
+  json body = json::object();
+  const bool blank = std::all_of(request.body.begin(), request.body.end(),
+                                 [](unsigned char c) { return std::isspace(c) != 0; });
+  if (!blank) {
+    try {
+      body = json::parse(request.body);
+    } catch (const json::parse_error& error) {
+      return problem(400, std::string("the body is not valid JSON: ") + error.what());
+    }
+  }
+  Result<api::RunParams> parsed = api::parse_run_params(body);
+  if (!parsed.ok()) return validation_problem(parsed.status());
+  const api::RunParams& params = parsed.value();
+  const std::string params_json = api::to_json(params).dump();
+
+  std::string id;
+  for (int attempt = 0; attempt < 4; ++attempt) {
+    id = new_run_id();
+    const auto outcome = context.store->create(id, params.name, params_json, context.queue_limit);
+    if (outcome == storage::RunStore::CreateOutcome::created) break;
+    if (outcome == storage::RunStore::CreateOutcome::queue_full) {
+      Response response = problem(429, "the queue holds " + std::to_string(context.queue_limit) +
+                                           " runs already; retry later");
+      response.headers.emplace_back("Retry-After", std::to_string(context.retry_after_seconds));
+      return response;
+    }
+    if (outcome == storage::RunStore::CreateOutcome::error) {
+      return problem(503, "the run could not be recorded");
+    }
+    id.clear();  // a duplicate id: draw another
+  }
+  if (id.empty()) return problem(500, "could not draw a fresh run id");
+  context.pool->notify();
+
+  Result<std::optional<RunRecord>> created = context.store->get(id);
+  if (!created.ok() || !created.value()) return problem(503, "the run could not be read back");
+  Response response = json_ok(run_to_json(*created.value()), 202);
+  response.headers.emplace_back("Location", "/runs/" + id);
+  return response;
+}
+
+Response handle_list(const ApiContext& context, const Request& request) {
+  Status errors = check_query(request, {"limit", "page_token", "status"});
+  int limit = kDefaultLimit;
+  if (const auto text = request.query_param("limit")) {
+    const auto value = parse_integer(*text);
+    if (!value || *value < 1 || *value > kMaxLimit) {
+      errors.add("limit", "must be an integer in [1, " + std::to_string(kMaxLimit) + "]");
+    } else {
+      limit = static_cast<int>(*value);
+    }
+  }
+  std::optional<std::int64_t> before;
+  if (const auto text = request.query_param("page_token")) {
+    before = decode_page_token(*text);
+    if (!before) errors.add("page_token", "is not a page token of this server");
+  }
+  std::vector<RunStatus> statuses;
+  if (const auto text = request.query_param("status")) {
+    std::size_t start = 0;
+    while (start <= text->size()) {
+      std::size_t end = text->find(',', start);
+      if (end == std::string::npos) end = text->size();
+      const std::string item = text->substr(start, end - start);
+      if (const auto status = storage::parse_run_status(item)) {
+        statuses.push_back(*status);
+      } else {
+        errors.add("status",
+                   "must be queued, running, succeeded, failed or cancelled (or a comma-"
+                   "separated list of them), not '" +
+                       item + "'");
+        break;
+      }
+      start = end + 1;
+    }
+  }
+  if (!errors.ok()) return validation_problem(errors);
+
+  Result<storage::RunPage> page = context.store->list(statuses, limit, before);
+  if (!page.ok()) return problem(503, page.status().to_string());
+  json runs = json::array();
+  for (const RunRecord& run : page.value().runs) runs.push_back(run_to_json(run));
+  const auto& next = page.value().next_before;
+  return json_ok({{"runs", std::move(runs)},
+                  {"next_page_token", next ? json(encode_page_token(*next)) : json(nullptr)}});
+}
+
+Response handle_get(const ApiContext& context, const Request& request) {
+  Lookup lookup = find_run(context, request);
+  if (lookup.failure) return *lookup.failure;
+  return json_ok(run_to_json(*lookup.run));
+}
+
+Response handle_texture(const ApiContext& context, const Request& request) {
+  Lookup lookup = find_finished_run(context, request);
+  if (lookup.failure) return *lookup.failure;
+  const RunRecord& run = *lookup.run;
+  if (!run.texture_etag.empty()) {
+    if (const auto tags = request.header("if-none-match");
+        tags && etag_matches(*tags, run.texture_etag)) {
+      Response response;
+      response.status = 304;
+      response.headers.emplace_back("ETag", run.texture_etag);
+      return response;
+    }
+  }
+  Result<std::string> document =
+      storage::read_texture_json(jobs::run_file_path(context.runs_dir, run.id));
+  if (!document.ok()) return problem(500, "the run file: " + document.status().to_string());
+  Response response = http::json_response(200, std::move(document).value());
+  if (!run.texture_etag.empty()) response.headers.emplace_back("ETag", run.texture_etag);
+  response.headers.emplace_back("Cache-Control", "no-cache");
+  return response;
+}
+
+Response handle_series(const ApiContext& context, const Request& request) {
+  Status errors = check_query(request, {"every"});
+  int every = 1;
+  if (const auto text = request.query_param("every")) {
+    const auto value = parse_integer(*text);
+    if (!value || *value < 1 || *value > kMaxEvery) {
+      errors.add("every", "must be an integer in [1, " + std::to_string(kMaxEvery) + "]");
+    } else {
+      every = static_cast<int>(*value);
+    }
+  }
+  if (!errors.ok()) return validation_problem(errors);
+  Lookup lookup = find_finished_run(context, request);
+  if (lookup.failure) return *lookup.failure;
+  Result<std::vector<SeriesPoint>> series =
+      storage::read_series(jobs::run_file_path(context.runs_dir, lookup.run->id));
+  if (!series.ok()) return problem(500, "the run file: " + series.status().to_string());
+  return json_ok(api::series_to_json(series.value(), every));
+}
+
+Response handle_network(const ApiContext& context, const Request& request) {
+  Status errors = check_query(request, {"theta"});
+  std::optional<double> theta;
+  if (const auto text = request.query_param("theta")) {
+    theta = parse_number(*text);
+    if (!theta) errors.add("theta", "must be a number (degrees)");
+  }
+  if (!errors.ok()) return validation_problem(errors);
+  Lookup lookup = find_finished_run(context, request);
+  if (lookup.failure) return *lookup.failure;
+  const std::filesystem::path file = jobs::run_file_path(context.runs_dir, lookup.run->id);
+  Result<std::vector<storage::SnapshotEntry>> entries = storage::list_snapshots(file);
+  if (!entries.ok()) return problem(500, "the run file: " + entries.status().to_string());
+  const std::vector<storage::SnapshotEntry>& all = entries.value();
+  if (all.empty()) return problem(409, "run '" + lookup.run->id + "' kept no snapshot");
+  // The middle of the window by default, else the snapshot nearest the asked slope; only
+  // that one is read.
+  std::size_t chosen = all.size() / 2;
+  if (theta) {
+    for (std::size_t i = 0; i < all.size(); ++i) {
+      if (std::abs(all[i].theta_degrees - *theta) < std::abs(all[chosen].theta_degrees - *theta)) {
+        chosen = i;
+      }
+    }
+  }
+  Result<Snapshot> snapshot = storage::read_snapshot(file, all[chosen].step);
+  if (!snapshot.ok()) return problem(500, "the run file: " + snapshot.status().to_string());
+  json document = api::network_to_json(network_view(snapshot.value()));
+  document["step"] = all[chosen].step;
+  json available = json::array();
+  for (const storage::SnapshotEntry& entry : all) available.push_back(entry.theta_degrees);
+  document["snapshot_thetas"] = std::move(available);
+  return json_ok(document);
+}
+
+Response handle_data(const ApiContext& context, const Request& request) {
+  Lookup lookup = find_finished_run(context, request);
+  if (lookup.failure) return *lookup.failure;
+  const std::filesystem::path file = jobs::run_file_path(context.runs_dir, lookup.run->id);
+  std::error_code error;
+  if (!std::filesystem::is_regular_file(file, error)) {
+    return problem(500, "the run file of '" + lookup.run->id + "' is missing");
+  }
+  Response response;
+  response.content_type = "application/x-hdf5";
+  response.file = file;
+  response.headers.emplace_back("Content-Disposition",
+                                "attachment; filename=\"" + lookup.run->id + ".h5\"");
+  return response;
+}
+
+Response handle_cancel(const ApiContext& context, const Request& request) {
+  if (auto denied = check_token(context, request)) return *denied;
+  const std::string& id = request.path_params.at(0);
+  const Transition outcome = context.store->cancel(id);
+  if (outcome == Transition::done) context.pool->cancel(id);
+  if (outcome == Transition::not_found) return problem(404, "no run '" + id + "'");
+  if (outcome == Transition::error) return problem(503, "the database failed");
+  Lookup lookup = find_run(context, request);
+  if (lookup.failure) return *lookup.failure;
+  if (outcome == Transition::conflict) {
+    return problem(409, "run '" + id + "' is " +
+                            std::string(storage::to_string(lookup.run->status)) +
+                            "; only queued or running runs can be cancelled");
+  }
+  return json_ok(run_to_json(*lookup.run));
+}
+
+Response handle_delete(const ApiContext& context, const Request& request) {
+  if (auto denied = check_token(context, request)) return *denied;
+  const std::string& id = request.path_params.at(0);
+  const Transition outcome = context.store->remove(id);
+  if (outcome == Transition::not_found) return problem(404, "no run '" + id + "'");
+  if (outcome == Transition::error) return problem(503, "the database failed");
+  if (outcome == Transition::conflict) {
+    return problem(409, "run '" + id + "' is not finished; cancel it first");
+  }
+  const std::filesystem::path file = jobs::run_file_path(context.runs_dir, id);
+  std::error_code error;
+  std::filesystem::remove(file, error);
+  std::filesystem::remove(file.string() + ".partial", error);
+  Response response;
+  response.status = 204;
+  return response;
+}
+
+Response handle_no_page(const Request&) {
+  return problem(404, "no web page is installed (start the server with --web DIR)");
+}
+
+}  // namespace
+
+void register_api_routes(http::HttpServer& server, const ApiContext& context) {
+  const ApiContext* c = &context;
+  auto bind = [c](Response (*handler)(const ApiContext&, const Request&)) {
+    return [c, handler](const Request& request) { return handler(*c, request); };
+  };
+  const std::string id = "/runs/([^/]+)";
+  server.add_route("GET", "/healthz", "/healthz", bind(handle_healthz));
+  server.add_route("GET", "/params", "/params", handle_params);
+  server.add_route("POST", "/runs", "/runs", bind(handle_create));
+  server.add_route("GET", "/runs", "/runs", bind(handle_list));
+  server.add_route("GET", id, "/runs/{id}", bind(handle_get));
+  server.add_route("DELETE", id, "/runs/{id}", bind(handle_delete));
+  server.add_route("GET", id + "/texture", "/runs/{id}/texture", bind(handle_texture));
+  server.add_route("GET", id + "/series", "/runs/{id}/series", bind(handle_series));
+  server.add_route("GET", id + "/network", "/runs/{id}/network", bind(handle_network));
+  server.add_route("GET", id + "/data\\.h5", "/runs/{id}/data.h5", bind(handle_data));
+  server.add_route("POST", id + "/cancel", "/runs/{id}/cancel", bind(handle_cancel));
+  // Reached only when the static folder has no index.html.
+  server.add_route("GET", "/", "/", handle_no_page);
+}
+
+}  // namespace nscd::app

@@ -1,0 +1,43 @@
+// The REST API of SPEC section 4 as handlers on the HTTP layer. Each handler validates its
+// input, talks to the RunStore (and the WorkerPool for cancellation) and returns a value;
+// none simulates, none throws (the HTTP layer turns a stray exception into a 500 anyway).
+//
+//   GET    /healthz                 liveness and queue counts
+//   GET    /params                  {defaults, schema} of the run parameters (for the page)
+//   POST   /runs                    queue a run: 202 + Location
+//   GET    /runs                    newest first, ?limit=&page_token=&status=
+//   GET    /runs/{id}               the run resource
+//   GET    /runs/{id}/texture       the texture document (ETag, If-None-Match -> 304)
+//   GET    /runs/{id}/series        the series, ?every=
+//   GET    /runs/{id}/network       a snapshot of the window (Fig. 6), ?theta=
+//   GET    /runs/{id}/data.h5       the run file
+//   POST   /runs/{id}/cancel        queued | running -> cancelled
+//   DELETE /runs/{id}               a finished run and its file
+//   GET    /                        the static page (from --web), ?run= opens a run
+// With a token configured, the three mutating endpoints need `Authorization: Bearer <token>`.
+#pragma once
+
+#include <filesystem>
+#include <string>
+
+#include "http/http_server.hpp"
+#include "jobs/worker_pool.hpp"
+#include "storage/run_store.hpp"
+
+namespace nscd::app {
+
+struct ApiContext {
+  storage::RunStore* store = nullptr;
+  jobs::WorkerPool* pool = nullptr;
+  std::filesystem::path runs_dir;
+  std::string token;  ///< empty: no authentication
+  int queue_limit = 64;
+  int workers = 1;
+  /// Seconds a client is told to wait (Retry-After) when the queue is full.
+  int retry_after_seconds = 30;
+};
+
+/// Registers every route of the API on `server`; `context` must outlive it.
+void register_api_routes(http::HttpServer& server, const ApiContext& context);
+
+}  // namespace nscd::app

@@ -1,0 +1,211 @@
+#include "app/application.hpp"
+
+#include <charconv>
+#include <system_error>
+#include <utility>
+
+namespace nscd::app {
+namespace {
+
+constexpr const char* kUsage =
+    "usage: granular-server [--host H] [--port P] [--data DIR] [--web DIR] [--workers N]\n"
+    "                       [--queue-limit N] [--token T]\n"
+    "       granular-server --help\n"
+    "\n"
+    "Serves the REST API of granular-texture (POST /runs, GET /runs/{id}/texture, ...) and\n"
+    "the static web page, and runs the queued tilt experiments on worker threads. Prints\n"
+    "'listening on http://HOST:PORT' once it accepts connections. SIGTERM or SIGINT stop it;\n"
+    "runs in progress are queued again and restart from the beginning at the next start.\n"
+    "\n"
+    "Each flag can also be set by an environment variable (the flag wins):\n"
+    "  --host H          GRANULAR_HOST         address to bind (default 127.0.0.1)\n"
+    "  --port P          GRANULAR_PORT         TCP port (default 8080; 0: a free port)\n"
+    "  --data DIR        GRANULAR_DATA         runs.sqlite3, runs/<id>.h5, beds/ (default ./data)\n"
+    "  --web DIR         GRANULAR_WEB          the static page (default ./web)\n"
+    "  --workers N       GRANULAR_WORKERS      experiment threads (default 1; 0: run none)\n"
+    "  --queue-limit N   GRANULAR_QUEUE_LIMIT  queued runs before POST /runs answers 429\n"
+    "                                          (default 64)\n"
+    "  --token T         GRANULAR_TOKEN        if set, POST and DELETE need\n"
+    "                                          'Authorization: Bearer T'\n";
+
+struct Flag {
+  const char* name;  // without the leading "--"
+  const char* env;
+};
+constexpr Flag kFlags[] = {
+    {"host", "GRANULAR_HOST"},       {"port", "GRANULAR_PORT"},
+    {"data", "GRANULAR_DATA"},       {"web", "GRANULAR_WEB"},
+    {"workers", "GRANULAR_WORKERS"}, {"queue-limit", "GRANULAR_QUEUE_LIMIT"},
+    {"token", "GRANULAR_TOKEN"},
+};
+
+std::optional<int> parse_int(const std::string& text) {
+  int value = 0;
+  const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
+  if (error != std::errc() || end != text.data() + text.size()) return std::nullopt;
+  return value;
+}
+
+Status apply(ServerConfig& config, const std::string& name, const std::string& value) {
+  auto integer = [&](int& target, int low, int high) {
+    const auto parsed = parse_int(value);
+    if (!parsed || *parsed < low || *parsed > high) {
+      return Status::failure("--" + name, "must be an integer in [" + std::to_string(low) + ", " +
+                                              std::to_string(high) + "], not '" + value + "'");
+    }
+    target = *parsed;
+    return Status();
+  };
+  if (name == "host") {
+    if (value.empty()) return Status::failure("--host", "must not be empty");
+    config.host = value;
+  } else if (name == "port") {
+    return integer(config.port, 0, 65535);
+  } else if (name == "data") {
+    if (value.empty()) return Status::failure("--data", "must not be empty");
+    config.data_dir = value;
+  } else if (name == "web") {
+    config.web_dir = value;
+  } else if (name == "workers") {
+    return integer(config.workers, 0, 256);
+  } else if (name == "queue-limit") {
+    return integer(config.queue_limit, 1, 1000000);
+  } else if (name == "token") {
+    config.token = value;
+  }
+  return Status();
+}
+
+}  // namespace
+
+const char* server_usage() {
+  return kUsage;
+}
+
+Result<CommandLine> parse_command_line(
+    const std::vector<std::string>& args,
+    const std::function<std::optional<std::string>(const std::string&)>& getenv) {
+  CommandLine line;
+  Status status;
+  for (const Flag& flag : kFlags) {
+    if (const auto value = getenv(flag.env)) {
+      Status applied = apply(line.config, flag.name, *value);
+      for (const FieldError& error : applied.errors()) {
+        status.add(std::string(flag.env), error.message);
+      }
+    }
+  }
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& arg = args[i];
+    if (arg == "--help" || arg == "-h") {
+      line.help = true;
+      return line;
+    }
+    bool known = false;
+    for (const Flag& flag : kFlags) {
+      const std::string name = std::string("--") + flag.name;
+      if (arg == name) {
+        known = true;
+        if (i + 1 >= args.size()) {
+          status.add(name, "needs a value");
+        } else {
+          status.merge(apply(line.config, flag.name, args[++i]));
+        }
+      } else if (arg.rfind(name + "=", 0) == 0) {
+        known = true;
+        status.merge(apply(line.config, flag.name, arg.substr(name.size() + 1)));
+      }
+      if (known) break;
+    }
+    if (!known) status.add(arg, "unknown argument");
+  }
+  if (!status.ok()) return status;
+  return line;
+}
+
+Application::Application(ServerConfig config) : config_(std::move(config)) {
+  http::HttpOptions options;
+  options.host = config_.host;
+  options.port = config_.port;
+  options.max_body_bytes = config_.max_body_bytes;
+  options.static_dir = config_.web_dir;
+  options.threads = config_.http_threads;
+  options.log = config_.log;
+  http_ = std::make_unique<http::HttpServer>(std::move(options));
+
+  context_.runs_dir = config_.data_dir / "runs";
+  context_.token = config_.token;
+  context_.queue_limit = config_.queue_limit;
+  context_.workers = config_.workers;
+  register_api_routes(*http_, context_);
+}
+
+Application::~Application() {
+  stop(std::chrono::hours(24));
+}
+
+void Application::log(const std::string& line) const {
+  if (config_.log) config_.log(line);
+}
+
+const std::vector<http::RouteInfo>& Application::routes() const {
+  return http_->routes();
+}
+
+int Application::port() const {
+  return http_->port();
+}
+
+Status Application::start() {
+  std::error_code error;
+  std::filesystem::create_directories(config_.data_dir / "runs", error);
+  if (error) {
+    return Status::failure(
+        "--data", "cannot create " + (config_.data_dir / "runs").string() + ": " + error.message());
+  }
+  Result<std::unique_ptr<storage::RunStore>> store =
+      storage::RunStore::open(config_.data_dir / "runs.sqlite3");
+  if (!store.ok()) return store.status();
+  store_ = std::move(store).value();
+
+  // Nothing accepted is lost: runs that were running when the last process died start over.
+  Result<int> requeued = store_->requeue_all_running();
+  if (!requeued.ok()) return requeued.status();
+  if (requeued.value() > 0) {
+    log(std::to_string(requeued.value()) + " interrupted run(s) queued again");
+  }
+
+  jobs::WorkerOptions options;
+  options.workers = config_.workers;
+  options.runs_dir = config_.data_dir / "runs";
+  options.beds_dir = config_.data_dir / "beds";
+  options.progress_interval = config_.progress_interval;
+  options.log = config_.log;
+  pool_ = std::make_unique<jobs::WorkerPool>(*store_, std::move(options));
+  context_.store = store_.get();
+  context_.pool = pool_.get();
+  pool_->start();
+
+  Result<int> bound = http_->bind();
+  if (!bound.ok()) return bound.status();
+  http_thread_ = std::thread([this] { http_->run(); });
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (!http_->is_running()) {
+    if (std::chrono::steady_clock::now() > deadline) {
+      return Status::failure("http", "the server did not start accepting connections");
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  return Status();
+}
+
+bool Application::stop(std::chrono::milliseconds grace) {
+  if (stopped_) return true;
+  stopped_ = true;
+  // Stop accepting first, so no run is queued behind the workers' backs; then the workers.
+  http_->stop();
+  if (http_thread_.joinable()) http_thread_.join();
+  return pool_ ? pool_->stop(grace) : true;
+}
+
+}  // namespace nscd::app

@@ -1,0 +1,93 @@
+// granular-server assembled: its configuration (flags and GRANULAR_* environment variables,
+// SPEC section 6) and the Application that wires the RunStore, the WorkerPool and the HTTP
+// layer. main() and the in-process tests both use it.
+//
+// Data folder layout (--data DIR):
+//   DIR/runs.sqlite3   the runs (RunStore)
+//   DIR/runs/<id>.h5   one HDF5 file per succeeded run (SPEC section 5)
+//   DIR/beds/          prepared beds shared by the runs (and by `granular run --bed-cache`)
+#pragma once
+
+#include <chrono>
+#include <cstddef>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "app/api_routes.hpp"
+#include "http/http_server.hpp"
+#include "jobs/worker_pool.hpp"
+#include "nscd/status.hpp"
+#include "storage/run_store.hpp"
+
+namespace nscd::app {
+
+struct ServerConfig {
+  std::string host = "127.0.0.1";
+  int port = 8080;  ///< 0: a free port
+  std::filesystem::path data_dir = "data";
+  std::filesystem::path web_dir = "web";
+  /// Experiment threads. Range [0, 256]; 0 accepts runs without running them (maintenance).
+  int workers = 1;
+  /// Queued runs beyond which POST /runs answers 429. Range [1, 1000000].
+  int queue_limit = 64;
+  /// Bearer token of the mutating endpoints; empty: none.
+  std::string token;
+  std::size_t max_body_bytes = 64 * 1024;
+  int http_threads = 8;
+  std::chrono::milliseconds progress_interval{1000};
+  std::function<void(const std::string&)> log;
+};
+
+/// The result of reading the command line: a configuration, or a request for --help.
+struct CommandLine {
+  ServerConfig config;
+  bool help = false;
+};
+
+/// The usage text of --help.
+const char* server_usage();
+
+/// Reads flags (`--port 8080` or `--port=8080`) over the environment (GRANULAR_HOST,
+/// GRANULAR_PORT, GRANULAR_DATA, GRANULAR_WEB, GRANULAR_WORKERS, GRANULAR_QUEUE_LIMIT,
+/// GRANULAR_TOKEN); a flag wins over its variable. `getenv` is injectable for tests.
+Result<CommandLine> parse_command_line(
+    const std::vector<std::string>& args,
+    const std::function<std::optional<std::string>(const std::string&)>& getenv);
+
+class Application {
+ public:
+  explicit Application(ServerConfig config);
+  ~Application();
+  Application(const Application&) = delete;
+  Application& operator=(const Application&) = delete;
+
+  /// Opens the store, puts interrupted runs back in the queue, starts the workers, binds the
+  /// port and serves; returns once connections are accepted.
+  Status start();
+  /// The bound port (after start()).
+  int port() const;
+  /// Stops accepting, stops the workers (their runs go back to queued) and the HTTP server.
+  /// Returns false if a worker did not stop within `grace` (see WorkerPool::stop).
+  bool stop(std::chrono::milliseconds grace = std::chrono::seconds(5));
+
+  const std::vector<http::RouteInfo>& routes() const;
+  const ServerConfig& config() const { return config_; }
+
+ private:
+  void log(const std::string& line) const;
+
+  ServerConfig config_;
+  std::unique_ptr<storage::RunStore> store_;
+  std::unique_ptr<jobs::WorkerPool> pool_;
+  ApiContext context_;
+  std::unique_ptr<http::HttpServer> http_;
+  std::thread http_thread_;
+  bool stopped_ = false;
+};
+
+}  // namespace nscd::app

@@ -1,0 +1,348 @@
+#include "http/http_server.hpp"
+
+#include <httplib.h>
+
+#include <algorithm>
+#include <cctype>
+#include <chrono>
+#include <exception>
+#include <fstream>
+#include <regex>
+#include <string>
+#include <system_error>
+#include <thread>
+
+#include "nscd/api/errors.hpp"
+
+namespace nscd::http {
+namespace {
+
+std::string lower(std::string_view text) {
+  std::string out(text);
+  std::transform(out.begin(), out.end(), out.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return out;
+}
+
+std::string join_methods(const std::vector<std::string>& methods) {
+  std::string text;
+  for (const std::string& method : methods) {
+    if (!text.empty()) text += ", ";
+    text += method;
+  }
+  return text;
+}
+
+bool contains_token(std::string_view header_value, std::string_view token) {
+  return lower(header_value).find(token) != std::string::npos;
+}
+
+void write_problem(httplib::Response& res, int status, std::string_view detail) {
+  res.status = status;
+  res.set_content(api::problem_json(status, api::status_title(status), detail).dump(),
+                  std::string(api::kProblemContentType).c_str());
+}
+
+// Copies a handler's Response into httplib's; a file body is streamed from an open stream,
+// which keeps the file readable even if it is deleted meanwhile.
+void write_response(const Response& value, httplib::Response& res) {
+  res.status = value.status;
+  for (const auto& [name, header_value] : value.headers) res.set_header(name, header_value);
+  if (!value.file) {
+    if (!value.body.empty() || (value.status != 204 && value.status != 304)) {
+      res.set_content(value.body, value.content_type.c_str());
+    }
+    return;
+  }
+  auto stream = std::make_shared<std::ifstream>(*value.file, std::ios::binary);
+  std::error_code error;
+  const auto size = std::filesystem::file_size(*value.file, error);
+  if (!*stream || error) {
+    write_problem(res, 404, "the file is gone");
+    return;
+  }
+  res.set_content_provider(
+      static_cast<std::size_t>(size), value.content_type,
+      [stream](std::size_t offset, std::size_t length, httplib::DataSink& sink) {
+        constexpr std::size_t kChunk = 64 * 1024;
+        std::string buffer(std::min(length, kChunk), '\0');
+        stream->seekg(static_cast<std::streamoff>(offset));
+        stream->read(buffer.data(), static_cast<std::streamsize>(buffer.size()));
+        const std::streamsize got = stream->gcount();
+        if (got <= 0) return false;
+        return sink.write(buffer.data(), static_cast<std::size_t>(got));
+      });
+}
+
+// The boundary: a handler's exception becomes a 500 problem, never a crash or a hang.
+void serve(const Handler& handler, const httplib::Request& req, std::vector<std::string> params,
+           httplib::Response& res) {
+  try {
+    Request request;
+    request.method = req.method;
+    request.path = req.path;
+    request.path_params = std::move(params);
+    for (const auto& [name, value] : req.params) request.query.emplace(name, value);
+    for (const auto& [name, value] : req.headers) request.headers.emplace(lower(name), value);
+    request.body = req.body;
+    write_response(handler(request), res);
+  } catch (const std::exception& error) {
+    write_problem(res, 500, std::string("internal error: ") + error.what());
+  } catch (...) {
+    write_problem(res, 500, "internal error");
+  }
+}
+
+}  // namespace
+
+std::optional<std::string> Request::header(std::string_view lower_case_name) const {
+  const auto it = headers.find(std::string(lower_case_name));
+  if (it == headers.end()) return std::nullopt;
+  return it->second;
+}
+
+std::optional<std::string> Request::query_param(std::string_view name) const {
+  const auto it = query.find(std::string(name));
+  if (it == query.end()) return std::nullopt;
+  return it->second;
+}
+
+Response problem_response(int status, std::string_view detail) {
+  Response response;
+  response.status = status;
+  response.content_type = std::string(api::kProblemContentType);
+  response.body = api::problem_json(status, api::status_title(status), detail).dump();
+  return response;
+}
+
+Response json_response(int status, std::string body) {
+  Response response;
+  response.status = status;
+  response.body = std::move(body);
+  return response;
+}
+
+class HttpServer::Impl {
+ public:
+  struct CompiledRoute {
+    std::string method;
+    std::regex pattern;
+    Handler handler;
+  };
+
+  httplib::Server server;
+  std::vector<CompiledRoute> compiled;
+
+  // The methods of the routes whose pattern matches `path`, for 405 and Allow.
+  std::vector<std::string> methods_for(const std::string& path) const {
+    std::vector<std::string> methods;
+    for (const CompiledRoute& route : compiled) {
+      if (std::regex_match(path, route.pattern) &&
+          std::find(methods.begin(), methods.end(), route.method) == methods.end()) {
+        methods.push_back(route.method);
+      }
+    }
+    if (std::find(methods.begin(), methods.end(), "GET") != methods.end()) {
+      methods.push_back("HEAD");
+    }
+    return methods;
+  }
+};
+
+HttpServer::HttpServer(HttpOptions options)
+    : options_(std::move(options)), impl_(std::make_unique<Impl>()) {
+  httplib::Server& server = impl_->server;
+  const int threads = std::max(1, options_.threads);
+  server.new_task_queue = [threads] {
+    return new httplib::ThreadPool(static_cast<std::size_t>(threads));
+  };
+  server.set_payload_max_length(options_.max_body_bytes);
+  server.set_keep_alive_timeout(5);
+  server.set_read_timeout(10);
+  server.set_write_timeout(30);
+
+  // Before httplib reads a body: refuse the chunked ones (httplib 0.11 would read them without
+  // bound) and announced lengths beyond the limit, and close the connection since the body is
+  // left unread.
+  server.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
+    if (req.has_header("Transfer-Encoding") &&
+        contains_token(req.get_header_value("Transfer-Encoding"), "chunked")) {
+      write_problem(res, 411,
+                    "chunked request bodies are not accepted; send a Content-Length (at most " +
+                        std::to_string(options_.max_body_bytes) + " bytes)");
+      res.set_header("Connection", "close");
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    if (req.has_header("Content-Length")) {
+      const std::string value = req.get_header_value("Content-Length");
+      const bool digits = !value.empty() && value.size() <= 19 &&
+                          std::all_of(value.begin(), value.end(),
+                                      [](unsigned char c) { return std::isdigit(c) != 0; });
+      if (!digits || std::stoull(value) > options_.max_body_bytes) {
+        write_problem(
+            res, digits ? 413 : 400,
+            digits ? "the body is longer than " + std::to_string(options_.max_body_bytes) + " bytes"
+                   : "the Content-Length header is not a number");
+        res.set_header("Connection", "close");
+        return httplib::Server::HandlerResponse::Handled;
+      }
+    }
+    // A POST without Content-Length nor Transfer-Encoding has no body (RFC 9112 section 6.3),
+    // but httplib 0.11 would wait for one until its read timeout: dispatch it here.
+    if (!req.has_header("Content-Length") &&
+        (req.method == "POST" || req.method == "PUT" || req.method == "PATCH")) {
+      std::smatch match;
+      for (const Impl::CompiledRoute& route : impl_->compiled) {
+        if (route.method == req.method && std::regex_match(req.path, match, route.pattern)) {
+          std::vector<std::string> params;
+          for (std::size_t i = 1; i < match.size(); ++i) params.push_back(match[i].str());
+          serve(route.handler, req, std::move(params), res);
+          return httplib::Server::HandlerResponse::Handled;
+        }
+      }
+      const std::vector<std::string> allowed = impl_->methods_for(req.path);
+      if (allowed.empty()) {
+        write_problem(res, 404, "nothing at " + req.path);
+      } else {
+        write_problem(res, 405, req.method + " is not allowed on " + req.path);
+        res.set_header("Allow", join_methods(allowed));
+      }
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    return httplib::Server::HandlerResponse::Unhandled;
+  });
+
+  // A client that asks before sending a body (Expect: 100-continue) is told at once.
+  server.set_expect_100_continue_handler(
+      [this](const httplib::Request& req, httplib::Response& res) {
+        // httplib writes this response without adding a Content-Length: set it here.
+        const auto refuse = [&res](int status, const std::string& detail) {
+          write_problem(res, status, detail);
+          res.set_header("Content-Length", std::to_string(res.body.size()));
+          res.set_header("Connection", "close");
+          return status;
+        };
+        if (req.has_header("Transfer-Encoding")) {
+          return refuse(411, "chunked request bodies are not accepted");
+        }
+        if (req.get_header_value<std::uint64_t>("Content-Length") > options_.max_body_bytes) {
+          return refuse(
+              413, "the body is longer than " + std::to_string(options_.max_body_bytes) + " bytes");
+        }
+        return 100;
+      });
+
+  // Every error httplib produces by itself (no route, too long, unparsable) gets the problem
+  // envelope; responses of the handlers already carry a body and are left alone.
+  server.set_error_handler(httplib::Server::HandlerWithResponse(
+      [this](const httplib::Request& req, httplib::Response& res) {
+        if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
+        if (res.status == 404) {
+          const std::vector<std::string> allowed = impl_->methods_for(req.path);
+          if (!allowed.empty()) {
+            write_problem(res, 405, req.method + " is not allowed on " + req.path);
+            res.set_header("Allow", join_methods(allowed));
+            return httplib::Server::HandlerResponse::Handled;
+          }
+          write_problem(res, 404, "nothing at " + req.path);
+          return httplib::Server::HandlerResponse::Handled;
+        }
+        write_problem(res, res.status, "the request could not be served");
+        return httplib::Server::HandlerResponse::Handled;
+      }));
+
+  server.set_exception_handler(
+      [](const httplib::Request&, httplib::Response& res, std::exception_ptr) {
+        write_problem(res, 500, "internal error");
+      });
+
+  server.set_logger([this](const httplib::Request& req, const httplib::Response& res) {
+    if (options_.log) options_.log(req.method + " " + req.path + " " + std::to_string(res.status));
+  });
+}
+
+HttpServer::~HttpServer() {
+  stop();
+}
+
+void HttpServer::add_route(std::string method, std::string pattern, std::string template_path,
+                           Handler handler) {
+  impl_->compiled.push_back({method, std::regex(pattern), handler});
+  routes_.push_back({method, pattern, std::move(template_path)});
+
+  httplib::Server::Handler adapter = [handler](const httplib::Request& req,
+                                               httplib::Response& res) {
+    std::vector<std::string> params;
+    for (std::size_t i = 1; i < req.matches.size(); ++i) params.push_back(req.matches[i].str());
+    serve(handler, req, std::move(params), res);
+  };
+
+  httplib::Server& server = impl_->server;
+  if (method == "GET") {
+    server.Get(pattern, std::move(adapter));
+  } else if (method == "POST") {
+    server.Post(pattern, std::move(adapter));
+  } else if (method == "PUT") {
+    server.Put(pattern, std::move(adapter));
+  } else if (method == "PATCH") {
+    server.Patch(pattern, std::move(adapter));
+  } else if (method == "DELETE") {
+    server.Delete(pattern, std::move(adapter));
+  } else {
+    server.Options(pattern, std::move(adapter));
+  }
+}
+
+Result<int> HttpServer::bind() {
+  httplib::Server& server = impl_->server;
+  if (!options_.static_dir.empty()) {
+    std::error_code error;
+    if (std::filesystem::is_directory(options_.static_dir, error)) {
+      // httplib refuses paths with ".." and serves index.html for "/".
+      server.set_mount_point("/", options_.static_dir.string(), {{"Cache-Control", "no-cache"}});
+      // Debian's httplib compresses compressible types with brotli at its slowest quality on
+      // every request: 15 s for the 4.8 MB plotting library. With a charset parameter the
+      // type is not in httplib's compressible list, and the script goes out as it is.
+      server.set_file_extension_and_mimetype_mapping("js", "application/javascript; charset=utf-8");
+      server.set_file_extension_and_mimetype_mapping("mjs",
+                                                     "application/javascript; charset=utf-8");
+    } else if (options_.log) {
+      options_.log("no static folder at " + options_.static_dir.string() + "; GET / is 404");
+    }
+  }
+  if (options_.port == 0) {
+    port_ = server.bind_to_any_port(options_.host);
+  } else {
+    port_ = server.bind_to_port(options_.host, options_.port) ? options_.port : -1;
+  }
+  if (port_ <= 0) {
+    return Status::failure("port", "cannot listen on " + options_.host + ":" +
+                                       std::to_string(options_.port) +
+                                       " (in use, or not an address of this host?)");
+  }
+  return port_;
+}
+
+void HttpServer::run() {
+  run_started_ = true;
+  if (!stopping_) impl_->server.listen_after_bind();
+  run_finished_ = true;
+}
+
+bool HttpServer::is_running() const {
+  return impl_->server.is_running();
+}
+
+void HttpServer::stop() {
+  stopping_ = true;
+  if (!run_started_) return;
+  // run() may not have entered httplib's accept loop yet: stopping before would be lost.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  while (!impl_->server.is_running() && !run_finished_ &&
+         std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  impl_->server.stop();
+}
+
+}  // namespace nscd::http

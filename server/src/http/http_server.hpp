@@ -1,0 +1,122 @@
+// The HTTP layer of granular-server, and the only code that knows cpp-httplib.
+//
+// Handlers are plain functions from a Request to a Response value: they never see httplib's
+// types and never throw (an exception that escapes one anyway is caught at the boundary and
+// answered with a 500 problem). Routes and the static mount are registered before run(), and
+// the table is fixed from then on (routes() exposes it, so a test can check that each route is
+// documented in api/openapi.yaml).
+//
+// What the layer answers by itself, always as application/problem+json (SPEC section 4):
+// - 404 for a path no route matches (and no static file), 405 with Allow for a path that a
+//   route of another method matches;
+// - 413 for a body longer than max_body_bytes (httplib reads no more than that);
+// - 411 for a chunked request body (httplib 0.11 does not bound those), and the connection is
+//   closed;
+// - 400 for a request httplib cannot parse, 500 for a handler that threw.
+// Handlers must not do slow work: simulations go to the worker pool.
+#pragma once
+
+#include <atomic>
+#include <cstddef>
+#include <filesystem>
+#include <functional>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "nscd/status.hpp"
+
+namespace nscd::http {
+
+struct Request {
+  std::string method;  ///< "GET", "POST", ... (HEAD is served by the GET routes)
+  std::string path;    ///< without the query string
+  /// The capture groups of the route's pattern, in order (e.g. the run id).
+  std::vector<std::string> path_params;
+  /// Query parameters; a parameter given twice keeps its first value.
+  std::map<std::string, std::string> query;
+  /// Request headers, names in lower case.
+  std::map<std::string, std::string> headers;
+  std::string body;
+
+  std::optional<std::string> header(std::string_view lower_case_name) const;
+  std::optional<std::string> query_param(std::string_view name) const;
+};
+
+struct Response {
+  int status = 200;
+  std::string content_type = "application/json";
+  std::string body;
+  std::vector<std::pair<std::string, std::string>> headers;
+  /// When set, the body is this file, streamed (the `body` field is ignored).
+  std::optional<std::filesystem::path> file;
+};
+
+using Handler = std::function<Response(const Request&)>;
+
+/// One registered route. `pattern` is an ECMAScript regular expression over the whole path
+/// (e.g. "/runs/([^/]+)"); `template_path` is its OpenAPI spelling ("/runs/{id}").
+struct RouteInfo {
+  std::string method;
+  std::string pattern;
+  std::string template_path;
+};
+
+struct HttpOptions {
+  std::string host = "127.0.0.1";
+  int port = 8080;  ///< 0 picks a free port
+  /// Longest request body accepted, in bytes.
+  std::size_t max_body_bytes = 64 * 1024;
+  /// Folder served at "/" (index.html for "/"); empty or missing: no static files.
+  std::filesystem::path static_dir;
+  /// Threads that serve connections.
+  int threads = 8;
+  /// Where one line per request goes (method, path, status, milliseconds); may be empty.
+  /// Query strings and headers are not logged (no token ends up in a log).
+  std::function<void(const std::string&)> log;
+};
+
+/// A JSON problem response (RFC 9457), e.g. problem(404, "no run 'x'").
+Response problem_response(int status, std::string_view detail);
+/// A JSON response of `status`.
+Response json_response(int status, std::string body);
+
+class HttpServer {
+ public:
+  explicit HttpServer(HttpOptions options);
+  ~HttpServer();
+  HttpServer(const HttpServer&) = delete;
+  HttpServer& operator=(const HttpServer&) = delete;
+
+  /// Registers a route; only before bind(). Routes are tried in registration order.
+  void add_route(std::string method, std::string pattern, std::string template_path,
+                 Handler handler);
+  const std::vector<RouteInfo>& routes() const { return routes_; }
+
+  /// Binds and listens on the socket (connections queue from then on); returns the port.
+  Result<int> bind();
+  /// Accepts and serves connections until stop(); blocks. Call after bind().
+  void run();
+  /// True once run() accepts connections.
+  bool is_running() const;
+  /// Stops accepting, finishes the requests in flight and makes run() return. Thread-safe.
+  void stop();
+
+  int port() const { return port_; }
+
+ private:
+  class Impl;
+  HttpOptions options_;
+  std::vector<RouteInfo> routes_;
+  std::unique_ptr<Impl> impl_;
+  int port_ = 0;
+  std::atomic<bool> run_started_{false};
+  std::atomic<bool> run_finished_{false};
+  std::atomic<bool> stopping_{false};
+};
+
+}  // namespace nscd::http

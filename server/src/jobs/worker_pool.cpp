@@ -1,0 +1,268 @@
+#include "jobs/worker_pool.hpp"
+
+#include <cstdint>
+#include <cstdio>
+#include <exception>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <system_error>
+#include <utility>
+
+#include "jobs/experiment.hpp"
+#include "nscd/api/run_params.hpp"
+
+namespace nscd::jobs {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// A strong ETag of a document: the quoted 64-bit FNV-1a of its bytes.
+std::string etag_of(const std::string& document) {
+  std::uint64_t hash = 14695981039346656037ull;
+  for (const char c : document) {
+    hash ^= static_cast<unsigned char>(c);
+    hash *= 1099511628211ull;
+  }
+  char text[24];
+  std::snprintf(text, sizeof text, "\"%016llx\"", static_cast<unsigned long long>(hash));
+  return text;
+}
+
+nlohmann::json optional_number(const std::optional<double>& value) {
+  return value ? nlohmann::json(*value) : nlohmann::json(nullptr);
+}
+
+// The `result` of the run resource: the headline numbers and where the time went.
+nlohmann::json result_json(const ExperimentOutcome& outcome, double wall_seconds) {
+  const TiltResult& r = outcome.result;
+  return {
+      {"theta_c", optional_number(r.theta_c)},
+      {"avalanched", r.avalanched},
+      {"window", {r.window_low, r.window_high}},
+      {"onset_step", r.onset_step},
+      {"contacts", outcome.texture.contacts},
+      {"snapshots", outcome.texture.snapshots},
+      {"mean_eta", optional_number(outcome.texture.mean_eta)},
+      {"bed_from_cache", outcome.bed_from_cache},
+      {"bed",
+       {{"free_grains", r.bed.free_grains},
+        {"base_grains", r.bed.base_grains},
+        {"height", r.bed.height},
+        {"solid_fraction", r.bed.solid_fraction},
+        {"settled", r.bed.settled}}},
+      {"relax_steps", r.relax_steps},
+      {"tilt_steps", r.tilt_steps},
+      {"wall_seconds", wall_seconds},
+      {"bed_seconds", r.bed_seconds},
+      {"relax_seconds", r.relax_seconds},
+      {"tilt_seconds", r.tilt_seconds},
+      {"analysis_seconds", outcome.analysis_seconds},
+      {"write_seconds", outcome.write_seconds},
+      {"program_version", program_version()},
+  };
+}
+
+void remove_run_files(const std::filesystem::path& file) {
+  std::error_code error;
+  std::filesystem::remove(file, error);
+  std::filesystem::remove(file.string() + ".partial", error);
+}
+
+}  // namespace
+
+std::filesystem::path run_file_path(const std::filesystem::path& runs_dir, const std::string& id) {
+  return runs_dir / (id + ".h5");
+}
+
+WorkerPool::WorkerPool(storage::RunStore& store, WorkerOptions options)
+    : store_(store), options_(std::move(options)) {}
+
+WorkerPool::~WorkerPool() {
+  stop(std::chrono::hours(24));
+}
+
+void WorkerPool::log(const std::string& line) const {
+  if (options_.log) options_.log(line);
+}
+
+void WorkerPool::start() {
+  std::error_code error;
+  std::filesystem::create_directories(options_.runs_dir, error);
+  if (!options_.beds_dir.empty()) std::filesystem::create_directories(options_.beds_dir, error);
+  for (int i = 0; i < options_.workers; ++i) threads_.emplace_back([this] { work(); });
+}
+
+void WorkerPool::notify() {
+  {
+    std::lock_guard lock(mutex_);
+    wake_ = true;
+  }
+  wake_cv_.notify_one();
+}
+
+void WorkerPool::cancel(const std::string& id) {
+  std::lock_guard lock(mutex_);
+  const auto it = active_.find(id);
+  if (it != active_.end()) it->second->cancelled = true;
+}
+
+bool WorkerPool::stop(std::chrono::milliseconds grace) {
+  stopping_ = true;
+  {
+    std::lock_guard lock(mutex_);
+    wake_ = true;
+  }
+  wake_cv_.notify_all();
+  const int workers = static_cast<int>(threads_.size());
+  {
+    std::unique_lock lock(mutex_);
+    wake_cv_.wait_for(lock, grace, [&] { return exited_.load() >= workers; });
+    if (exited_.load() < workers) {
+      // A worker is still inside one long step (a step of a big rain can take seconds); it
+      // polls should_stop between steps. Put its run back now: the process is about to end.
+      for (const auto& [id, active] : active_) {
+        (void)store_.requeue(id);
+        log("run " + id + " requeued (its worker did not stop within the grace period)");
+      }
+      return false;
+    }
+  }
+  for (std::thread& thread : threads_) {
+    if (thread.joinable()) thread.join();
+  }
+  threads_.clear();
+  return true;
+}
+
+void WorkerPool::work() {
+  while (!stopping_) {
+    Result<std::optional<storage::RunRecord>> claimed = store_.claim_next();
+    if (!claimed.ok() || !claimed.value()) {
+      if (!claimed.ok()) log("worker: " + claimed.status().to_string());
+      std::unique_lock lock(mutex_);
+      wake_cv_.wait_for(lock, options_.poll_interval, [&] { return wake_ || stopping_.load(); });
+      wake_ = false;
+      continue;
+    }
+    const storage::RunRecord run = std::move(*claimed.value());
+    auto active = std::make_shared<Active>();
+    {
+      std::lock_guard lock(mutex_);
+      active_[run.id] = active;
+    }
+    ++busy_;
+    try {
+      execute(run, *active);
+    } catch (const std::exception& error) {
+      (void)store_.mark_failed(run.id, std::string("internal error: ") + error.what());
+      log("run " + run.id + " failed: internal error: " + error.what());
+    } catch (...) {
+      (void)store_.mark_failed(run.id, "internal error");
+      log("run " + run.id + " failed: internal error");
+    }
+    --busy_;
+    std::lock_guard lock(mutex_);
+    active_.erase(run.id);
+  }
+  {
+    std::lock_guard lock(mutex_);
+    ++exited_;
+  }
+  wake_cv_.notify_all();
+}
+
+void WorkerPool::execute(const storage::RunRecord& run, Active& active) {
+  const nlohmann::json body = nlohmann::json::parse(run.params_json, nullptr, false);
+  Result<api::RunParams> parsed = api::parse_run_params(body);
+  if (!parsed.ok()) {
+    (void)store_.mark_failed(run.id,
+                             "the stored parameters are invalid: " + parsed.status().to_string());
+    return;
+  }
+  const api::RunParams& params = parsed.value();
+  ExperimentPaths paths;
+  paths.bed_cache = options_.beds_dir;
+  paths.run_file = run_file_path(options_.runs_dir, run.id);
+  log("run " + run.id + " started (attempt " + std::to_string(run.attempts) + ")");
+
+  auto should_stop = [&] {
+    return stopping_.load(std::memory_order_relaxed) ||
+           active.cancelled.load(std::memory_order_relaxed);
+  };
+
+  // One rain per bed at a time: a second run of the same bed waits, then reads the cache.
+  std::shared_ptr<std::timed_mutex> bed_lock;
+  std::unique_lock<std::timed_mutex> bed_guard;
+  if (!paths.bed_cache.empty()) {
+    const std::string key = api::bed_cache_key(params);
+    {
+      std::lock_guard lock(beds_mutex_);
+      auto& slot = bed_locks_[key];
+      if (!slot) slot = std::make_shared<std::timed_mutex>();
+      bed_lock = slot;
+    }
+    bed_guard = std::unique_lock<std::timed_mutex>(*bed_lock, std::defer_lock);
+    while (!should_stop() && !bed_guard.try_lock_for(std::chrono::milliseconds(100))) {
+    }
+  }
+
+  auto last_write = Clock::now();
+  std::string last_phase;
+  TiltObserver observer;
+  observer.progress_every = 50;
+  observer.should_stop = should_stop;
+  observer.on_progress = [&](const TiltProgress& progress) {
+    if (progress.phase != TiltPhase::bed && bed_guard.owns_lock()) bed_guard.unlock();
+    const std::string phase(to_string(progress.phase));
+    const auto now = Clock::now();
+    if (phase == last_phase && now - last_write < options_.progress_interval) return;
+    last_phase = phase;
+    last_write = now;
+    const storage::Transition written =
+        store_.update_progress(run.id, {phase, progress.fraction, progress.step, progress.theta});
+    // Cancelled behind our back (by another process on the same file): stop too.
+    if (written == storage::Transition::conflict) active.cancelled = true;
+  };
+
+  const auto start = Clock::now();
+  std::optional<Result<ExperimentOutcome>> outcome;
+  if (!should_stop()) outcome.emplace(run_experiment(params, paths, observer));
+  if (bed_guard.owns_lock()) bed_guard.unlock();
+  const double wall = std::chrono::duration<double>(Clock::now() - start).count();
+  {
+    std::lock_guard lock(beds_mutex_);
+    for (auto it = bed_locks_.begin(); it != bed_locks_.end();) {
+      it = it->second.use_count() == 1 ? bed_locks_.erase(it) : std::next(it);
+    }
+  }
+
+  if (!outcome || !outcome->ok()) {
+    if (active.cancelled) {
+      (void)store_.cancel(run.id);  // already cancelled by the caller; idempotent
+      remove_run_files(paths.run_file);
+      log("run " + run.id + " cancelled");
+    } else if (stopping_) {
+      (void)store_.requeue(run.id);
+      log("run " + run.id + " interrupted by the shutdown; queued again");
+    } else {
+      const std::string error = outcome->status().to_string();
+      (void)store_.mark_failed(run.id, error);
+      remove_run_files(paths.run_file);
+      log("run " + run.id + " failed: " + error);
+    }
+    return;
+  }
+
+  // The run file is in place (run_experiment renames it there): only now is it succeeded.
+  const ExperimentOutcome& done = outcome->value();
+  const storage::Transition marked =
+      store_.mark_succeeded(run.id, result_json(done, wall).dump(), etag_of(done.texture_json));
+  if (marked != storage::Transition::done) {
+    remove_run_files(paths.run_file);
+    log("run " + run.id + " finished but was cancelled meanwhile; its file is removed");
+    return;
+  }
+  log("run " + run.id + " succeeded in " + std::to_string(wall) + " s");
+}
+
+}  // namespace nscd::jobs

@@ -1,0 +1,93 @@
+// The threads that run experiments: each claims the oldest queued run in the RunStore, runs
+// jobs::run_experiment on it and records the outcome. HTTP threads never simulate; they queue
+// a run in the store and notify() the pool.
+//
+// - Progress goes to the store at most every `progress_interval` (and at each change of
+//   phase); a progress write that finds the run no longer running (cancelled, deleted) stops
+//   the experiment too.
+// - Cancellation: cancel(id) raises the run's flag, which the experiment polls every step
+//   (TiltObserver::should_stop). The store's state is changed by the caller.
+// - A run is marked succeeded only once its HDF5 file is in place (run_experiment writes it
+//   under a temporary name and renames it); if the run was cancelled meanwhile, the file is
+//   removed.
+// - stop(): running experiments are asked to stop and their runs go back to queued (not
+//   cancelled), so the next start runs them again from the beginning (no checkpoint).
+// - Beds: two runs with the same bed_cache_key do not rain it twice at once: the second waits
+//   until the first has written the bed to the cache (the lock is released when the first run
+//   leaves the bed phase), then finds it there.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <filesystem>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "storage/run_store.hpp"
+
+namespace nscd::jobs {
+
+struct WorkerOptions {
+  int workers = 1;
+  std::filesystem::path runs_dir;  ///< run files: <runs_dir>/<id>.h5
+  std::filesystem::path beds_dir;  ///< shared bed cache; empty: none
+  std::chrono::milliseconds progress_interval{1000};
+  /// How often an idle worker looks at the store even without notify().
+  std::chrono::milliseconds poll_interval{1000};
+  std::function<void(const std::string&)> log;
+};
+
+/// The run file of a run id.
+std::filesystem::path run_file_path(const std::filesystem::path& runs_dir, const std::string& id);
+
+class WorkerPool {
+ public:
+  WorkerPool(storage::RunStore& store, WorkerOptions options);
+  ~WorkerPool();
+  WorkerPool(const WorkerPool&) = delete;
+  WorkerPool& operator=(const WorkerPool&) = delete;
+
+  void start();
+  /// A run was queued: wake an idle worker.
+  void notify();
+  /// Asks the experiment of run `id` to stop, if one of the workers runs it.
+  void cancel(const std::string& id);
+  /// Asks every experiment to stop, puts their runs back to queued and joins the threads,
+  /// waiting at most `grace`. Returns false if a worker was still busy then (its run is
+  /// requeued anyway; the caller should then end the process without destroying the pool).
+  bool stop(std::chrono::milliseconds grace = std::chrono::seconds(5));
+
+  int busy() const { return busy_.load(); }
+
+ private:
+  struct Active {
+    std::atomic<bool> cancelled{false};
+  };
+
+  void work();
+  void execute(const storage::RunRecord& run, Active& active);
+  void log(const std::string& line) const;
+
+  storage::RunStore& store_;
+  WorkerOptions options_;
+  std::vector<std::thread> threads_;
+  std::atomic<bool> stopping_{false};
+  std::atomic<int> busy_{0};
+  std::atomic<int> exited_{0};
+
+  std::mutex mutex_;  // guards active_, wake_ and the condition
+  std::condition_variable wake_cv_;
+  bool wake_ = false;
+  std::map<std::string, std::shared_ptr<Active>> active_;
+
+  std::mutex beds_mutex_;  // guards bed_locks_
+  std::map<std::string, std::shared_ptr<std::timed_mutex>> bed_locks_;
+};
+
+}  // namespace nscd::jobs

@@ -1,0 +1,453 @@
+#include "storage/run_store.hpp"
+
+#include <sqlite3.h>
+
+#include <array>
+#include <chrono>
+#include <cstdio>
+#include <ctime>
+#include <utility>
+#include <variant>
+
+namespace nscd::storage {
+namespace {
+
+// The schema, one step per entry: entry i takes the file from version i to version i + 1.
+// Never edit a shipped entry; append a new one.
+constexpr std::array<const char*, 1> kMigrations = {
+    R"sql(
+CREATE TABLE runs (
+  seq INTEGER PRIMARY KEY AUTOINCREMENT,
+  id TEXT NOT NULL UNIQUE,
+  name TEXT NOT NULL DEFAULT '',
+  status TEXT NOT NULL
+    CHECK (status IN ('queued', 'running', 'succeeded', 'failed', 'cancelled')),
+  params_json TEXT NOT NULL,
+  created_ms INTEGER NOT NULL,
+  started_ms INTEGER,
+  finished_ms INTEGER,
+  progress_phase TEXT NOT NULL DEFAULT '',
+  progress_fraction REAL NOT NULL DEFAULT 0,
+  progress_step INTEGER NOT NULL DEFAULT 0,
+  progress_theta REAL NOT NULL DEFAULT 0,
+  progress_ms INTEGER,
+  result_json TEXT NOT NULL DEFAULT '',
+  error TEXT NOT NULL DEFAULT '',
+  texture_etag TEXT NOT NULL DEFAULT '',
+  attempts INTEGER NOT NULL DEFAULT 0
+);
+CREATE INDEX runs_status_seq ON runs (status, seq);
+)sql",
+};
+
+constexpr const char* kColumns =
+    "seq, id, name, status, params_json, created_ms, started_ms, finished_ms, progress_phase, "
+    "progress_fraction, progress_step, progress_theta, result_json, error, texture_etag, "
+    "attempts";
+
+using Value = std::variant<std::nullptr_t, std::int64_t, double, std::string>;
+
+// One prepared statement, finalised on scope exit.
+class Statement {
+ public:
+  Statement(sqlite3* db, const char* sql) {
+    if (sqlite3_prepare_v2(db, sql, -1, &stmt_, nullptr) != SQLITE_OK) stmt_ = nullptr;
+  }
+  ~Statement() { sqlite3_finalize(stmt_); }
+  Statement(const Statement&) = delete;
+  Statement& operator=(const Statement&) = delete;
+
+  bool ok() const { return stmt_ != nullptr; }
+
+  bool bind(const std::vector<Value>& values) {
+    if (!stmt_) return false;
+    for (std::size_t i = 0; i < values.size(); ++i) {
+      const int index = static_cast<int>(i) + 1;
+      int rc = SQLITE_OK;
+      const Value& value = values[i];
+      if (std::holds_alternative<std::nullptr_t>(value)) {
+        rc = sqlite3_bind_null(stmt_, index);
+      } else if (const auto* integer = std::get_if<std::int64_t>(&value)) {
+        rc = sqlite3_bind_int64(stmt_, index, *integer);
+      } else if (const auto* real = std::get_if<double>(&value)) {
+        rc = sqlite3_bind_double(stmt_, index, *real);
+      } else {
+        const std::string& text = std::get<std::string>(value);
+        rc = sqlite3_bind_text(stmt_, index, text.data(), static_cast<int>(text.size()),
+                               SQLITE_TRANSIENT);
+      }
+      if (rc != SQLITE_OK) return false;
+    }
+    return true;
+  }
+
+  /// SQLITE_ROW, SQLITE_DONE or an error code.
+  int step() { return stmt_ ? sqlite3_step(stmt_) : SQLITE_ERROR; }
+
+  std::int64_t integer(int column) const { return sqlite3_column_int64(stmt_, column); }
+  double real(int column) const { return sqlite3_column_double(stmt_, column); }
+  bool is_null(int column) const { return sqlite3_column_type(stmt_, column) == SQLITE_NULL; }
+  std::string text(int column) const {
+    const auto* data = sqlite3_column_text(stmt_, column);
+    if (!data) return {};
+    return std::string(reinterpret_cast<const char*>(data),
+                       static_cast<std::size_t>(sqlite3_column_bytes(stmt_, column)));
+  }
+
+ private:
+  sqlite3_stmt* stmt_ = nullptr;
+};
+
+RunRecord read_record(const Statement& s) {
+  RunRecord r;
+  r.seq = s.integer(0);
+  r.id = s.text(1);
+  r.name = s.text(2);
+  r.status = parse_run_status(s.text(3)).value_or(RunStatus::failed);
+  r.params_json = s.text(4);
+  r.created_ms = s.integer(5);
+  if (!s.is_null(6)) r.started_ms = s.integer(6);
+  if (!s.is_null(7)) r.finished_ms = s.integer(7);
+  r.progress.phase = s.text(8);
+  r.progress.fraction = s.real(9);
+  r.progress.step = s.integer(10);
+  r.progress.theta = s.real(11);
+  r.result_json = s.text(12);
+  r.error = s.text(13);
+  r.texture_etag = s.text(14);
+  r.attempts = static_cast<int>(s.integer(15));
+  return r;
+}
+
+Status database_error(sqlite3* db, const std::string& what) {
+  return Status::failure("database", what + ": " + (db ? sqlite3_errmsg(db) : "out of memory"));
+}
+
+bool exec(sqlite3* db, const char* sql) {
+  return sqlite3_exec(db, sql, nullptr, nullptr, nullptr) == SQLITE_OK;
+}
+
+Result<sqlite3*> open_connection(const std::filesystem::path& file) {
+  sqlite3* db = nullptr;
+  const int flags = SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX;
+  if (sqlite3_open_v2(file.c_str(), &db, flags, nullptr) != SQLITE_OK) {
+    Status status = database_error(db, "cannot open " + file.string());
+    sqlite3_close(db);
+    return status;
+  }
+  sqlite3_busy_timeout(db, 5000);
+  if (!exec(db, "PRAGMA journal_mode = WAL;") || !exec(db, "PRAGMA synchronous = FULL;") ||
+      !exec(db, "PRAGMA foreign_keys = ON;")) {
+    Status status = database_error(db, "cannot configure " + file.string());
+    sqlite3_close(db);
+    return status;
+  }
+  return db;
+}
+
+}  // namespace
+
+std::string_view to_string(RunStatus status) {
+  switch (status) {
+    case RunStatus::queued:
+      return "queued";
+    case RunStatus::running:
+      return "running";
+    case RunStatus::succeeded:
+      return "succeeded";
+    case RunStatus::failed:
+      return "failed";
+    case RunStatus::cancelled:
+      return "cancelled";
+  }
+  return "failed";
+}
+
+std::optional<RunStatus> parse_run_status(std::string_view text) {
+  for (RunStatus status : {RunStatus::queued, RunStatus::running, RunStatus::succeeded,
+                           RunStatus::failed, RunStatus::cancelled}) {
+    if (text == to_string(status)) return status;
+  }
+  return std::nullopt;
+}
+
+bool is_finished(RunStatus status) {
+  return status == RunStatus::succeeded || status == RunStatus::failed ||
+         status == RunStatus::cancelled;
+}
+
+std::int64_t now_ms() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+std::string format_rfc3339(std::int64_t unix_ms) {
+  std::int64_t seconds = unix_ms / 1000;
+  std::int64_t millis = unix_ms % 1000;
+  if (millis < 0) {
+    millis += 1000;
+    seconds -= 1;
+  }
+  const auto time = static_cast<std::time_t>(seconds);
+  std::tm tm{};
+  gmtime_r(&time, &tm);
+  char text[96];
+  std::snprintf(text, sizeof text, "%04d-%02d-%02dT%02d:%02d:%02d.%03dZ", tm.tm_year + 1900,
+                tm.tm_mon + 1, tm.tm_mday, tm.tm_hour, tm.tm_min, tm.tm_sec,
+                static_cast<int>(millis));
+  return text;
+}
+
+Result<std::unique_ptr<RunStore>> RunStore::open(const std::filesystem::path& file) {
+  std::unique_ptr<RunStore> store(new RunStore());
+  Result<sqlite3*> writer = open_connection(file);
+  if (!writer.ok()) return writer.status();
+  store->writer_ = writer.value();
+
+  // Migrate under an immediate transaction, so two processes on one file cannot both do it.
+  sqlite3* db = store->writer_;
+  if (!exec(db, "BEGIN IMMEDIATE;") ||
+      !exec(db, "CREATE TABLE IF NOT EXISTS schema_version (version INTEGER NOT NULL);")) {
+    return database_error(db, "cannot read the schema version");
+  }
+  int version = 0;
+  {
+    Statement select(db, "SELECT version FROM schema_version LIMIT 1;");
+    if (select.step() == SQLITE_ROW) {
+      version = static_cast<int>(select.integer(0));
+    } else if (!exec(db, "INSERT INTO schema_version (version) VALUES (0);")) {
+      exec(db, "ROLLBACK;");
+      return database_error(db, "cannot write the schema version");
+    }
+  }
+  const int latest = static_cast<int>(kMigrations.size());
+  if (version > latest) {
+    exec(db, "ROLLBACK;");
+    return Status::failure("database", file.string() + " has schema version " +
+                                           std::to_string(version) + ", newer than this " +
+                                           "program's " + std::to_string(latest));
+  }
+  for (int v = version; v < latest; ++v) {
+    const std::string bump = "UPDATE schema_version SET version = " + std::to_string(v + 1) + ";";
+    if (!exec(db, kMigrations[static_cast<std::size_t>(v)]) || !exec(db, bump.c_str())) {
+      Status status = database_error(db, "migration to version " + std::to_string(v + 1));
+      exec(db, "ROLLBACK;");
+      return status;
+    }
+  }
+  if (!exec(db, "COMMIT;")) return database_error(db, "cannot commit the migrations");
+  store->schema_version_ = latest;
+
+  Result<sqlite3*> reader = open_connection(file);
+  if (!reader.ok()) return reader.status();
+  store->reader_ = reader.value();
+  return store;
+}
+
+RunStore::~RunStore() {
+  sqlite3_close(reader_);
+  sqlite3_close(writer_);
+}
+
+int RunStore::schema_version() const {
+  return schema_version_;
+}
+
+RunStore::CreateOutcome RunStore::create(const std::string& id, const std::string& name,
+                                         const std::string& params_json, int queue_limit) {
+  std::lock_guard lock(write_mutex_);
+  Statement insert(writer_,
+                   "INSERT INTO runs (id, name, status, params_json, created_ms) "
+                   "SELECT ?1, ?2, 'queued', ?3, ?4 "
+                   "WHERE (SELECT count(*) FROM runs WHERE status = 'queued') < ?5;");
+  if (!insert.bind({id, name, params_json, now_ms(), std::int64_t{queue_limit}})) {
+    return CreateOutcome::error;
+  }
+  const int rc = insert.step();
+  if (rc == SQLITE_CONSTRAINT) return CreateOutcome::duplicate_id;
+  if (rc != SQLITE_DONE) return CreateOutcome::error;
+  return sqlite3_changes(writer_) == 1 ? CreateOutcome::created : CreateOutcome::queue_full;
+}
+
+Result<std::optional<RunRecord>> RunStore::get(const std::string& id) {
+  std::lock_guard lock(read_mutex_);
+  const std::string sql = std::string("SELECT ") + kColumns + " FROM runs WHERE id = ?1;";
+  Statement select(reader_, sql.c_str());
+  if (!select.bind({id})) return database_error(reader_, "read run");
+  const int rc = select.step();
+  if (rc == SQLITE_DONE) return std::optional<RunRecord>();
+  if (rc != SQLITE_ROW) return database_error(reader_, "read run");
+  return std::optional<RunRecord>(read_record(select));
+}
+
+Result<RunPage> RunStore::list(const std::vector<RunStatus>& statuses, int limit,
+                               std::optional<std::int64_t> before) {
+  std::string sql = std::string("SELECT ") + kColumns + " FROM runs WHERE seq < ?1";
+  std::vector<Value> values = {before.value_or(INT64_MAX)};
+  if (!statuses.empty()) {
+    sql += " AND status IN (";
+    for (std::size_t i = 0; i < statuses.size(); ++i) {
+      sql += (i ? ", ?" : "?") + std::to_string(i + 2);
+      values.emplace_back(std::string(to_string(statuses[i])));
+    }
+    sql += ")";
+  }
+  // One row more than asked tells whether there is a next page.
+  sql += " ORDER BY seq DESC LIMIT ?" + std::to_string(values.size() + 1) + ";";
+  values.emplace_back(std::int64_t{limit} + 1);
+
+  std::lock_guard lock(read_mutex_);
+  Statement select(reader_, sql.c_str());
+  if (!select.bind(values)) return database_error(reader_, "list runs");
+  RunPage page;
+  int rc = 0;
+  while ((rc = select.step()) == SQLITE_ROW) page.runs.push_back(read_record(select));
+  if (rc != SQLITE_DONE) return database_error(reader_, "list runs");
+  if (static_cast<int>(page.runs.size()) > limit) {
+    page.runs.pop_back();
+    page.next_before = page.runs.back().seq;
+  }
+  return page;
+}
+
+Result<StatusCounts> RunStore::counts() {
+  std::lock_guard lock(read_mutex_);
+  Statement select(reader_, "SELECT status, count(*) FROM runs GROUP BY status;");
+  if (!select.ok()) return database_error(reader_, "count runs");
+  StatusCounts counts;
+  int rc = 0;
+  while ((rc = select.step()) == SQLITE_ROW) {
+    const std::int64_t n = select.integer(1);
+    switch (parse_run_status(select.text(0)).value_or(RunStatus::failed)) {
+      case RunStatus::queued:
+        counts.queued = n;
+        break;
+      case RunStatus::running:
+        counts.running = n;
+        break;
+      case RunStatus::succeeded:
+        counts.succeeded = n;
+        break;
+      case RunStatus::failed:
+        counts.failed = n;
+        break;
+      case RunStatus::cancelled:
+        counts.cancelled = n;
+        break;
+    }
+  }
+  if (rc != SQLITE_DONE) return database_error(reader_, "count runs");
+  return counts;
+}
+
+Result<std::optional<RunRecord>> RunStore::claim_next() {
+  std::lock_guard lock(write_mutex_);
+  const std::string sql =
+      std::string(
+          "UPDATE runs SET status = 'running', started_ms = ?1, finished_ms = NULL, "
+          "attempts = attempts + 1, progress_phase = '', progress_fraction = 0, "
+          "progress_step = 0, progress_theta = 0, progress_ms = ?1 "
+          "WHERE seq = (SELECT seq FROM runs WHERE status = 'queued' ORDER BY seq LIMIT 1) "
+          "AND status = 'queued' RETURNING ") +
+      kColumns + ";";
+  Statement update(writer_, sql.c_str());
+  if (!update.bind({now_ms()})) return database_error(writer_, "claim a run");
+  const int rc = update.step();
+  if (rc == SQLITE_DONE) return std::optional<RunRecord>();
+  if (rc != SQLITE_ROW) return database_error(writer_, "claim a run");
+  RunRecord record = read_record(update);
+  // RETURNING rows are produced before the update completes: step to the end.
+  while (update.step() == SQLITE_ROW) {
+  }
+  return std::optional<RunRecord>(std::move(record));
+}
+
+Transition RunStore::classify_miss(const std::string& id) {
+  Result<std::optional<RunRecord>> found = get(id);
+  if (!found.ok()) return Transition::error;
+  return found.value() ? Transition::conflict : Transition::not_found;
+}
+
+Transition RunStore::transition(const std::string& sql, const std::string& id,
+                                const std::vector<std::string>& texts, bool stamp_time) {
+  int changes = 0;
+  {
+    std::lock_guard lock(write_mutex_);
+    Statement update(writer_, sql.c_str());
+    std::vector<Value> values = {id};
+    for (const std::string& text : texts) values.emplace_back(text);
+    if (stamp_time) values.emplace_back(now_ms());
+    if (!update.bind(values) || update.step() != SQLITE_DONE) return Transition::error;
+    changes = sqlite3_changes(writer_);
+  }
+  return changes > 0 ? Transition::done : classify_miss(id);
+}
+
+Transition RunStore::update_progress(const std::string& id, const RunProgress& progress) {
+  int changes = 0;
+  {
+    std::lock_guard lock(write_mutex_);
+    Statement update(writer_,
+                     "UPDATE runs SET progress_phase = ?2, progress_fraction = ?3, "
+                     "progress_step = ?4, progress_theta = ?5, progress_ms = ?6 "
+                     "WHERE id = ?1 AND status = 'running';");
+    if (!update.bind(
+            {id, progress.phase, progress.fraction, progress.step, progress.theta, now_ms()}) ||
+        update.step() != SQLITE_DONE) {
+      return Transition::error;
+    }
+    changes = sqlite3_changes(writer_);
+  }
+  return changes > 0 ? Transition::done : classify_miss(id);
+}
+
+Transition RunStore::mark_succeeded(const std::string& id, const std::string& result_json,
+                                    const std::string& texture_etag) {
+  return transition(
+      "UPDATE runs SET status = 'succeeded', result_json = ?2, texture_etag = ?3, "
+      "finished_ms = ?4, progress_phase = 'done', progress_fraction = 1 "
+      "WHERE id = ?1 AND status = 'running';",
+      id, {result_json, texture_etag}, true);
+}
+
+Transition RunStore::mark_failed(const std::string& id, const std::string& error) {
+  return transition(
+      "UPDATE runs SET status = 'failed', error = ?2, finished_ms = ?3 "
+      "WHERE id = ?1 AND status = 'running';",
+      id, {error}, true);
+}
+
+Transition RunStore::cancel(const std::string& id) {
+  return transition(
+      "UPDATE runs SET status = 'cancelled', finished_ms = ?2 "
+      "WHERE id = ?1 AND status IN ('queued', 'running');",
+      id, {}, true);
+}
+
+Transition RunStore::requeue(const std::string& id) {
+  return transition(
+      "UPDATE runs SET status = 'queued', started_ms = NULL, progress_phase = '', "
+      "progress_fraction = 0, progress_step = 0, progress_theta = 0 "
+      "WHERE id = ?1 AND status = 'running';",
+      id, {}, false);
+}
+
+Result<int> RunStore::requeue_all_running() {
+  std::lock_guard lock(write_mutex_);
+  if (!exec(writer_,
+            "UPDATE runs SET status = 'queued', started_ms = NULL, progress_phase = '', "
+            "progress_fraction = 0, progress_step = 0, progress_theta = 0 "
+            "WHERE status = 'running';")) {
+    return database_error(writer_, "requeue the interrupted runs");
+  }
+  return sqlite3_changes(writer_);
+}
+
+Transition RunStore::remove(const std::string& id) {
+  return transition(
+      "DELETE FROM runs WHERE id = ?1 AND status IN ('succeeded', 'failed', 'cancelled');", id, {},
+      false);
+}
+
+}  // namespace nscd::storage

@@ -1,0 +1,146 @@
+// The server's record of runs, in one SQLite file (data/runs.sqlite3).
+//
+// - WAL journal, a busy timeout, synchronous=FULL: an accepted run survives a kill -9 and a
+//   power cut; readers never wait for the writer.
+// - A `schema_version` table and numbered migrations run at open (kMigrations in the .cpp);
+//   a file from a newer program is refused.
+// - One writer path: every write goes through one connection under one mutex; reads use a
+//   second connection.
+// - The state machine queued -> running -> succeeded | failed | cancelled (and running ->
+//   queued when the server stops or restarts) is enforced in SQL: every transition is an
+//   `UPDATE ... WHERE status IN (...)`, so two callers cannot both win it.
+// - Runs are listed newest first by an insertion sequence number (ids are random).
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "nscd/status.hpp"
+
+struct sqlite3;
+
+namespace nscd::storage {
+
+enum class RunStatus : std::uint8_t { queued, running, succeeded, failed, cancelled };
+
+std::string_view to_string(RunStatus status);
+std::optional<RunStatus> parse_run_status(std::string_view text);
+/// succeeded, failed or cancelled.
+bool is_finished(RunStatus status);
+
+/// The last progress a worker reported. `phase` is empty until the first report.
+struct RunProgress {
+  std::string phase;
+  double fraction = 0.0;
+  std::int64_t step = 0;
+  double theta = 0.0;
+};
+
+struct RunRecord {
+  std::int64_t seq = 0;  ///< insertion order (internal; pages are keyed on it)
+  std::string id;
+  std::string name;
+  RunStatus status = RunStatus::queued;
+  std::string params_json;
+  std::int64_t created_ms = 0;  ///< Unix time in milliseconds
+  std::optional<std::int64_t> started_ms;
+  std::optional<std::int64_t> finished_ms;
+  RunProgress progress;
+  std::string result_json;   ///< empty unless succeeded
+  std::string error;         ///< empty unless failed
+  std::string texture_etag;  ///< strong ETag of the texture document, quoted
+  int attempts = 0;          ///< times a worker started it (restarts after a crash count)
+};
+
+struct RunPage {
+  std::vector<RunRecord> runs;
+  /// The seq below which the next page starts; nullopt on the last page.
+  std::optional<std::int64_t> next_before;
+};
+
+struct StatusCounts {
+  std::int64_t queued = 0;
+  std::int64_t running = 0;
+  std::int64_t succeeded = 0;
+  std::int64_t failed = 0;
+  std::int64_t cancelled = 0;
+};
+
+/// What a state transition did.
+enum class Transition : std::uint8_t {
+  done,       ///< the run was in an allowed state and moved
+  not_found,  ///< no such run
+  conflict,   ///< the run exists but is in a state the transition does not start from
+  error,      ///< the database failed
+};
+
+/// Unix time now, in milliseconds.
+std::int64_t now_ms();
+/// RFC 3339 in UTC with milliseconds: "2026-05-01T12:34:56.789Z".
+std::string format_rfc3339(std::int64_t unix_ms);
+
+class RunStore {
+ public:
+  /// Opens (creating if needed) the database and migrates it to the current schema.
+  static Result<std::unique_ptr<RunStore>> open(const std::filesystem::path& file);
+  ~RunStore();
+  RunStore(const RunStore&) = delete;
+  RunStore& operator=(const RunStore&) = delete;
+
+  /// The schema version the file is at after open().
+  int schema_version() const;
+
+  enum class CreateOutcome : std::uint8_t { created, queue_full, duplicate_id, error };
+  /// Inserts a queued run unless `queue_limit` runs are already queued (one statement, so the
+  /// check and the insert are atomic).
+  CreateOutcome create(const std::string& id, const std::string& name,
+                       const std::string& params_json, int queue_limit);
+
+  /// nullopt in the value: no such run.
+  Result<std::optional<RunRecord>> get(const std::string& id);
+
+  /// Newest first; `statuses` empty: all; `before`: the next_before of the previous page.
+  Result<RunPage> list(const std::vector<RunStatus>& statuses, int limit,
+                       std::optional<std::int64_t> before);
+
+  Result<StatusCounts> counts();
+
+  /// Moves the oldest queued run to running and returns it; nullopt when none is queued.
+  Result<std::optional<RunRecord>> claim_next();
+  /// Records a running run's progress; Transition::conflict when it is no longer running
+  /// (cancelled or deleted meanwhile), which tells the worker to stop.
+  Transition update_progress(const std::string& id, const RunProgress& progress);
+  /// running -> succeeded.
+  Transition mark_succeeded(const std::string& id, const std::string& result_json,
+                            const std::string& texture_etag);
+  /// running -> failed.
+  Transition mark_failed(const std::string& id, const std::string& error);
+  /// queued | running -> cancelled.
+  Transition cancel(const std::string& id);
+  /// running -> queued (the server stops while the run is in progress).
+  Transition requeue(const std::string& id);
+  /// Every running run back to queued (at start-up, after a crash); returns how many.
+  Result<int> requeue_all_running();
+  /// Deletes a finished run's row (succeeded, failed or cancelled only).
+  Transition remove(const std::string& id);
+
+ private:
+  RunStore() = default;
+  Transition transition(const std::string& sql, const std::string& id,
+                        const std::vector<std::string>& texts, bool stamp_time);
+  Transition classify_miss(const std::string& id);
+
+  sqlite3* writer_ = nullptr;
+  sqlite3* reader_ = nullptr;
+  std::mutex write_mutex_;
+  std::mutex read_mutex_;
+  int schema_version_ = 0;
+};
+
+}  // namespace nscd::storage

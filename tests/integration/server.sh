@@ -1,0 +1,237 @@
+#!/usr/bin/env bash
+# The real granular-server binary driven by curl, as a user's script would: start on a free
+# port, queue runs, poll them, fetch every result, list, cancel, bad input, a kill -9 in the
+# middle of a run (the restart finishes it), SIGTERM (exit 0 within seconds, the run queued
+# again), and the token. Every loop is bounded; the trap kills what it started.
+#   usage: tests/integration/server.sh path/to/granular-server
+set -euo pipefail
+
+server_bin=${1:?usage: server.sh path/to/granular-server}
+work=$(mktemp -d "${TMPDIR:-/tmp}/granular-integration.XXXXXX")
+pid=""
+url=""
+
+cleanup() {
+  if [ -n "$pid" ] && kill -0 "$pid" 2>/dev/null; then kill -9 "$pid" 2>/dev/null || true; fi
+  rm -rf "$work"
+}
+trap cleanup EXIT
+
+fail() {
+  echo "FAIL: $*" >&2
+  echo "--- server log (last 40 lines)" >&2
+  tail -40 "$work/server.log" >&2 2>/dev/null || true
+  exit 1
+}
+step() { echo "== $*"; }
+
+# A tiny run (well under a second in a release build), one that takes a second or two, and
+# one that does not finish before it is cancelled (2e6 tilt steps, no avalanche below 10 deg).
+tiny='{"grains":150,"width":10,"tilt_rate":0.02}'
+short='{"grains":20,"width":4,"tilt_rate":0.00003,"theta_max":10,"series_every":100}'
+slow='{"grains":20,"width":4,"tilt_rate":0.000005,"theta_max":10,"series_every":1000}'
+
+mkdir -p "$work/web"
+echo '<!doctype html><title>granular test page</title>' >"$work/web/index.html"
+
+start_server() {
+  : >"$work/out.txt"
+  "$server_bin" --port 0 --data "$work/data" --web "$work/web" "$@" \
+    >"$work/out.txt" 2>>"$work/server.log" &
+  pid=$!
+  for _ in $(seq 1 300); do
+    grep -q '^listening on http://' "$work/out.txt" && break
+    kill -0 "$pid" 2>/dev/null || fail "the server exited at start-up"
+    sleep 0.1
+  done
+  url=$(sed -n 's/^listening on //p' "$work/out.txt")
+  [ -n "$url" ] || fail "no 'listening on' line within 30 s"
+  [ "$(wc -l <"$work/out.txt")" -eq 1 ] || fail "more than one line on stdout"
+}
+
+# http METHOD PATH [curl args...]: the status code; the body is in $work/body, the headers
+# in $work/headers.
+http() {
+  local method=$1 path=$2
+  shift 2
+  curl -sS --max-time 60 -X "$method" -o "$work/body" -D "$work/headers" -w '%{http_code}' \
+    "$@" "$url$path"
+}
+expect_status() { # expected actual what
+  [ "$2" = "$1" ] || fail "$3: status $2, expected $1; body: $(head -c 400 "$work/body")"
+}
+post_run() { # body -> id
+  local status
+  status=$(http POST /runs -H 'Content-Type: application/json' -d "$1" "${@:2}")
+  expect_status 202 "$status" "POST /runs $1"
+  jq -r .id "$work/body"
+}
+run_field() { # id jq-filter
+  curl -sS --max-time 30 "$url/runs/$1" | jq -r "$2"
+}
+wait_status() { # id status seconds
+  local deadline=$((SECONDS + $3)) now
+  while [ $SECONDS -lt $deadline ]; do
+    now=$(run_field "$1" .status)
+    [ "$now" = "$2" ] && return 0
+    case "$now" in succeeded | failed | cancelled)
+      [ "$now" = "$2" ] || fail "run $1 is $now, expected $2: $(run_field "$1" .error)" ;;
+    esac
+    sleep 0.05
+  done
+  fail "run $1 not $2 within $3 s (it is $(run_field "$1" .status))"
+}
+stop_server() { # signal: waits at most 10 s, returns the exit code in $exit_code
+  kill -"$1" "$pid"
+  local deadline=$((SECONDS + 10))
+  while kill -0 "$pid" 2>/dev/null; do
+    [ $SECONDS -lt $deadline ] || fail "the server did not exit within 10 s of SIG$1"
+    sleep 0.05
+  done
+  exit_code=0
+  wait "$pid" || exit_code=$?
+  pid=""
+}
+
+step "--help"
+"$server_bin" --help | grep -q -- '--queue-limit' || fail "--help does not list the flags"
+if "$server_bin" --port nope >/dev/null 2>&1; then fail "a bad --port was accepted"; fi
+
+step "start on a free port"
+start_server --workers 1 --queue-limit 8
+status=$(http GET /healthz)
+expect_status 200 "$status" "GET /healthz"
+[ "$(jq -r .status "$work/body")" = ok ] || fail "healthz: $(cat "$work/body")"
+
+step "a run from queued to succeeded (as in the README: curl -d labels it a form)"
+status=$(http POST /runs -d "$tiny")
+expect_status 202 "$status" "POST /runs"
+id=$(jq -r .id "$work/body")
+grep -qi "^location: /runs/$id" "$work/headers" || fail "no Location header"
+wait_status "$id" succeeded 300
+run_field "$id" '.result.theta_c, .finished_at' | grep -q 'Z$' || fail "no finished_at"
+
+step "texture, ETag and 304"
+status=$(http GET "/runs/$id/texture")
+expect_status 200 "$status" "GET texture"
+[ "$(jq '.xi | length' "$work/body")" = 101 ] || fail "texture: xi has not 101 values"
+jq -e 'has("p_xi") and has("fabric") and has("eta_polar") and has("force_pdf")' \
+  "$work/body" >/dev/null || fail "texture keys"
+etag=$(sed -n 's/^[Ee][Tt][Aa][Gg]: *\(.*\)\r$/\1/p' "$work/headers")
+[ -n "$etag" ] || fail "no ETag"
+status=$(http GET "/runs/$id/texture" -H "If-None-Match: $etag")
+expect_status 304 "$status" "GET texture with If-None-Match"
+
+step "series, network, data.h5"
+status=$(http GET "/runs/$id/series?every=5")
+expect_status 200 "$status" "GET series"
+[ "$(jq .every "$work/body")" = 5 ] || fail "series every"
+status=$(http GET "/runs/$id/network")
+expect_status 200 "$status" "GET network"
+[ "$(jq '.grains.x | length' "$work/body")" -gt 150 ] || fail "network grains"
+status=$(http GET "/runs/$id/data.h5")
+expect_status 200 "$status" "GET data.h5"
+grep -qi '^content-type: application/x-hdf5' "$work/headers" || fail "data.h5 content type"
+cp "$work/body" "$work/run.h5"
+if command -v h5ls >/dev/null; then
+  listing=$(h5ls -r "$work/run.h5")
+  for path in /series/theta /series/mean_eta /series/kinetic_energy /series/contacts \
+    /series/iterations /series/residual /texture; do
+    grep -q "^$path " <<<"$listing" || fail "run file lacks $path"
+  done
+  grep -Eq '^/snapshots/[0-9]{6}/contact_force ' <<<"$listing" || fail "run file lacks snapshots"
+else
+  [ "$(head -c 4 "$work/run.h5" | od -An -c | tr -d ' ')" = '211HDF' ] || fail "not HDF5"
+fi
+
+step "the static page"
+status=$(http GET "/?run=$id")
+expect_status 200 "$status" "GET /?run="
+grep -q 'granular test page' "$work/body" || fail "the page is not index.html"
+status=$(http GET /../../etc/passwd --path-as-is)
+[ "$status" != 200 ] || fail "path traversal served a file"
+
+step "bad input"
+status=$(http POST /runs -H 'Content-Type: application/json' -d '{"grains":')
+expect_status 400 "$status" "malformed JSON"
+grep -qi '^content-type: application/problem+json' "$work/headers" || fail "problem type"
+status=$(http POST /runs -H 'Content-Type: application/json' -d '{"grains":100,"colour":1}')
+expect_status 422 "$status" "unknown field"
+[ "$(jq -r '.errors[0].field' "$work/body")" = colour ] || fail "422 does not name colour"
+status=$(http POST /runs -H 'Content-Type: application/json' -d '{"friction":-1}')
+expect_status 422 "$status" "out of range"
+[ "$(jq -r '.errors[0].field' "$work/body")" = friction ] || fail "422 does not name friction"
+head -c 100000 /dev/zero | tr '\0' ' ' >"$work/big.json"
+status=$(http POST /runs -H 'Content-Type: application/json' --data-binary "@$work/big.json")
+expect_status 413 "$status" "oversized body"
+status=$(http POST /runs -H 'Content-Type: application/json' -H 'Transfer-Encoding: chunked' \
+  -d '{}')
+expect_status 411 "$status" "chunked body"
+status=$(http GET /runs/ffffffffffffffff)
+expect_status 404 "$status" "unknown id"
+status=$(http POST /healthz)
+expect_status 405 "$status" "wrong method"
+status=$(http GET '/runs?limit=1000')
+expect_status 422 "$status" "bad limit"
+
+step "list: pagination and status filter"
+second=$(post_run "$tiny")
+wait_status "$second" succeeded 300
+status=$(http GET '/runs?limit=1')
+expect_status 200 "$status" "GET /runs?limit=1"
+[ "$(jq -r '.runs[0].id' "$work/body")" = "$second" ] || fail "not newest first"
+token=$(jq -r .next_page_token "$work/body")
+[ "$token" != null ] || fail "no next_page_token"
+status=$(http GET "/runs?limit=1&page_token=$token")
+[ "$(jq -r '.runs[0].id' "$work/body")" = "$id" ] || fail "page 2 is not the first run"
+[ "$(jq -r .next_page_token "$work/body")" = null ] || fail "a third page"
+status=$(http GET '/runs?status=succeeded')
+[ "$(jq '.runs | length' "$work/body")" = 2 ] || fail "status filter"
+status=$(http GET '/runs?status=queued')
+[ "$(jq '.runs | length' "$work/body")" = 0 ] || fail "status filter (queued)"
+
+step "cancel a running run; delete"
+cancel_me=$(post_run "$slow")
+wait_status "$cancel_me" running 120
+status=$(http POST "/runs/$cancel_me/cancel")
+expect_status 200 "$status" "cancel"
+[ "$(jq -r .status "$work/body")" = cancelled ] || fail "cancel did not cancel"
+status=$(http POST "/runs/$cancel_me/cancel")
+expect_status 409 "$status" "cancel twice"
+status=$(http DELETE "/runs/$cancel_me")
+expect_status 204 "$status" "delete the cancelled run"
+status=$(http DELETE "/runs/$second")
+expect_status 204 "$status" "delete a succeeded run"
+[ ! -e "$work/data/runs/$second.h5" ] || fail "delete left the run file"
+
+step "kill -9 during a run; the restart finishes it"
+crashed=$(post_run "$short")
+wait_status "$crashed" running 120
+kill -9 "$pid"
+wait "$pid" 2>/dev/null || true
+pid=""
+start_server --workers 1
+wait_status "$crashed" succeeded 300
+[ "$(run_field "$crashed" .attempts)" -ge 2 ] || fail "the run was not restarted"
+
+step "SIGTERM: exit 0 within seconds, the run queued again"
+interrupted=$(post_run "$slow")
+wait_status "$interrupted" running 120
+stop_server TERM
+[ "$exit_code" = 0 ] || fail "SIGTERM exit code $exit_code"
+
+step "token (from GRANULAR_TOKEN); the interrupted run runs again"
+GRANULAR_TOKEN=integration-secret start_server --workers 1
+[ "$(run_field "$interrupted" .status)" != cancelled ] || fail "SIGTERM cancelled the run"
+status=$(http POST /runs -H 'Content-Type: application/json' -d "$tiny")
+expect_status 401 "$status" "POST without the token"
+status=$(http POST "/runs/$interrupted/cancel" -H 'Authorization: Bearer wrong')
+expect_status 401 "$status" "cancel with a wrong token"
+status=$(http POST "/runs/$interrupted/cancel" -H 'Authorization: Bearer integration-secret')
+expect_status 200 "$status" "cancel with the token"
+[ "$(run_field "$interrupted" .attempts)" -ge 1 ] || fail "attempts"
+if grep -q integration-secret "$work/server.log"; then fail "the token is in the log"; fi
+stop_server INT
+[ "$exit_code" = 0 ] || fail "SIGINT exit code $exit_code"
+
+echo "integration: all passed"

@@ -1,0 +1,167 @@
+// The SQLite record of runs: schema migration, the state machine enforced in SQL, the queue
+// limit, pagination, and what a restart after a crash finds.
+#include "storage/run_store.hpp"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <filesystem>
+#include <random>
+#include <set>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace {
+
+using nscd::storage::RunStatus;
+using nscd::storage::RunStore;
+using nscd::storage::Transition;
+
+// (Not "r" + std::to_string(i): GCC 12 warns a false -Wrestrict on it.)
+std::string run_id(int i) {
+  std::string id = "r";
+  id += std::to_string(i);
+  return id;
+}
+
+class RunStoreTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    std::random_device device;
+    dir_ = std::filesystem::temp_directory_path() /
+           ("granular-store-test-" + std::to_string(device()) + std::to_string(device()));
+    std::filesystem::create_directories(dir_);
+    store_ = open();
+  }
+  void TearDown() override {
+    store_.reset();
+    std::error_code error;
+    std::filesystem::remove_all(dir_, error);
+  }
+  std::unique_ptr<RunStore> open() {
+    auto store = RunStore::open(dir_ / "runs.sqlite3");
+    EXPECT_TRUE(store.ok()) << store.status().to_string();
+    return store.ok() ? std::move(store).value() : nullptr;
+  }
+  RunStatus status_of(const std::string& id) {
+    auto run = store_->get(id);
+    EXPECT_TRUE(run.ok() && run.value());
+    return run.value()->status;
+  }
+
+  std::filesystem::path dir_;
+  std::unique_ptr<RunStore> store_;
+};
+
+TEST_F(RunStoreTest, MigratesOnceAndReopens) {
+  EXPECT_EQ(store_->schema_version(), 1);
+  ASSERT_EQ(store_->create("a", "first", "{}", 10), RunStore::CreateOutcome::created);
+  store_.reset();
+  store_ = open();
+  EXPECT_EQ(store_->schema_version(), 1);
+  EXPECT_EQ(status_of("a"), RunStatus::queued);
+}
+
+TEST_F(RunStoreTest, TransitionsFollowTheStateMachine) {
+  ASSERT_EQ(store_->create("a", "", "{}", 10), RunStore::CreateOutcome::created);
+  EXPECT_EQ(store_->create("a", "", "{}", 10), RunStore::CreateOutcome::duplicate_id);
+  EXPECT_EQ(store_->mark_succeeded("a", "{}", "\"e\""), Transition::conflict);  // not running
+  EXPECT_EQ(store_->remove("a"), Transition::conflict);                         // not finished
+
+  auto claimed = store_->claim_next();
+  ASSERT_TRUE(claimed.ok() && claimed.value());
+  EXPECT_EQ(claimed.value()->id, "a");
+  EXPECT_EQ(claimed.value()->status, RunStatus::running);
+  EXPECT_EQ(claimed.value()->attempts, 1);
+  EXPECT_TRUE(claimed.value()->started_ms.has_value());
+  auto none = store_->claim_next();
+  ASSERT_TRUE(none.ok());
+  EXPECT_FALSE(none.value());
+
+  EXPECT_EQ(store_->update_progress("a", {"tilt", 0.5, 100, 12.0}), Transition::done);
+  EXPECT_EQ(store_->get("a").value()->progress.phase, "tilt");
+  EXPECT_EQ(store_->mark_succeeded("a", R"({"theta_c": 20})", "\"e\""), Transition::done);
+  EXPECT_EQ(status_of("a"), RunStatus::succeeded);
+  EXPECT_EQ(store_->cancel("a"), Transition::conflict);
+  EXPECT_EQ(store_->mark_failed("a", "late"), Transition::conflict);
+  EXPECT_EQ(store_->update_progress("a", {"tilt", 0.6, 110, 12.1}), Transition::conflict);
+  EXPECT_EQ(store_->remove("a"), Transition::done);
+  EXPECT_EQ(store_->remove("a"), Transition::not_found);
+  EXPECT_EQ(store_->cancel("nope"), Transition::not_found);
+}
+
+TEST_F(RunStoreTest, QueueLimitCountsQueuedRunsOnly) {
+  ASSERT_EQ(store_->create("a", "", "{}", 2), RunStore::CreateOutcome::created);
+  ASSERT_EQ(store_->create("b", "", "{}", 2), RunStore::CreateOutcome::created);
+  EXPECT_EQ(store_->create("c", "", "{}", 2), RunStore::CreateOutcome::queue_full);
+  ASSERT_TRUE(store_->claim_next().ok());  // a: running, no longer queued
+  EXPECT_EQ(store_->create("c", "", "{}", 2), RunStore::CreateOutcome::created);
+}
+
+TEST_F(RunStoreTest, ConcurrentClaimsNeverShareARun) {
+  for (int i = 0; i < 40; ++i) {
+    ASSERT_EQ(store_->create(run_id(i), "", "{}", 100), RunStore::CreateOutcome::created);
+  }
+  std::mutex mutex;
+  std::vector<std::string> claimed;
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 4; ++t) {
+    threads.emplace_back([&] {
+      for (;;) {
+        auto run = store_->claim_next();
+        if (!run.ok() || !run.value()) return;
+        std::lock_guard lock(mutex);
+        claimed.push_back(run.value()->id);
+      }
+    });
+  }
+  for (std::thread& thread : threads) thread.join();
+  EXPECT_EQ(claimed.size(), 40u);
+  EXPECT_EQ(std::set<std::string>(claimed.begin(), claimed.end()).size(), 40u);
+  EXPECT_EQ(claimed.front(), "r0");  // oldest first
+}
+
+TEST_F(RunStoreTest, RestartRequeuesTheRunsLeftRunning) {
+  ASSERT_EQ(store_->create("a", "", "{}", 10), RunStore::CreateOutcome::created);
+  ASSERT_EQ(store_->create("b", "", "{}", 10), RunStore::CreateOutcome::created);
+  ASSERT_TRUE(store_->claim_next().ok());
+  store_.reset();  // the process dies here
+  store_ = open();
+  auto requeued = store_->requeue_all_running();
+  ASSERT_TRUE(requeued.ok());
+  EXPECT_EQ(requeued.value(), 1);
+  EXPECT_EQ(status_of("a"), RunStatus::queued);
+  auto again = store_->claim_next();
+  ASSERT_TRUE(again.ok() && again.value());
+  EXPECT_EQ(again.value()->id, "a");
+  EXPECT_EQ(again.value()->attempts, 2);
+}
+
+TEST_F(RunStoreTest, ListsNewestFirstInPages) {
+  for (int i = 0; i < 5; ++i) {
+    ASSERT_EQ(store_->create(run_id(i), "", "{}", 10), RunStore::CreateOutcome::created);
+  }
+  EXPECT_EQ(store_->cancel("r2"), Transition::done);
+  auto first = store_->list({}, 3, std::nullopt);
+  ASSERT_TRUE(first.ok());
+  ASSERT_EQ(first.value().runs.size(), 3u);
+  EXPECT_EQ(first.value().runs[0].id, "r4");
+  ASSERT_TRUE(first.value().next_before);
+  auto second = store_->list({}, 3, first.value().next_before);
+  ASSERT_TRUE(second.ok());
+  ASSERT_EQ(second.value().runs.size(), 2u);
+  EXPECT_EQ(second.value().runs[1].id, "r0");
+  EXPECT_FALSE(second.value().next_before);
+  auto cancelled = store_->list({RunStatus::cancelled}, 10, std::nullopt);
+  ASSERT_TRUE(cancelled.ok());
+  ASSERT_EQ(cancelled.value().runs.size(), 1u);
+  EXPECT_EQ(cancelled.value().runs[0].id, "r2");
+}
+
+TEST(RunStoreTime, FormatsRfc3339InUtc) {
+  EXPECT_EQ(nscd::storage::format_rfc3339(0), "1970-01-01T00:00:00.000Z");
+  EXPECT_EQ(nscd::storage::format_rfc3339(1700000000123), "2023-11-14T22:13:20.123Z");
+}
+
+}  // namespace

@@ -1,0 +1,668 @@
+// granular-server in process, on an ephemeral port: every endpoint of SPEC section 4 and every
+// error it promises. Each test has its own data folder and its own server, started before the
+// test and stopped (threads joined) when the fixture goes out of scope. Runs are tiny (60
+// grains, 8 D wide, a coarse tilt): each takes well under a second in a release build.
+#include <gtest/gtest.h>
+#include <httplib.h>
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cctype>
+#include <chrono>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <random>
+#include <set>
+#include <sstream>
+#include <string>
+#include <thread>
+
+#include "app/application.hpp"
+#include "jobs/worker_pool.hpp"
+#include "storage/run_store.hpp"
+
+namespace {
+
+using nlohmann::json;
+using namespace std::chrono_literals;
+
+// A run that finishes in a fraction of a second.
+const json kTinyRun = {
+    {"grains", 60}, {"width", 8}, {"tilt_rate", 0.05}, {"snapshot_every", 0.1}, {"theta_max", 30}};
+// A run that takes many seconds (500 000 tilt steps without an avalanche below 10 degrees):
+// long enough to be caught running, and cancelled or interrupted by the tests.
+const json kSlowRun = {{"grains", 60}, {"width", 8}, {"tilt_rate", 0.00002}, {"theta_max", 10}};
+
+std::filesystem::path fresh_directory() {
+  std::random_device device;
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("granular-server-test-" + std::to_string(device()) + std::to_string(device()));
+  std::filesystem::create_directories(dir);
+  return dir;
+}
+
+struct Reply {
+  int status = 0;
+  std::string body;
+  httplib::Headers headers;
+
+  json document() const { return json::parse(body, nullptr, false); }
+  std::string header(const std::string& name) const {
+    const auto it = headers.find(name);
+    return it == headers.end() ? std::string() : it->second;
+  }
+};
+
+Reply reply_of(const httplib::Result& result) {
+  Reply reply;
+  if (!result) return reply;  // status 0: no answer
+  reply.status = result->status;
+  reply.body = result->body;
+  reply.headers = result->headers;
+  return reply;
+}
+
+// A server of its own on a free port and a client for it; stops and cleans up on scope exit.
+class TestServer {
+ public:
+  explicit TestServer(int workers = 1, int queue_limit = 64, std::string token = {},
+                      std::optional<std::filesystem::path> dir = std::nullopt)
+      : dir_(dir ? *dir : fresh_directory()), owns_dir_(!dir) {
+    std::filesystem::create_directories(dir_ / "web");
+    std::ofstream(dir_ / "web" / "index.html") << "<!doctype html><title>granular</title>";
+    std::ofstream(dir_ / "secret.txt") << "do not serve";
+    config_.port = 0;
+    config_.data_dir = dir_ / "data";
+    config_.web_dir = dir_ / "web";
+    config_.workers = workers;
+    config_.queue_limit = queue_limit;
+    config_.token = std::move(token);
+    config_.http_threads = 4;
+    config_.progress_interval = 100ms;
+    app_ = std::make_unique<nscd::app::Application>(config_);
+    const nscd::Status started = app_->start();
+    EXPECT_TRUE(started.ok()) << started.to_string();
+    client_ = std::make_unique<httplib::Client>("127.0.0.1", app_->port());
+    client_->set_connection_timeout(5);
+    client_->set_read_timeout(30);
+  }
+  ~TestServer() {
+    client_.reset();
+    app_->stop();
+    app_.reset();
+    std::error_code error;
+    if (owns_dir_) std::filesystem::remove_all(dir_, error);
+  }
+
+  nscd::app::Application& app() { return *app_; }
+  const std::filesystem::path& dir() const { return dir_; }
+  httplib::Client& client() { return *client_; }
+  int port() const { return app_->port(); }
+
+  Reply get(const std::string& path, const httplib::Headers& headers = {}) {
+    return reply_of(client_->Get(path.c_str(), headers));
+  }
+  Reply post(const std::string& path, const std::string& body,
+             const std::string& type = "application/json", const httplib::Headers& headers = {}) {
+    return reply_of(client_->Post(path.c_str(), headers, body, type.c_str()));
+  }
+  Reply del(const std::string& path, const httplib::Headers& headers = {}) {
+    return reply_of(client_->Delete(path.c_str(), headers));
+  }
+
+  // POST /runs that must be accepted; returns the id.
+  std::string create(const json& params, const httplib::Headers& headers = {}) {
+    const Reply reply = post("/runs", params.dump(), "application/json", headers);
+    EXPECT_EQ(reply.status, 202) << reply.body;
+    return reply.document().value("id", std::string());
+  }
+
+  // Polls GET /runs/{id} until `done` holds for it, at most `timeout`.
+  json wait_for(const std::string& id, const std::function<bool(const json&)>& done,
+                std::chrono::seconds timeout = 60s) {
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    json run;
+    while (std::chrono::steady_clock::now() < deadline) {
+      run = get("/runs/" + id).document();
+      if (done(run)) return run;
+      std::this_thread::sleep_for(20ms);
+    }
+    ADD_FAILURE() << "timed out waiting on run " << id << ": " << run.dump();
+    return run;
+  }
+  json wait_finished(const std::string& id) {
+    return wait_for(id, [](const json& run) {
+      const std::string status = run.value("status", "");
+      return status == "succeeded" || status == "failed" || status == "cancelled";
+    });
+  }
+
+ private:
+  std::filesystem::path dir_;
+  bool owns_dir_;
+  nscd::app::ServerConfig config_;
+  std::unique_ptr<nscd::app::Application> app_;
+  std::unique_ptr<httplib::Client> client_;
+};
+
+// Sends `request` as is on a new connection and returns what comes back until the response's
+// headers and Content-Length bytes of body have arrived (or 5 s have passed).
+std::string raw_exchange(int port, const std::string& request) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  if (fd < 0) return {};
+  sockaddr_in address{};
+  address.sin_family = AF_INET;
+  address.sin_port = htons(static_cast<std::uint16_t>(port));
+  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  timeval timeout{5, 0};
+  ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof timeout);
+  std::string response;
+  if (::connect(fd, reinterpret_cast<sockaddr*>(&address), sizeof address) == 0 &&
+      ::send(fd, request.data(), request.size(), MSG_NOSIGNAL) ==
+          static_cast<ssize_t>(request.size())) {
+    char buffer[4096];
+    for (;;) {
+      const ssize_t got = ::recv(fd, buffer, sizeof buffer, 0);
+      if (got <= 0) break;
+      response.append(buffer, static_cast<std::size_t>(got));
+      const std::size_t end = response.find("\r\n\r\n");
+      if (end == std::string::npos) continue;
+      const std::size_t length_at = response.find("Content-Length: ");
+      const std::size_t length = length_at < end ? std::stoul(response.substr(length_at + 16)) : 0;
+      if (response.size() >= end + 4 + length) break;
+    }
+  }
+  ::close(fd);
+  return response;
+}
+
+bool is_problem(const Reply& reply, int status) {
+  const json doc = reply.document();
+  return reply.status == status && reply.header("Content-Type") == "application/problem+json" &&
+         doc.is_object() && doc.value("status", 0) == status && doc.contains("title") &&
+         doc.contains("detail") && doc.contains("type") && doc["errors"].is_array();
+}
+
+// The fields named by a validation problem.
+std::set<std::string> problem_fields(const Reply& reply) {
+  std::set<std::string> fields;
+  for (const json& error : reply.document().value("errors", json::array())) {
+    fields.insert(error.value("field", ""));
+  }
+  return fields;
+}
+
+// "2026-05-01T12:34:56.789Z" (no std::regex: GCC 12 warns falsely inside it under ASan).
+bool is_rfc3339_utc(const json& value) {
+  if (!value.is_string()) return false;
+  const std::string text = value.get<std::string>();
+  const std::string shape = "dddd-dd-ddTdd:dd:dd.dddZ";
+  if (text.size() != shape.size()) return false;
+  for (std::size_t i = 0; i < shape.size(); ++i) {
+    const bool ok = shape[i] == 'd' ? std::isdigit(static_cast<unsigned char>(text[i])) != 0
+                                    : text[i] == shape[i];
+    if (!ok) return false;
+  }
+  return true;
+}
+
+bool is_hex_id(const std::string& id) {
+  return id.size() == 16 && std::all_of(id.begin(), id.end(), [](char c) {
+           return std::isdigit(static_cast<unsigned char>(c)) || (c >= 'a' && c <= 'f');
+         });
+}
+
+TEST(Server, HealthzAnswersOk) {
+  TestServer server;
+  const Reply reply = server.get("/healthz");
+  ASSERT_EQ(reply.status, 200);
+  EXPECT_EQ(reply.header("Content-Type"), "application/json");
+  const json doc = reply.document();
+  EXPECT_EQ(doc["status"], "ok");
+  EXPECT_EQ(doc["workers"], 1);
+  EXPECT_EQ(doc["runs"]["queued"], 0);
+}
+
+TEST(Server, ParamsServesDefaultsAndSchema) {
+  TestServer server(0);
+  const json doc = server.get("/params").document();
+  EXPECT_EQ(doc["defaults"]["grains"], 8000);
+  EXPECT_TRUE(doc["schema"].contains("properties"));
+}
+
+TEST(Server, RunGoesFromQueuedToSucceededAndServesItsResults) {
+  TestServer server;
+  const Reply created = server.post("/runs", kTinyRun.dump());
+  ASSERT_EQ(created.status, 202) << created.body;
+  const json accepted = created.document();
+  const std::string id = accepted["id"];
+  EXPECT_TRUE(is_hex_id(id)) << id;
+  EXPECT_EQ(created.header("Location"), "/runs/" + id);
+  EXPECT_EQ(accepted["params"]["grains"], 60);
+  EXPECT_EQ(accepted["params"]["friction"], 0.5);  // a default filled in
+  EXPECT_TRUE(accepted["result"].is_null());
+  EXPECT_TRUE(accepted["error"].is_null());
+  EXPECT_TRUE(is_rfc3339_utc(accepted["created_at"]));
+
+  const json run = server.wait_finished(id);
+  ASSERT_EQ(run["status"], "succeeded") << run.dump();
+  EXPECT_TRUE(is_rfc3339_utc(run["started_at"]));
+  EXPECT_TRUE(is_rfc3339_utc(run["finished_at"]));
+  EXPECT_EQ(run["progress"]["phase"], "done");
+  EXPECT_EQ(run["progress"]["fraction"], 1.0);
+  const json& result = run["result"];
+  ASSERT_TRUE(result.is_object());
+  EXPECT_TRUE(result["avalanched"].get<bool>());
+  EXPECT_GT(result["theta_c"].get<double>(), 5.0);
+  EXPECT_GT(result["contacts"].get<int>(), 0);
+  EXPECT_GT(result["snapshots"].get<int>(), 0);
+  EXPECT_FALSE(result["bed_from_cache"].get<bool>());
+  EXPECT_GT(result["wall_seconds"].get<double>(), 0.0);
+
+  // The texture, with a strong ETag that revalidates to 304.
+  const Reply texture = server.get("/runs/" + id + "/texture");
+  ASSERT_EQ(texture.status, 200);
+  const json doc = texture.document();
+  EXPECT_EQ(doc["xi"].size(), 101u);
+  EXPECT_EQ(doc["p_xi"].size(), 101u);
+  EXPECT_EQ(doc["theta_c"], result["theta_c"]);
+  const std::string etag = texture.header("ETag");
+  ASSERT_FALSE(etag.empty());
+  EXPECT_EQ(etag.front(), '"');
+  const Reply again = server.get("/runs/" + id + "/texture", {{"If-None-Match", etag}});
+  EXPECT_EQ(again.status, 304);
+  EXPECT_TRUE(again.body.empty());
+  EXPECT_EQ(server.get("/runs/" + id + "/texture", {{"If-None-Match", "\"other\""}}).status, 200);
+
+  // The series, downsampled.
+  const json series = server.get("/runs/" + id + "/series").document();
+  const json coarse = server.get("/runs/" + id + "/series?every=10").document();
+  EXPECT_EQ(coarse["every"], 10);
+  EXPECT_GT(series["theta"].size(), coarse["theta"].size());
+  EXPECT_EQ(series["theta"].size(), series["mean_eta"].size());
+  const Reply bad_every = server.get("/runs/" + id + "/series?every=0");
+  EXPECT_TRUE(is_problem(bad_every, 422));
+  EXPECT_EQ(problem_fields(bad_every), std::set<std::string>{"every"});
+
+  // A network snapshot from the window, by default from its middle, else the nearest theta.
+  const json network = server.get("/runs/" + id + "/network").document();
+  ASSERT_TRUE(network.contains("grains")) << network.dump().substr(0, 300);
+  EXPECT_GT(network["grains"]["x"].size(), 60u);
+  EXPECT_GT(network["contacts"]["a"].size(), 0u);
+  const double low = result["window"][0];
+  const double high = result["window"][1];
+  EXPECT_GE(network["theta"].get<double>(), low - 1e-9);
+  EXPECT_LE(network["theta"].get<double>(), high + 1e-9);
+  const json last = server.get("/runs/" + id + "/network?theta=1000").document();
+  EXPECT_DOUBLE_EQ(last["theta"].get<double>(), network["snapshot_thetas"].back().get<double>());
+  EXPECT_TRUE(is_problem(server.get("/runs/" + id + "/network?theta=abc"), 422));
+
+  // The HDF5 file.
+  const Reply data = server.get("/runs/" + id + "/data.h5");
+  ASSERT_EQ(data.status, 200);
+  EXPECT_EQ(data.header("Content-Type"), "application/x-hdf5");
+  ASSERT_GT(data.body.size(), 8u);
+  EXPECT_EQ(data.body.substr(0, 8), std::string("\x89HDF\r\n\x1a\n", 8));
+  const auto file = server.dir() / "data" / "runs" / (id + ".h5");
+  EXPECT_EQ(std::filesystem::file_size(file), data.body.size());
+
+  // A second run of the same bed finds it in the cache.
+  json other = kTinyRun;
+  other["friction"] = 0.6;
+  const json second = server.wait_finished(server.create(other));
+  EXPECT_EQ(second["status"], "succeeded");
+  EXPECT_TRUE(second["result"]["bed_from_cache"].get<bool>());
+
+  // Delete: the run and its file are gone.
+  EXPECT_EQ(server.del("/runs/" + id).status, 204);
+  EXPECT_FALSE(std::filesystem::exists(file));
+  EXPECT_TRUE(is_problem(server.get("/runs/" + id), 404));
+  EXPECT_TRUE(is_problem(server.del("/runs/" + id), 404));
+}
+
+TEST(Server, BadBodiesAreRefusedWithProblems) {
+  TestServer server(0);
+  EXPECT_TRUE(is_problem(server.post("/runs", "{\"grains\": "), 400));
+  EXPECT_TRUE(is_problem(server.post("/runs", "[1, 2"), 400));
+
+  const Reply unknown = server.post("/runs", R"({"grains": 100, "colour": "red"})");
+  EXPECT_TRUE(is_problem(unknown, 422));
+  EXPECT_EQ(problem_fields(unknown), std::set<std::string>{"colour"});
+
+  const Reply range = server.post("/runs", R"({"grains": 5, "friction": -1})");
+  EXPECT_TRUE(is_problem(range, 422));
+  EXPECT_EQ(problem_fields(range), (std::set<std::string>{"grains", "friction"}));
+
+  const Reply not_object = server.post("/runs", "[]");
+  EXPECT_TRUE(is_problem(not_object, 422));
+
+  // curl -d labels JSON as a form: accepted, but the body must be JSON.
+  EXPECT_TRUE(
+      is_problem(server.post("/runs", "grains=5", "application/x-www-form-urlencoded"), 400));
+  EXPECT_TRUE(is_problem(server.post("/runs", "<grains/>", "application/xml"), 415));
+
+  // Oversized: refused before it is read.
+  const std::string big = "{\"name\": \"" + std::string(100 * 1024, 'a') + "\"}";
+  EXPECT_TRUE(is_problem(server.post("/runs", big), 413));
+
+  // Chunked: refused, since httplib 0.11 would not bound it (sent by hand: an HTTP client
+  // may fail writing the rest of a body the server does not read).
+  const std::string chunked =
+      raw_exchange(server.port(),
+                   "POST /runs HTTP/1.1\r\nHost: localhost\r\nContent-Type: application/json\r\n"
+                   "Transfer-Encoding: chunked\r\n\r\n2\r\n{}\r\n0\r\n\r\n");
+  EXPECT_EQ(chunked.substr(0, 12), "HTTP/1.1 411") << chunked;
+  EXPECT_NE(chunked.find("application/problem+json"), std::string::npos) << chunked;
+
+  // Nothing was queued by any of these.
+  EXPECT_EQ(server.get("/runs").document()["runs"].size(), 0u);
+  // An empty body takes every default.
+  EXPECT_EQ(server.post("/runs", "").status, 202);
+}
+
+TEST(Server, UnknownIdsRoutesAndMethods) {
+  TestServer server(0);
+  for (const std::string suffix : {"", "/texture", "/series", "/network", "/data.h5"}) {
+    EXPECT_TRUE(is_problem(server.get("/runs/0123456789abcdef" + suffix), 404)) << suffix;
+  }
+  EXPECT_TRUE(is_problem(server.post("/runs/0123456789abcdef/cancel", ""), 404));
+  EXPECT_TRUE(is_problem(server.del("/runs/0123456789abcdef"), 404));
+  EXPECT_TRUE(is_problem(server.get("/nowhere"), 404));
+  EXPECT_TRUE(is_problem(server.post("/nowhere", "{}"), 404));
+
+  const Reply wrong = server.post("/healthz", "{}");
+  EXPECT_TRUE(is_problem(wrong, 405));
+  EXPECT_NE(wrong.header("Allow").find("GET"), std::string::npos);
+  EXPECT_TRUE(is_problem(reply_of(server.client().Put("/runs", "{}", "application/json")), 405));
+  EXPECT_TRUE(is_problem(server.del("/runs"), 405));
+  // A POST without a body (no Content-Length) is answered at once, not after a read timeout.
+  const auto start = std::chrono::steady_clock::now();
+  httplib::Request bare;
+  bare.method = "POST";
+  bare.path = "/healthz";
+  EXPECT_EQ(reply_of(server.client().send(bare)).status, 405);
+  EXPECT_LT(std::chrono::steady_clock::now() - start, 3s);
+}
+
+TEST(Server, ResultsOfAnUnfinishedRunAreAConflict) {
+  TestServer server(0);  // no worker: runs stay queued
+  const std::string id = server.create(kTinyRun);
+  for (const std::string suffix : {"/texture", "/series", "/network", "/data.h5"}) {
+    EXPECT_TRUE(is_problem(server.get("/runs/" + id + suffix), 409)) << suffix;
+  }
+  EXPECT_EQ(server.get("/runs/" + id).document()["status"], "queued");
+  EXPECT_TRUE(is_problem(server.del("/runs/" + id), 409));
+}
+
+TEST(Server, CancelAQueuedRunThenDeleteIt) {
+  TestServer server(0);
+  const std::string id = server.create(kTinyRun);
+  const Reply cancelled = server.post("/runs/" + id + "/cancel", "");
+  ASSERT_EQ(cancelled.status, 200) << cancelled.body;
+  EXPECT_EQ(cancelled.document()["status"], "cancelled");
+  EXPECT_TRUE(is_rfc3339_utc(cancelled.document()["finished_at"]));
+  EXPECT_TRUE(is_problem(server.post("/runs/" + id + "/cancel", ""), 409));
+  EXPECT_TRUE(is_problem(server.get("/runs/" + id + "/texture"), 409));
+  EXPECT_EQ(server.del("/runs/" + id).status, 204);
+  EXPECT_TRUE(is_problem(server.get("/runs/" + id), 404));
+}
+
+TEST(Server, CancelARunningRun) {
+  TestServer server(1);
+  const std::string id = server.create(kSlowRun);
+  server.wait_for(id, [](const json& run) { return run.value("status", "") == "running"; });
+  const Reply cancelled = server.post("/runs/" + id + "/cancel", "");
+  ASSERT_EQ(cancelled.status, 200) << cancelled.body;
+  EXPECT_EQ(cancelled.document()["status"], "cancelled");
+  // The worker lets go of it (the experiment polls the flag every step) and takes the next.
+  const std::string next = server.create(kTinyRun);
+  EXPECT_EQ(server.wait_finished(next)["status"], "succeeded");
+  EXPECT_EQ(server.get("/runs/" + id).document()["status"], "cancelled");
+  EXPECT_FALSE(std::filesystem::exists(server.dir() / "data" / "runs" / (id + ".h5")));
+  EXPECT_TRUE(is_problem(server.post("/runs/" + next + "/cancel", ""), 409));
+}
+
+TEST(Server, ProgressIsReportedWhileRunning) {
+  TestServer server(1);
+  const std::string id = server.create(kSlowRun);
+  const json run = server.wait_for(id, [](const json& r) {
+    return r.value("status", "") == "running" && r["progress"]["phase"] == "tilt" &&
+           r["progress"]["theta"].get<double>() > 0.0;
+  });
+  EXPECT_GT(run["progress"]["fraction"].get<double>(), 0.0);
+  EXPECT_LT(run["progress"]["fraction"].get<double>(), 1.0);
+  EXPECT_EQ(server.post("/runs/" + id + "/cancel", "").status, 200);
+}
+
+TEST(Server, QueueFullAnswers429WithRetryAfter) {
+  TestServer server(0, 2);
+  server.create(kTinyRun);
+  server.create(kTinyRun);
+  const Reply full = server.post("/runs", kTinyRun.dump());
+  EXPECT_TRUE(is_problem(full, 429));
+  EXPECT_FALSE(full.header("Retry-After").empty());
+  EXPECT_EQ(server.get("/runs").document()["runs"].size(), 2u);
+}
+
+TEST(Server, ListIsNewestFirstPaginatedAndFiltered) {
+  TestServer server(0);
+  std::vector<std::string> ids;
+  for (int i = 0; i < 5; ++i) {
+    json params = kTinyRun;
+    params["name"] = "run " + std::to_string(i);
+    ids.push_back(server.create(params));
+  }
+  EXPECT_EQ(server.post("/runs/" + ids[1] + "/cancel", "").status, 200);
+  EXPECT_EQ(server.post("/runs/" + ids[3] + "/cancel", "").status, 200);
+
+  std::vector<std::string> listed;
+  std::string path = "/runs?limit=2";
+  for (int page = 0; page < 10; ++page) {
+    const json doc = server.get(path).document();
+    ASSERT_TRUE(doc["runs"].is_array()) << doc.dump();
+    EXPECT_LE(doc["runs"].size(), 2u);
+    for (const json& run : doc["runs"]) listed.push_back(run["id"]);
+    if (doc["next_page_token"].is_null()) break;
+    path = "/runs?limit=2&page_token=" + doc["next_page_token"].get<std::string>();
+  }
+  EXPECT_EQ(listed, (std::vector<std::string>{ids[4], ids[3], ids[2], ids[1], ids[0]}));
+  EXPECT_EQ(server.get("/runs").document()["runs"][0]["name"], "run 4");
+
+  const json cancelled = server.get("/runs?status=cancelled").document();
+  ASSERT_EQ(cancelled["runs"].size(), 2u);
+  EXPECT_EQ(cancelled["runs"][0]["id"], ids[3]);
+  EXPECT_TRUE(cancelled["next_page_token"].is_null());
+  EXPECT_EQ(server.get("/runs?status=queued,cancelled").document()["runs"].size(), 5u);
+  const json queued = server.get("/runs?status=queued&limit=1").document();
+  ASSERT_EQ(queued["runs"].size(), 1u);
+  EXPECT_EQ(queued["runs"][0]["id"], ids[4]);
+  const json next = server
+                        .get("/runs?status=queued&limit=1&page_token=" +
+                             queued["next_page_token"].get<std::string>())
+                        .document();
+  EXPECT_EQ(next["runs"][0]["id"], ids[2]);
+
+  for (const auto& [query, field] :
+       std::vector<std::pair<std::string, std::string>>{{"status=done", "status"},
+                                                        {"limit=0", "limit"},
+                                                        {"limit=101", "limit"},
+                                                        {"limit=abc", "limit"},
+                                                        {"page_token=zz", "page_token"},
+                                                        {"colour=red", "colour"}}) {
+    const Reply bad = server.get("/runs?" + query);
+    EXPECT_TRUE(is_problem(bad, 422)) << query;
+    EXPECT_EQ(problem_fields(bad), std::set<std::string>{field}) << query;
+  }
+}
+
+TEST(Server, TokenGuardsTheMutatingEndpoints) {
+  TestServer server(0, 64, "s3cret-token");
+  const httplib::Headers good = {{"Authorization", "Bearer s3cret-token"}};
+  const httplib::Headers bad = {{"Authorization", "Bearer wrong"}};
+
+  const Reply anonymous = server.post("/runs", kTinyRun.dump());
+  EXPECT_TRUE(is_problem(anonymous, 401));
+  EXPECT_FALSE(anonymous.header("WWW-Authenticate").empty());
+  EXPECT_TRUE(is_problem(server.post("/runs", kTinyRun.dump(), "application/json", bad), 401));
+  const std::string id = server.create(kTinyRun, good);
+  ASSERT_FALSE(id.empty());
+
+  // Reading needs no token.
+  EXPECT_EQ(server.get("/runs/" + id).status, 200);
+  EXPECT_EQ(server.get("/runs").status, 200);
+
+  EXPECT_TRUE(is_problem(server.post("/runs/" + id + "/cancel", ""), 401));
+  EXPECT_EQ(server.post("/runs/" + id + "/cancel", "", "application/json", good).status, 200);
+  EXPECT_TRUE(is_problem(server.del("/runs/" + id), 401));
+  EXPECT_TRUE(is_problem(server.del("/runs/" + id, bad), 401));
+  EXPECT_EQ(server.del("/runs/" + id, good).status, 204);
+}
+
+TEST(Server, ServesTheStaticPageWithoutEscapingItsFolder) {
+  TestServer server(0);
+  const Reply page = server.get("/");
+  ASSERT_EQ(page.status, 200);
+  EXPECT_NE(page.body.find("granular"), std::string::npos);
+  EXPECT_EQ(server.get("/?run=0123456789abcdef").body, page.body);
+  EXPECT_EQ(server.get("/index.html").body, page.body);
+  for (const std::string path : {"/../secret.txt", "/%2e%2e/secret.txt", "/..%2fsecret.txt"}) {
+    const Reply escaped = server.get(path);
+    EXPECT_NE(escaped.status, 200) << path;
+    EXPECT_EQ(escaped.body.find("do not serve"), std::string::npos) << path;
+  }
+}
+
+TEST(Server, ShutdownPutsARunningRunBackInTheQueueAndARestartFinishesIt) {
+  const std::filesystem::path dir = fresh_directory();
+  std::string id;
+  {
+    TestServer server(1, 64, {}, dir);
+    id = server.create(kSlowRun);
+    server.wait_for(id, [](const json& run) { return run.value("status", "") == "running"; });
+    EXPECT_TRUE(server.app().stop(10s));  // the experiment stops at its next step
+  }
+  {
+    auto store = nscd::storage::RunStore::open(dir / "data" / "runs.sqlite3");
+    ASSERT_TRUE(store.ok());
+    auto run = store.value()->get(id);
+    ASSERT_TRUE(run.ok() && run.value());
+    EXPECT_EQ(run.value()->status, nscd::storage::RunStatus::queued);
+  }
+  {
+    TestServer server(1, 64, {}, dir);
+    server.wait_for(id, [](const json& run) {
+      return run.value("status", "") == "running" && run.value("attempts", 0) == 2;
+    });
+    EXPECT_EQ(server.post("/runs/" + id + "/cancel", "").status, 200);
+  }
+  std::error_code error;
+  std::filesystem::remove_all(dir, error);
+}
+
+TEST(Server, RunsLeftRunningByACrashAreRestarted) {
+  const std::filesystem::path dir = fresh_directory();
+  std::filesystem::create_directories(dir / "data");
+  std::string id = "00000000000000aa";
+  {
+    // What a kill -9 leaves: a run marked running that no process runs.
+    auto store = nscd::storage::RunStore::open(dir / "data" / "runs.sqlite3");
+    ASSERT_TRUE(store.ok());
+    ASSERT_EQ(store.value()->create(id, "crashed", kTinyRun.dump(), 64),
+              nscd::storage::RunStore::CreateOutcome::created);
+    auto claimed = store.value()->claim_next();
+    ASSERT_TRUE(claimed.ok() && claimed.value());
+  }
+  {
+    TestServer server(1, 64, {}, dir);
+    const json run = server.wait_finished(id);
+    EXPECT_EQ(run["status"], "succeeded") << run.dump();
+    EXPECT_EQ(run["attempts"], 2);
+    EXPECT_EQ(run["name"], "crashed");
+  }
+  std::error_code error;
+  std::filesystem::remove_all(dir, error);
+}
+
+TEST(Server, HandlersRunConcurrentlyWithAWorker) {
+  TestServer server(1);
+  const std::string id = server.create(kTinyRun);
+  std::vector<std::thread> readers;
+  std::atomic<int> failures{0};
+  for (int t = 0; t < 4; ++t) {
+    readers.emplace_back([&] {
+      httplib::Client client("127.0.0.1", server.port());
+      for (int i = 0; i < 25; ++i) {
+        const auto result = client.Get(("/runs/" + id).c_str());
+        if (!result || result->status != 200) ++failures;
+      }
+    });
+  }
+  for (std::thread& reader : readers) reader.join();
+  EXPECT_EQ(failures.load(), 0);
+  EXPECT_EQ(server.wait_finished(id)["status"], "succeeded");
+}
+
+// Every registered route is documented in api/openapi.yaml, with its method.
+TEST(Server, EveryRouteIsInTheOpenApiDocument) {
+  std::ifstream file(GRANULAR_OPENAPI_PATH);
+  ASSERT_TRUE(file) << GRANULAR_OPENAPI_PATH;
+  std::stringstream text;
+  text << file.rdbuf();
+  const std::string spec = text.str();
+  TestServer server(0);
+  ASSERT_FALSE(server.app().routes().empty());
+  for (const nscd::http::RouteInfo& route : server.app().routes()) {
+    const std::string key = "\n  " + route.template_path + ":\n";
+    const std::size_t at = spec.find(key);
+    ASSERT_NE(at, std::string::npos) << route.template_path << " is not in openapi.yaml";
+    // The method must appear before the next path entry.
+    std::size_t end = spec.find("\n  /", at + key.size());
+    if (end == std::string::npos) end = spec.find("\ncomponents:", at);
+    std::string method = route.method;
+    std::transform(method.begin(), method.end(), method.begin(),
+                   [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    const std::string block = spec.substr(at, end - at);
+    EXPECT_NE(block.find("\n    " + method + ":"), std::string::npos)
+        << route.method << " " << route.template_path << " is not in openapi.yaml";
+  }
+}
+
+TEST(ServerConfig, FlagsOverrideTheEnvironment) {
+  const auto env = [](const std::string& name) -> std::optional<std::string> {
+    if (name == "GRANULAR_PORT") return "9000";
+    if (name == "GRANULAR_WORKERS") return "3";
+    if (name == "GRANULAR_TOKEN") return "t";
+    return std::nullopt;
+  };
+  auto line =
+      nscd::app::parse_command_line({"--port", "0", "--data=/tmp/x", "--queue-limit", "5"}, env);
+  ASSERT_TRUE(line.ok()) << line.status().to_string();
+  const nscd::app::ServerConfig& config = line.value().config;
+  EXPECT_EQ(config.port, 0);
+  EXPECT_EQ(config.workers, 3);
+  EXPECT_EQ(config.token, "t");
+  EXPECT_EQ(config.queue_limit, 5);
+  EXPECT_EQ(config.data_dir, "/tmp/x");
+  EXPECT_EQ(config.host, "127.0.0.1");
+  EXPECT_EQ(config.web_dir, "web");
+
+  const auto none = [](const std::string&) { return std::optional<std::string>(); };
+  EXPECT_TRUE(nscd::app::parse_command_line({"--help"}, none).value().help);
+  EXPECT_FALSE(nscd::app::parse_command_line({"--port", "70000"}, none).ok());
+  EXPECT_FALSE(nscd::app::parse_command_line({"--workers"}, none).ok());
+  EXPECT_FALSE(nscd::app::parse_command_line({"--colour", "red"}, none).ok());
+  const auto bad_env = [](const std::string& name) -> std::optional<std::string> {
+    if (name == "GRANULAR_PORT") return "http";
+    return std::nullopt;
+  };
+  const auto failed = nscd::app::parse_command_line({}, bad_env);
+  ASSERT_FALSE(failed.ok());
+  EXPECT_EQ(failed.status().errors()[0].field, "GRANULAR_PORT");
+}
+
+}  // namespace
