@@ -1,0 +1,419 @@
+// End-to-end test of the web page (web/) against the real granular-server, in headless
+// Chromium driven by playwright-core (the Debian chromium, never a downloaded browser).
+//
+//   node tests/e2e/page.test.mjs --server build/.../server/granular-server [--web web/]
+//
+// or with the environment: GRANULAR_SERVER_BIN, GRANULAR_WEB_DIR, CHROMIUM (default
+// /usr/bin/chromium), E2E_SCREENSHOT_DIR (optional: full-page shots of the run view).
+// ctest runs it (tests/CMakeLists.txt, test web_e2e). Exit code 77 (ctest: skipped) when
+// Chromium is not installed; scripts/setup.sh installs it.
+//
+// It starts the server on a free port with a fresh data folder, makes two small finished runs
+// through the API, then checks in the browser: no console errors, the runs table, the six
+// figures of a run drawn from that run's own texture/series/network JSON, the overlay of the
+// second run, launching from the form, the server's 422 message next to its field, and cancel
+// and delete from the table. Every wait is bounded; the server is killed on exit.
+
+import { after, before, test } from 'node:test';
+import assert from 'node:assert/strict';
+import { spawn, execFileSync } from 'node:child_process';
+import { existsSync, mkdirSync, mkdtempSync, rmSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { dirname, join, resolve } from 'node:path';
+import { fileURLToPath } from 'node:url';
+
+const here = dirname(fileURLToPath(import.meta.url));
+const repo = resolve(here, '..', '..');
+
+function argument(name) {
+  const i = process.argv.indexOf(`--${name}`);
+  return i > 0 ? process.argv[i + 1] : undefined;
+}
+
+const serverBin = argument('server') || process.env.GRANULAR_SERVER_BIN;
+const webDir = resolve(argument('web') || process.env.GRANULAR_WEB_DIR || join(repo, 'web'));
+const chromiumPath = argument('chromium') || process.env.CHROMIUM || '/usr/bin/chromium';
+const shotDir = process.env.E2E_SCREENSHOT_DIR || '';
+
+if (!serverBin || !existsSync(serverBin)) {
+  console.error(`page.test: no granular-server binary (--server or GRANULAR_SERVER_BIN): ${serverBin}`);
+  process.exit(1);
+}
+if (!existsSync(chromiumPath)) {
+  console.error(`page.test: SKIPPED, no Chromium at ${chromiumPath} (scripts/setup.sh installs it)`);
+  process.exit(77);
+}
+if (!existsSync(join(webDir, 'vendor', 'plotly.min.js'))) {
+  console.error(`page.test: ${webDir}/vendor/plotly.min.js is missing (cd web && npm ci && npm run vendor)`);
+  process.exit(1);
+}
+// The test's own dependency, from the lockfile (npm ci works offline from npm's cache).
+if (!existsSync(join(here, 'node_modules', 'playwright-core'))) {
+  execFileSync('npm', ['ci', '--prefer-offline', '--no-audit', '--no-fund'], {
+    cwd: here, stdio: 'inherit', timeout: 180_000,
+    env: { ...process.env, PLAYWRIGHT_SKIP_BROWSER_DOWNLOAD: '1' },
+  });
+}
+const { chromium } = await import('playwright-core');
+
+// ---------------------------------------------------------------------------------------------
+// Helpers
+
+const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+
+async function until(what, fn, timeoutMs, everyMs = 250) {
+  const end = Date.now() + timeoutMs;
+  let last;
+  while (Date.now() < end) {
+    last = await fn();
+    if (last) return last;
+    await sleep(everyMs);
+  }
+  throw new Error(`timed out after ${timeoutMs} ms waiting for ${what}`);
+}
+
+/** Arrays equal elementwise (null for null, numbers within a relative 1e-9). */
+function assertClose(actual, expected, what) {
+  assert.ok(Array.isArray(actual), `${what}: not an array`);
+  assert.equal(actual.length, expected.length, `${what}: length`);
+  for (let i = 0; i < expected.length; i += 1) {
+    const a = actual[i];
+    const e = expected[i];
+    if (e === null || e === undefined) {
+      assert.ok(a === null || a === undefined, `${what}[${i}]: ${a} instead of null`);
+    } else {
+      assert.ok(Math.abs(a - e) <= 1e-9 * Math.max(1, Math.abs(e)), `${what}[${i}]: ${a} instead of ${e}`);
+    }
+  }
+}
+
+let server = null;
+let baseUrl = '';
+let dataDir = '';
+let profileDir = '';
+let context = null;
+let page = null;
+const consoleErrors = [];
+const pageErrors = [];
+let phase = 'start';
+const runs = {};
+
+async function apiJson(method, path, body) {
+  const response = await fetch(`${baseUrl}${path}`, {
+    method,
+    headers: body === undefined ? {} : { 'Content-Type': 'application/json' },
+    body: body === undefined ? undefined : JSON.stringify(body),
+    signal: AbortSignal.timeout(30_000),
+  });
+  const text = await response.text();
+  return { status: response.status, body: text ? JSON.parse(text) : null };
+}
+
+async function waitFinished(id, timeoutMs) {
+  return until(`run ${id} to finish`, async () => {
+    const { body } = await apiJson('GET', `/runs/${id}`);
+    return ['succeeded', 'failed', 'cancelled'].includes(body.status) ? body : null;
+  }, timeoutMs, 500);
+}
+
+function startServer() {
+  dataDir = mkdtempSync(join(tmpdir(), 'granular-e2e-data-'));
+  server = spawn(serverBin, ['--port', '0', '--host', '127.0.0.1', '--data', dataDir, '--web', webDir, '--workers', '2'],
+    { stdio: ['ignore', 'pipe', 'pipe'] });
+  let stderr = '';
+  server.stderr.on('data', (chunk) => { stderr += chunk; if (stderr.length > 20000) stderr = stderr.slice(-10000); });
+  return new Promise((resolvePromise, reject) => {
+    const timer = setTimeout(() => reject(new Error(`the server printed no "listening on" line in 30 s: ${stderr}`)), 30_000);
+    let stdout = '';
+    server.stdout.on('data', (chunk) => {
+      stdout += chunk;
+      const match = /listening on (http:\/\/[^\s]+)/.exec(stdout);
+      if (match) { clearTimeout(timer); resolvePromise(match[1].replace(/\/$/, '')); }
+    });
+    server.on('exit', (code) => { clearTimeout(timer); reject(new Error(`the server exited (${code}): ${stderr}`)); });
+  });
+}
+
+function stopServer() {
+  if (server && server.exitCode === null) server.kill('SIGKILL');
+  server = null;
+}
+process.on('exit', stopServer);
+for (const signal of ['SIGINT', 'SIGTERM']) process.on(signal, () => { stopServer(); process.exit(1); });
+
+/** The Plotly traces of a figure div (its `data` property), as plain JSON. */
+function figureData(id) {
+  return page.evaluate((figureId) => {
+    const div = document.getElementById(figureId);
+    return div && div.data ? JSON.parse(JSON.stringify(div.data)) : null;
+  }, id);
+}
+const trace = (data, uid) => data.find((t) => t.uid === uid);
+
+// ---------------------------------------------------------------------------------------------
+
+before(async () => {
+  baseUrl = await startServer();
+  // Two small runs that finish in seconds; the second has another friction, for the overlay.
+  const small = { grains: 150, width: 10, tilt_rate: 0.02 };
+  const first = await apiJson('POST', '/runs', { name: 'e2e mu 0.5', ...small });
+  assert.equal(first.status, 202, JSON.stringify(first.body));
+  const second = await apiJson('POST', '/runs', { name: 'e2e mu 0.3', friction: 0.3, ...small });
+  assert.equal(second.status, 202, JSON.stringify(second.body));
+  runs.main = await waitFinished(first.body.id, 240_000);
+  runs.other = await waitFinished(second.body.id, 240_000);
+  assert.equal(runs.main.status, 'succeeded', JSON.stringify(runs.main.error));
+  assert.equal(runs.other.status, 'succeeded', JSON.stringify(runs.other.error));
+
+  profileDir = mkdtempSync(join(tmpdir(), 'granular-e2e-chromium-'));
+  context = await chromium.launchPersistentContext(profileDir, {
+    executablePath: chromiumPath,
+    headless: true,
+    args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
+      '--disable-background-networking', '--disable-component-update', '--disable-sync'],
+    viewport: { width: 1400, height: 1000 },
+    timeout: 60_000,
+  });
+  context.setDefaultTimeout(30_000);
+  page = context.pages()[0] || await context.newPage();
+  page.on('console', (message) => {
+    if (message.type() === 'error') consoleErrors.push({ phase, text: message.text() });
+  });
+  page.on('pageerror', (error) => pageErrors.push({ phase, text: String(error) }));
+  // Nothing may come from outside the server (the page works offline).
+  await context.route((url) => !url.href.startsWith(baseUrl) && !url.href.startsWith('data:'),
+    (route) => { consoleErrors.push({ phase, text: `external request ${route.request().url()}` }); return route.abort(); });
+});
+
+after(async () => {
+  if (context) await context.close().catch(() => {});
+  stopServer();
+  for (const dir of [dataDir, profileDir]) if (dir) rmSync(dir, { recursive: true, force: true });
+});
+
+test('the page loads without console errors and lists the runs, newest first', async () => {
+  phase = 'load';
+  await page.goto(`${baseUrl}/`, { waitUntil: 'load' });
+  const row = page.locator(`#runs-body tr[data-run-id="${runs.main.id}"]`);
+  await row.waitFor({ state: 'visible', timeout: 15_000 });
+  assert.equal(await row.getAttribute('data-status'), 'succeeded');
+  assert.match(await row.locator('td.name').innerText(), /e2e mu 0\.5/);
+  // Parameters that differ from the defaults, and theta_c.
+  const params = await row.locator('td.params').innerText();
+  assert.match(params, /grains=150/);
+  assert.match(params, /width=10/);
+  assert.match(params, /tilt_rate=0\.02/);
+  const thetaC = runs.main.result && runs.main.result.theta_c;
+  const thetaText = await row.locator('[data-testid="run-theta-c"]').innerText();
+  if (typeof thetaC === 'number') assert.equal(thetaText, `${thetaC.toFixed(2)}°`);
+  const ids = await page.locator('#runs-body tr[data-run-id]').evaluateAll((rows) => rows.map((r) => r.dataset.runId));
+  assert.deepEqual(ids.slice(0, 2), [runs.other.id, runs.main.id], 'newest first');
+  // Every parameter of the form is prefilled with the server's default.
+  const { body: defaults } = await apiJson('GET', '/params');
+  for (const [name, value] of Object.entries(defaults.defaults)) {
+    const input = page.locator(`#param-${name}`);
+    assert.equal(await input.count(), 1, `form field ${name}`);
+    const text = await input.inputValue();
+    if (typeof value === 'number') assert.equal(Number(text), value, `default of ${name}`);
+    else assert.equal(text, String(value), `default of ${name}`);
+    assert.equal(await page.locator(`.field-error[data-field="${name}"]`).count(), 1, `error slot of ${name}`);
+  }
+  assert.deepEqual(pageErrors, []);
+  assert.deepEqual(consoleErrors, []);
+});
+
+test('opening a run from the table pushes /?run=<id> and draws the six figures from its data', async () => {
+  phase = 'view';
+  await page.locator(`#runs-body tr[data-run-id="${runs.main.id}"] a[data-action="open"]`).click();
+  await page.waitForFunction(() => document.getElementById('run-view').dataset.state === 'ready', null, { timeout: 30_000 });
+  assert.equal(new URL(page.url()).search, `?run=${runs.main.id}`);
+  // The same page at the shared link, loaded directly.
+  await page.goto(`${baseUrl}/?run=${runs.main.id}`, { waitUntil: 'load' });
+  await page.waitForFunction(() => document.getElementById('run-view').dataset.state === 'ready', null, { timeout: 30_000 });
+
+  const { body: texture } = await apiJson('GET', `/runs/${runs.main.id}/texture`);
+  const every = await page.locator('#fig-series').getAttribute('data-every');
+  const { body: series } = await apiJson('GET', `/runs/${runs.main.id}/series?every=${every}`);
+  const { body: network } = await apiJson('GET', `/runs/${runs.main.id}/network`);
+
+  // Fig. 1: <eta> and E_k vs theta, theta_c and the window marked.
+  const fig1 = await figureData('fig-series');
+  assertClose(trace(fig1, 'series-eta').x, series.theta, 'fig1 theta');
+  assertClose(trace(fig1, 'series-eta').y, series.mean_eta, 'fig1 mean_eta');
+  assertClose(trace(fig1, 'series-energy').y, series.kinetic_energy.map((e) => (e > 0 ? e : null)), 'fig1 E_k');
+  const layout1 = await page.evaluate(() => JSON.parse(JSON.stringify(document.getElementById('fig-series').layout)));
+  assert.equal(layout1.yaxis2.type, 'log');
+  if (typeof texture.theta_c === 'number') {
+    assert.ok(layout1.shapes.some((s) => s.type === 'line' && Math.abs(s.x0 - texture.theta_c) < 1e-9), 'theta_c line');
+    assert.ok(layout1.shapes.some((s) => s.type === 'rect' && Math.abs(s.x0 - texture.window[0]) < 1e-9
+      && Math.abs(s.x1 - texture.window[1]) < 1e-9), 'window');
+  }
+
+  // Fig. 2: p_xi, and the uniform distribution.
+  const fig2 = await figureData('fig-pxi');
+  assertClose(fig2[0].y, texture.p_xi, 'fig2 p_xi');
+  assertClose(fig2[0].x, texture.xi, 'fig2 xi');
+  assert.equal(trace(fig2, 'pxi-uniform').line.dash, 'dash');
+
+  // Fig. 3: eta_phi mirrored over the full circle, gravity marked.
+  const fig3 = await figureData('fig-polar');
+  const polar = trace(fig3, 'polar');
+  assert.equal(polar.type, 'barpolar');
+  const sectors = texture.eta_polar.phi.length;
+  assertClose(polar.r, [...texture.eta_polar.eta, ...texture.eta_polar.eta], 'fig3 eta');
+  assertClose(polar.theta, [...texture.eta_polar.phi, ...texture.eta_polar.phi.map((p) => p + 180)], 'fig3 phi');
+  assert.equal(polar.r.length, 2 * sectors);
+  assert.equal(trace(fig3, 'polar-gravity').theta[0], texture.gravity_direction);
+
+  // Fig. 4: a_xi and theta_Phi^xi, the major stress direction dashed.
+  const fig4 = await figureData('fig-fabric');
+  assertClose(trace(fig4, 'fabric-anisotropy').y, texture.fabric.anisotropy, 'fig4 a_xi');
+  assertClose(trace(fig4, 'fabric-direction').y, texture.fabric.direction, 'fig4 theta_Phi');
+  if (typeof texture.stress_direction === 'number') {
+    const stress = trace(fig4, 'fabric-stress');
+    assert.equal(stress.line.dash, 'dash');
+    assertClose(stress.y, [texture.stress_direction, texture.stress_direction], 'fig4 stress');
+  }
+
+  // Fig. 5: F^xi and the PDF of F/F_h over C_0.05.
+  const fig5 = await figureData('fig-force');
+  assertClose(trace(fig5, 'force-xi').y, texture.mean_force, 'fig5 F^xi');
+  assertClose(trace(fig5, 'force-pdf').y, texture.force_pdf.density, 'fig5 density');
+  const edges = texture.force_pdf.edges;
+  assertClose(trace(fig5, 'force-pdf').x, edges.slice(1).map((e, i) => (e + edges[i]) / 2), 'fig5 bins');
+
+  // Fig. 6: one marker per grain, chains and mobilised contacts, minimum image at the seam.
+  const fig6 = await figureData('fig-network');
+  const grains = trace(fig6, 'grains');
+  assert.equal(grains.x.length, network.grains.x.length);
+  assert.ok(grains.x.length >= 150, 'at least the 150 free grains');
+  assertClose(grains.x, network.grains.x, 'fig6 grain x');
+  const layout6 = await page.evaluate(() => JSON.parse(JSON.stringify(document.getElementById('fig-network').layout)));
+  assert.equal(layout6.yaxis.scaleanchor, 'x');
+  const segments = (t) => {
+    let n = 0;
+    let longest = 0;
+    for (let i = 0; i + 1 < t.x.length; i += 3) {
+      n += 1;
+      longest = Math.max(longest, Math.abs(t.x[i + 1] - t.x[i]));
+    }
+    return { n, longest };
+  };
+  const strong = network.contacts.force.filter((f) => f > 1).length;
+  const mobilised = network.contacts.eta.filter((e) => e >= 0.95).length;
+  const chains = fig6.filter((t) => String(t.uid).startsWith('chains-')).map(segments);
+  const chainCount = chains.reduce((s, c) => s + c.n, 0);
+  assert.ok(chainCount >= strong && chainCount <= 2 * strong, `chains: ${chainCount} segments for ${strong} contacts`);
+  const black = segments(trace(fig6, 'mobilised'));
+  assert.ok(black.n >= mobilised && black.n <= 2 * mobilised, `eta >= 0.95: ${black.n} segments for ${mobilised}`);
+  for (const c of [...chains, black]) assert.ok(c.longest <= network.width / 2 + 1e-9, 'no segment across the bed');
+
+  // Key numbers next to the paper's, and the downloads.
+  const key = async (name) => page.locator(`[data-testid="key-${name}"]`).getAttribute('data-value');
+  if (typeof texture.theta_c === 'number') assert.equal(Number(await key('theta_c')), texture.theta_c);
+  if (typeof texture.p_xi[0] === 'number') assert.equal(Number(await key('p_xi_0')), texture.p_xi[0]);
+  if (typeof texture.groups.low_mobilisation === 'number') {
+    assert.equal(Number(await key('low_mobilisation')), texture.groups.low_mobilisation);
+  }
+  const h5 = await page.locator('#download-h5').getAttribute('href');
+  const json = await page.locator('#download-texture').getAttribute('href');
+  assert.equal(h5, `/runs/${runs.main.id}/data.h5`);
+  assert.equal(json, `/runs/${runs.main.id}/texture`);
+  assert.equal((await page.request.get(`${baseUrl}${h5}`)).status(), 200);
+  assert.equal((await page.request.get(`${baseUrl}${json}`)).status(), 200);
+
+  if (shotDir) {
+    mkdirSync(shotDir, { recursive: true });
+    await page.screenshot({ path: join(shotDir, 'run-view.png'), fullPage: true });
+  }
+  assert.deepEqual(pageErrors, []);
+  assert.deepEqual(consoleErrors, []);
+});
+
+test('a second run overlays figures 1, 2, 4 and 5', async () => {
+  phase = 'overlay';
+  await page.locator('#overlay-select').selectOption(runs.other.id);
+  await page.waitForFunction((id) => {
+    const view = document.getElementById('run-view');
+    return view.dataset.state === 'ready' && view.dataset.overlayId === id;
+  }, runs.other.id, { timeout: 30_000 });
+  assert.match(page.url(), new RegExp(`overlay=${runs.other.id}`));
+  const { body: other } = await apiJson('GET', `/runs/${runs.other.id}/texture`);
+  assertClose(trace(await figureData('fig-pxi'), 'pxi-overlay').y, other.p_xi, 'overlay p_xi');
+  assertClose(trace(await figureData('fig-fabric'), 'fabric-anisotropy-overlay').y, other.fabric.anisotropy, 'overlay a_xi');
+  assertClose(trace(await figureData('fig-force'), 'force-xi-overlay').y, other.mean_force, 'overlay F^xi');
+  assert.ok(trace(await figureData('fig-series'), 'series-eta-overlay'), 'overlay series');
+  if (shotDir) await page.screenshot({ path: join(shotDir, 'run-view-overlay.png'), fullPage: true });
+  assert.deepEqual(pageErrors, []);
+  assert.deepEqual(consoleErrors, []);
+});
+
+test('launching from the form adds the run to the table with its progress', async () => {
+  phase = 'launch';
+  await page.goto(`${baseUrl}/`, { waitUntil: 'load' });
+  await page.locator('#param-name').fill('e2e from the form');
+  await page.locator('#param-grains').fill('150');
+  await page.locator('#param-width').fill('10');
+  await page.locator('#param-tilt_rate').fill('0.02');
+  await page.locator('#launch-submit').click();
+  const row = page.locator('#runs-body tr[data-run-id]', { hasText: 'e2e from the form' });
+  await row.first().waitFor({ state: 'visible', timeout: 15_000 });
+  const status = await row.first().getAttribute('data-status');
+  assert.ok(['queued', 'running', 'succeeded'].includes(status), status);
+  if (status !== 'succeeded') {
+    assert.equal(await row.first().locator('progress.run-progress').count(), 1, 'a progress bar');
+  }
+  const id = await row.first().getAttribute('data-run-id');
+  const { body: run } = await apiJson('GET', `/runs/${id}`);
+  assert.equal(run.params.grains, 150);
+  assert.equal(run.params.tilt_rate, 0.02);
+  // The table follows the run to its end without a reload.
+  await page.waitForFunction((runId) => {
+    const tr = document.querySelector(`#runs-body tr[data-run-id="${runId}"]`);
+    return tr && tr.dataset.status === 'succeeded';
+  }, id, { timeout: 240_000, polling: 500 });
+  assert.deepEqual(pageErrors, []);
+  assert.deepEqual(consoleErrors, []);
+});
+
+test('a bad value shows the server message next to its field', async () => {
+  phase = 'invalid';
+  const expected = await apiJson('POST', '/runs', { grains: 5 });
+  assert.equal(expected.status, 422);
+  const message = expected.body.errors.find((e) => e.field === 'grains').message;
+  const before = (await apiJson('GET', '/runs?limit=100')).body.runs.length;
+  await page.locator('#param-name').fill('e2e invalid');
+  await page.locator('#param-grains').fill('5');
+  await page.locator('#launch-submit').click();
+  const error = page.locator('#launch-form .field-error[data-field="grains"]');
+  await page.waitForFunction(() => document.querySelector('#launch-form .field-error[data-field="grains"]').textContent !== '',
+    null, { timeout: 15_000 });
+  assert.equal(await error.innerText(), message);
+  assert.equal(await page.locator('#error-grains').innerText(), message);
+  assert.ok(await page.locator('.field[data-field-wrap="grains"]').evaluate((n) => n.classList.contains('invalid')));
+  assert.equal(await page.locator('#error-width').innerText(), '');
+  assert.equal((await apiJson('GET', '/runs?limit=100')).body.runs.length, before, 'no run created');
+  assert.deepEqual(pageErrors, []);
+  // The browser logs the 422 response itself; nothing else may be logged.
+  assert.deepEqual(consoleErrors.filter((e) => !(e.phase === 'invalid' && /status of 422/.test(e.text))), []);
+});
+
+test('cancel and delete from the table', async () => {
+  phase = 'cancel';
+  const created = await apiJson('POST', '/runs', { name: 'e2e to cancel', grains: 8000 });
+  assert.equal(created.status, 202);
+  const id = created.body.id;
+  const row = () => page.locator(`#runs-body tr[data-run-id="${id}"]`);
+  await row().waitFor({ state: 'visible', timeout: 15_000 });
+  await row().locator('button[data-action="cancel"]').click();
+  await page.waitForFunction((runId) => {
+    const tr = document.querySelector(`#runs-body tr[data-run-id="${runId}"]`);
+    return tr && tr.dataset.status === 'cancelled';
+  }, id, { timeout: 60_000, polling: 250 });
+  page.once('dialog', (dialog) => dialog.accept());
+  await row().locator('button[data-action="delete"]').click();
+  await row().waitFor({ state: 'detached', timeout: 15_000 });
+  assert.equal((await apiJson('GET', `/runs/${id}`)).status, 404);
+  assert.deepEqual(pageErrors, []);
+  assert.deepEqual(consoleErrors.filter((e) => !(e.phase === 'invalid' && /status of 422/.test(e.text))), []);
+});

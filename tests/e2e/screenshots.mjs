@@ -1,0 +1,44 @@
+// Screenshots of the page on one run, for docs/: the whole run view and each figure.
+//   node tests/e2e/screenshots.mjs --url 'http://127.0.0.1:8080/?run=<id>' --out docs/img
+// Uses the Debian Chromium (/usr/bin/chromium, or CHROMIUM) through playwright-core from this
+// folder's lockfile (`npm ci` here first).
+import { mkdirSync } from 'node:fs';
+import { mkdtempSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { join } from 'node:path';
+import { chromium } from 'playwright-core';
+
+const argument = (name) => {
+  const index = process.argv.indexOf(`--${name}`);
+  return index > 0 ? process.argv[index + 1] : undefined;
+};
+const url = argument('url');
+const out = argument('out') || 'docs/img';
+if (!url) {
+  console.error('usage: node screenshots.mjs --url URL [--out DIR]');
+  process.exit(2);
+}
+mkdirSync(out, { recursive: true });
+
+const context = await chromium.launchPersistentContext(
+  mkdtempSync(join(tmpdir(), 'granular-shots-')), {
+    executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
+    headless: true,
+    args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
+      '--disable-background-networking', '--disable-component-update', '--disable-sync'],
+    viewport: { width: 1400, height: 1000 },
+  });
+const page = context.pages()[0] || await context.newPage();
+await page.goto(url);
+// Every figure drawn: each Plotly div has its data.
+await page.waitForFunction(() => ['fig-series', 'fig-pxi', 'fig-polar', 'fig-fabric', 'fig-force',
+  'fig-network'].every((id) => document.getElementById(id)?.data?.length > 0), null,
+{ timeout: 120_000 });
+await page.waitForTimeout(1500);
+await page.screenshot({ path: join(out, 'run-view.png'), fullPage: true });
+for (const id of ['fig-series', 'fig-pxi', 'fig-polar', 'fig-fabric', 'fig-force', 'fig-network']) {
+  const figure = page.locator(`#${id}`).locator('xpath=..');
+  await figure.screenshot({ path: join(out, `${id}.png`) });
+}
+await context.close();
+console.log(`screenshots in ${out}`);

@@ -1,0 +1,66 @@
+// A thin client of the REST API of SPEC section 4 (same origin as the page).
+
+/** An HTTP answer that is not 2xx; `problem` is the RFC 9457 body when there is one. */
+export class ApiError extends Error {
+  constructor(status, problem, fallback) {
+    const detail = problem && (problem.detail || problem.title);
+    super(detail || fallback || `HTTP ${status}`);
+    this.status = status;
+    this.problem = problem || null;
+  }
+}
+
+const TOKEN_KEY = 'granular-token';
+
+/** The bearer token of a server started with --token (asked for after a 401), if any. */
+export function getToken() {
+  try { return window.sessionStorage.getItem(TOKEN_KEY) || ''; } catch { return ''; }
+}
+export function setToken(token) {
+  try {
+    if (token) window.sessionStorage.setItem(TOKEN_KEY, token);
+    else window.sessionStorage.removeItem(TOKEN_KEY);
+  } catch { /* storage disabled: the token lives for this request only */ }
+}
+
+async function request(method, path, body) {
+  const init = { method, headers: { Accept: 'application/json' } };
+  const token = method === 'GET' ? '' : getToken();
+  if (token) init.headers.Authorization = `Bearer ${token}`;
+  if (body !== undefined) {
+    init.headers['Content-Type'] = 'application/json';
+    init.body = JSON.stringify(body);
+  }
+  const response = await fetch(path, init);
+  const type = response.headers.get('Content-Type') || '';
+  let data = null;
+  if (response.status !== 204 && /json/.test(type)) {
+    try { data = await response.json(); } catch { data = null; }
+  }
+  if (!response.ok) throw new ApiError(response.status, data, `${method} ${path}: ${response.status}`);
+  return data;
+}
+
+const enc = encodeURIComponent;
+
+export const api = {
+  listRuns({ limit = 50, pageToken = null, status = null } = {}) {
+    const query = new URLSearchParams({ limit: String(limit) });
+    if (pageToken) query.set('page_token', pageToken);
+    if (status) query.set('status', status);
+    return request('GET', `/runs?${query}`);
+  },
+  params: () => request('GET', '/params'),
+  getRun: (id) => request('GET', `/runs/${enc(id)}`),
+  createRun: (params) => request('POST', '/runs', params),
+  cancelRun: (id) => request('POST', `/runs/${enc(id)}/cancel`),
+  deleteRun: (id) => request('DELETE', `/runs/${enc(id)}`),
+  texture: (id) => request('GET', `/runs/${enc(id)}/texture`),
+  series: (id, every = 1) => request('GET', `/runs/${enc(id)}/series?every=${enc(every)}`),
+  network: (id, theta = null) => request('GET', `/runs/${enc(id)}/network${theta === null ? '' : `?theta=${enc(theta)}`}`),
+  textureUrl: (id) => `/runs/${enc(id)}/texture`,
+  dataUrl: (id) => `/runs/${enc(id)}/data.h5`,
+};
+
+export const FINISHED = new Set(['succeeded', 'failed', 'cancelled']);
+export const ACTIVE = new Set(['queued', 'running']);

@@ -1,0 +1,131 @@
+// The run parameters of POST /runs: names, defaults, ranges and units.
+//
+// Source: api/include/nscd/api/run_params.hpp and api/src/run_params.cpp (struct RunParams and
+// its kFields table). The page carries this copy for its labels and groups, and as a fallback;
+// at start it reads GET /params ({defaults, schema}, the server's own default_params_json() and
+// params_schema_json()) and takes the defaults, bounds and any field it does not know from
+// there (applyServerParams). The ranges are only hints: the form sends what the user typed and
+// shows the server's 422 messages next to the fields they name.
+
+/** @typedef {{name: string, type: 'string'|'integer'|'number'|'enum', default: any,
+ *   range?: string, unit?: string, label: string, help: string, options?: string[],
+ *   group: string}} ParamSpec */
+
+/** @type {ParamSpec[]} */
+export const PARAMS = [
+  { name: 'name', type: 'string', default: '', group: 'Run', label: 'Name',
+    range: 'at most 200 characters', help: 'Free label of the run.' },
+  { name: 'seed', type: 'integer', default: 1, group: 'Run', label: 'Seed',
+    range: '[0, 2^53]', help: 'Seed of the bed and of the shuffled sweep order.' },
+
+  { name: 'grains', type: 'integer', default: 8000, group: 'Bed', label: 'Grains',
+    range: '[10, 20000]', help: 'Free grains of the bed. Paper: 8000.' },
+  { name: 'size_ratio', type: 'number', default: 1.5, group: 'Bed', label: 'Size ratio',
+    range: '[1, 3]', help: 'd_max / d_min. Paper: 1.5.' },
+  { name: 'width', type: 'number', default: 200, group: 'Bed', label: 'Width', unit: 'D',
+    range: '[4, 400]', help: 'Periodic width of the bed. Paper: 200 D.' },
+  { name: 'preparation_friction', type: 'number', default: 0.1, group: 'Bed',
+    label: 'Preparation friction', range: '[0, 2]',
+    help: 'Friction of the rain that prepares the bed (0.1 gives solid fraction 0.82).' },
+
+  { name: 'friction', type: 'number', default: 0.5, group: 'Tilt', label: 'Friction μ',
+    range: '[0, 2]', help: 'Coulomb friction during the tilt. Paper: 0.5.' },
+  { name: 'tilt_rate', type: 'number', default: 1e-3, group: 'Tilt', label: 'Tilt rate',
+    unit: '° / step', range: '(0, 0.05]',
+    help: 'Tilt per step; (theta_max − theta_start) / tilt_rate ≤ 2e6. Paper: 1e-3.' },
+  { name: 'theta_start', type: 'number', default: 0, group: 'Tilt', label: 'θ start',
+    unit: '°', range: '[0, 60)', help: 'Slope at the start of the tilt.' },
+  { name: 'theta_max', type: 'number', default: 40, group: 'Tilt', label: 'θ max', unit: '°',
+    range: '(theta_start, 80]', help: 'Slope at which the run stops without an avalanche.' },
+  { name: 'window', type: 'number', default: 3, group: 'Tilt', label: 'Window Δθ', unit: '°',
+    range: '(0, 20]', help: 'Averaging window [θc − window, θc]. Paper: 3.' },
+  { name: 'snapshot_every', type: 'number', default: 0.1, group: 'Tilt',
+    label: 'Snapshot every', unit: '°', range: '[tilt_rate, window]',
+    help: 'Tilt between two contact snapshots.' },
+  { name: 'series_every', type: 'integer', default: 1, group: 'Tilt', label: 'Series every',
+    unit: 'steps', range: '[1, 10000]', help: 'Steps between two recorded series points.' },
+
+  { name: 'time_step', type: 'number', default: 0.02, group: 'Solver', label: 'Time step h',
+    unit: '√(D/g)', range: '(0, 0.1]', help: 'Time step of the Moreau–Jean scheme.' },
+  { name: 'tolerance', type: 'number', default: 1e-4, group: 'Solver', label: 'Tolerance',
+    range: '[1e-8, 1e-1]', help: 'Relative tolerance of the Gauss–Seidel solver.' },
+  { name: 'max_iterations', type: 'integer', default: 2000, group: 'Solver',
+    label: 'Max iterations', unit: 'sweeps', range: '[1, 100000]',
+    help: 'Cap on Gauss–Seidel sweeps per step.' },
+  { name: 'check_every', type: 'integer', default: 5, group: 'Solver', label: 'Check every',
+    unit: 'sweeps', range: '[1, max_iterations]', help: 'Sweeps between convergence checks.' },
+  { name: 'sweep_order', type: 'enum', default: 'ordered', group: 'Solver',
+    label: 'Sweep order', options: ['ordered', 'shuffled'],
+    help: 'Order in which Gauss–Seidel visits the contacts.' },
+
+  { name: 'onset_energy', type: 'number', default: 1e-4, group: 'Onset',
+    label: 'Onset energy', unit: 'm g D', range: '(0, 1]',
+    help: 'Mean kinetic energy per free grain above which the bed moves.' },
+  { name: 'onset_persistence', type: 'number', default: 0.25, group: 'Onset',
+    label: 'Onset persistence', unit: '°', range: '[0, 10]',
+    help: 'Tilt during which the energy must stay above the onset energy.' },
+  { name: 'onset_run_past', type: 'number', default: 0.25, group: 'Onset',
+    label: 'Run past onset', unit: '°', range: '[0, 10]',
+    help: 'Tilt recorded after the onset is confirmed.' },
+];
+
+/** The defaults, keyed by name (RunParams{} of run_params.hpp; updated from GET /params). */
+export const DEFAULTS = Object.fromEntries(PARAMS.map((p) => [p.name, p.default]));
+
+function schemaRange(property) {
+  const low = property.exclusiveMinimum ?? property.minimum;
+  const high = property.exclusiveMaximum ?? property.maximum;
+  if (low === undefined || high === undefined) return null;
+  const open = property.exclusiveMinimum !== undefined ? '(' : '[';
+  const close = property.exclusiveMaximum !== undefined ? ')' : ']';
+  return `${open}${low}, ${high}${close}`;
+}
+
+/**
+ * Takes the server's defaults and schema (GET /params: {defaults, schema}) over the embedded
+ * copy: the same fields, in the same order, plus any field the page does not know yet.
+ */
+export function applyServerParams(document) {
+  if (!document || typeof document !== 'object') return;
+  const defaults = document.defaults || {};
+  const properties = (document.schema && document.schema.properties) || {};
+  for (const [name, property] of Object.entries(properties)) {
+    let spec = PARAMS.find((p) => p.name === name);
+    if (!spec) {
+      const type = Array.isArray(property.enum) ? 'enum' : property.type === 'integer' ? 'integer'
+        : property.type === 'number' ? 'number' : 'string';
+      spec = { name, type, default: property.default ?? null, group: 'Other', label: name, help: property.description || '' };
+      if (type === 'enum') spec.options = property.enum;
+      PARAMS.push(spec);
+    }
+    if (property.default !== undefined) spec.default = property.default;
+    if (property.description) spec.help = property.description;
+    if (property['x-unit'] && !spec.unit) spec.unit = property['x-unit'];
+    // The embedded hints also name the cross-field bounds (theta_start, window, ...): the
+    // schema's bounds are only used for a field the page does not know.
+    const range = schemaRange(property);
+    if (range && !spec.range) spec.range = range;
+  }
+  for (const [name, value] of Object.entries(defaults)) {
+    const spec = PARAMS.find((p) => p.name === name);
+    if (spec) spec.default = value;
+  }
+  for (const spec of PARAMS) DEFAULTS[spec.name] = spec.default;
+}
+
+/** Parameters of `params` that differ from the defaults (the name excluded), as [name, value]. */
+export function changedParams(params) {
+  if (!params) return [];
+  const out = [];
+  for (const spec of PARAMS) {
+    if (spec.name === 'name') continue;
+    const value = params[spec.name];
+    if (value === undefined || value === null) continue;
+    const def = spec.default;
+    const same = typeof def === 'number'
+      ? Math.abs(Number(value) - def) <= 1e-12 * Math.max(1, Math.abs(def))
+      : value === def;
+    if (!same) out.push([spec.name, value]);
+  }
+  return out;
+}
