@@ -367,10 +367,15 @@ Response handle_texture(const ApiContext& context, const Request& request) {
       return response;
     }
   }
-  Result<std::string> document =
-      storage::read_texture_json(jobs::run_file_path(context.runs_dir, run.id));
-  if (!document.ok()) return problem(500, "the run file: " + document.status().to_string());
-  Response response = http::json_response(200, std::move(document).value());
+  std::shared_ptr<const std::string> document = context.textures->find(run.id, run.texture_etag);
+  if (!document) {
+    Result<std::string> stored =
+        storage::read_texture_json(jobs::run_file_path(context.runs_dir, run.id));
+    if (!stored.ok()) return problem(500, "the run file: " + stored.status().to_string());
+    document = std::make_shared<const std::string>(std::move(stored).value());
+    context.textures->put(run.id, run.texture_etag, document);
+  }
+  Response response = http::json_response(200, *document);
   if (!run.texture_etag.empty()) response.headers.emplace_back("ETag", run.texture_etag);
   response.headers.emplace_back("Cache-Control", "no-cache");
   return response;
@@ -476,7 +481,7 @@ Response handle_delete(const ApiContext& context, const Request& request) {
   const std::filesystem::path file = jobs::run_file_path(context.runs_dir, id);
   std::error_code error;
   std::filesystem::remove(file, error);
-  std::filesystem::remove(file.string() + ".partial", error);
+  context.textures->erase(id);
   Response response;
   response.status = 204;
   return response;
@@ -487,6 +492,28 @@ Response handle_no_page(const Request&) {
 }
 
 }  // namespace
+
+std::shared_ptr<const std::string> TextureCache::find(const std::string& id,
+                                                      const std::string& etag) const {
+  std::lock_guard lock(mutex_);
+  const auto it = entries_.find(id);
+  if (it == entries_.end() || it->second.etag != etag) return nullptr;
+  return it->second.document;
+}
+
+void TextureCache::put(const std::string& id, const std::string& etag,
+                       std::shared_ptr<const std::string> document) {
+  std::lock_guard lock(mutex_);
+  if (entries_.size() >= kCapacity && entries_.find(id) == entries_.end()) {
+    entries_.erase(entries_.begin());  // any one: the next request reads its file again
+  }
+  entries_[id] = {etag, std::move(document)};
+}
+
+void TextureCache::erase(const std::string& id) {
+  std::lock_guard lock(mutex_);
+  entries_.erase(id);
+}
 
 void register_api_routes(http::HttpServer& server, const ApiContext& context) {
   const ApiContext* c = &context;

@@ -18,13 +18,36 @@
 #pragma once
 
 #include <filesystem>
+#include <memory>
+#include <mutex>
 #include <string>
+#include <unordered_map>
 
 #include "http/http_server.hpp"
 #include "jobs/worker_pool.hpp"
 #include "storage/run_store.hpp"
 
 namespace nscd::app {
+
+/// Texture documents of finished runs kept in memory, so that GET /runs/{id}/texture does not
+/// open the HDF5 file (one at a time: the HDF5 library is serialised) on every request.
+/// Entries carry the ETag they were read under; a bounded number is kept.
+class TextureCache {
+ public:
+  std::shared_ptr<const std::string> find(const std::string& id, const std::string& etag) const;
+  void put(const std::string& id, const std::string& etag,
+           std::shared_ptr<const std::string> document);
+  void erase(const std::string& id);
+
+ private:
+  static constexpr std::size_t kCapacity = 256;
+  struct Entry {
+    std::string etag;
+    std::shared_ptr<const std::string> document;
+  };
+  mutable std::mutex mutex_;
+  std::unordered_map<std::string, Entry> entries_;
+};
 
 struct ApiContext {
   storage::RunStore* store = nullptr;
@@ -35,6 +58,7 @@ struct ApiContext {
   int workers = 1;
   /// Seconds a client is told to wait (Retry-After) when the queue is full.
   int retry_after_seconds = 30;
+  std::shared_ptr<TextureCache> textures = std::make_shared<TextureCache>();
 };
 
 /// Registers every route of the API on `server`; `context` must outlive it.

@@ -38,7 +38,9 @@ struct ServerConfig {
   /// Bearer token of the mutating endpoints; empty: none.
   std::string token;
   std::size_t max_body_bytes = 64 * 1024;
-  int http_threads = 8;
+  /// httplib serves a kept-alive connection on one thread until it closes: fewer threads than
+  /// clients and the others wait in its queue (p99 of seconds under 32 connections with 8).
+  int http_threads = 48;
   std::chrono::milliseconds progress_interval{1000};
   std::function<void(const std::string&)> log;
 };

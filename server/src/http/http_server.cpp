@@ -158,6 +158,13 @@ HttpServer::HttpServer(HttpOptions options)
   };
   server.set_payload_max_length(options_.max_body_bytes);
   server.set_keep_alive_timeout(5);
+  // httplib closes a kept-alive connection after 5 requests by default: a polling page or a
+  // script pays a new connection every fifth request. A bound still rotates the connections
+  // over the thread pool when there are more clients than threads.
+  server.set_keep_alive_max_count(100);
+  // Headers and body go out in two writes: without TCP_NODELAY, Nagle's algorithm holds the
+  // second until the client's delayed ACK, 40 ms per response on a kept-alive connection.
+  server.set_tcp_nodelay(true);
   server.set_read_timeout(10);
   server.set_write_timeout(30);
 
