@@ -55,6 +55,10 @@ paths:
         content:
           application/json:
             schema: {$ref: "#/components/schemas/RunParams"}
+            examples:
+              quick_start: {value: {grains: 400, width: 20}}
+              paper: {value: {}}
+              friction_study: {value: {name: "mu 0.3", friction: 0.3, seed: 2}}
       responses:
         "202":
           description: Queued.

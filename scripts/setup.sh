@@ -21,6 +21,8 @@ test_packages=(
   # The server's integration test (tests/integration): jq reads the API's JSON, h5ls checks
   # the layout of a downloaded run file.
   jq hdf5-tools
+  # ... and Debian's python3 checks the API's answers and examples against api/openapi.yaml.
+  python3-yaml python3-jsonschema
   # The web page's browser test (tests/e2e): Node (its npm installs playwright-core) and
   # Chromium. Not Debian's npm package: it conflicts with a NodeSource nodejs, which has npm.
   nodejs chromium

@@ -144,6 +144,19 @@ else
   [ "$(head -c 4 "$work/run.h5" | od -An -c | tr -d ' ')" = '211HDF' ] || fail "not HDF5"
 fi
 
+step "the answers validate against api/openapi.yaml"
+here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
+curl -sS --max-time 30 "$url/runs/$id" >"$work/doc-run.json"
+curl -sS --max-time 30 "$url/runs/$id/texture" >"$work/doc-texture.json"
+curl -sS --max-time 30 "$url/runs/$id/series?every=5" >"$work/doc-series.json"
+curl -sS --max-time 30 "$url/runs/$id/network" >"$work/doc-network.json"
+curl -sS --max-time 30 "$url/healthz" >"$work/doc-health.json"
+curl -sS --max-time 30 -X POST "$url/runs" -d '{"grains":5}' >"$work/doc-problem.json"
+/usr/bin/python3 "$here/openapi_check.py" "$here/../../api/openapi.yaml" \
+  "Run=$work/doc-run.json" "Texture=$work/doc-texture.json" "Series=$work/doc-series.json" \
+  "Network=$work/doc-network.json" "Health=$work/doc-health.json" \
+  "Problem=$work/doc-problem.json" || fail "an answer does not match api/openapi.yaml"
+
 step "the static page"
 status=$(http GET "/?run=$id")
 expect_status 200 "$status" "GET /?run="
