@@ -409,15 +409,28 @@ Result<Snapshot> read_snapshot_group(hid_t snapshots, const std::string& name) {
   return snapshot;
 }
 
+// A run file opened with its /snapshots group; the caller holds the HDF5 lock.
+struct SnapshotsGroup {
+  Id file;
+  Id group;
+};
+
+Result<SnapshotsGroup> open_snapshots(const std::filesystem::path& path) {
+  Result<Id> file = open_file(path);
+  if (!file.ok()) return file.status();
+  Id group(H5Gopen2(file.value().get(), "snapshots", H5P_DEFAULT), H5Gclose);
+  if (!group.ok()) return Status::failure("storage", "no /snapshots in the file");
+  return SnapshotsGroup{std::move(file).value(), std::move(group)};
+}
+
 }  // namespace
 
 Result<std::vector<Snapshot>> read_snapshots(const std::filesystem::path& path) {
   std::lock_guard lock(hdf5_mutex());
   silence_hdf5_errors();
-  Result<Id> file = open_file(path);
-  if (!file.ok()) return file.status();
-  Id group(H5Gopen2(file.value().get(), "snapshots", H5P_DEFAULT), H5Gclose);
-  if (!group.ok()) return Status::failure("storage", "no /snapshots in the file");
+  Result<SnapshotsGroup> opened = open_snapshots(path);
+  if (!opened.ok()) return opened.status();
+  const Id& group = opened.value().group;
   Result<std::vector<std::string>> names = snapshot_names(group.get());
   if (!names.ok()) return names.status();
   std::vector<Snapshot> snapshots;
@@ -432,10 +445,9 @@ Result<std::vector<Snapshot>> read_snapshots(const std::filesystem::path& path) 
 Result<std::vector<SnapshotEntry>> list_snapshots(const std::filesystem::path& path) {
   std::lock_guard lock(hdf5_mutex());
   silence_hdf5_errors();
-  Result<Id> file = open_file(path);
-  if (!file.ok()) return file.status();
-  Id group(H5Gopen2(file.value().get(), "snapshots", H5P_DEFAULT), H5Gclose);
-  if (!group.ok()) return Status::failure("storage", "no /snapshots in the file");
+  Result<SnapshotsGroup> opened = open_snapshots(path);
+  if (!opened.ok()) return opened.status();
+  const Id& group = opened.value().group;
   Result<std::vector<std::string>> names = snapshot_names(group.get());
   if (!names.ok()) return names.status();
   std::vector<SnapshotEntry> entries;
@@ -456,10 +468,9 @@ Result<std::vector<SnapshotEntry>> list_snapshots(const std::filesystem::path& p
 Result<Snapshot> read_snapshot(const std::filesystem::path& path, std::int64_t step) {
   std::lock_guard lock(hdf5_mutex());
   silence_hdf5_errors();
-  Result<Id> file = open_file(path);
-  if (!file.ok()) return file.status();
-  Id group(H5Gopen2(file.value().get(), "snapshots", H5P_DEFAULT), H5Gclose);
-  if (!group.ok()) return Status::failure("storage", "no /snapshots in the file");
+  Result<SnapshotsGroup> opened = open_snapshots(path);
+  if (!opened.ok()) return opened.status();
+  const Id& group = opened.value().group;
   char name[32];
   std::snprintf(name, sizeof name, "%06lld", static_cast<long long>(step));
   if (H5Lexists(group.get(), name, H5P_DEFAULT) <= 0) {
