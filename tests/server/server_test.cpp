@@ -221,7 +221,7 @@ TEST(Server, HealthzAnswersOk) {
   TestServer server;
   const Reply reply = server.get("/healthz");
   ASSERT_EQ(reply.status, 200);
-  EXPECT_EQ(reply.header("Content-Type"), "application/json");
+  EXPECT_EQ(reply.header("Content-Type"), "application/json; charset=utf-8");
   const json doc = reply.document();
   EXPECT_EQ(doc["status"], "ok");
   EXPECT_EQ(doc["workers"], 1);

@@ -49,7 +49,10 @@ struct Request {
 
 struct Response {
   int status = 200;
-  std::string content_type = "application/json";
+  /// The charset parameter (meaningless for JSON, RFC 8259) keeps Debian's httplib, built with
+  /// brotli, from compressing every answer at brotli's slowest quality: 2.5 s for the 1 MB
+  /// network document of a paper-size run, against 0.08 s sent as it is.
+  std::string content_type = "application/json; charset=utf-8";
   std::string body;
   std::vector<std::pair<std::string, std::string>> headers;
   /// When set, the body is this file, streamed (the `body` field is ignored).
