@@ -190,9 +190,13 @@ expect_status 405 "$status" "wrong method"
 status=$(http GET '/runs?limit=1000')
 expect_status 422 "$status" "bad limit"
 
-step "list: pagination and status filter"
+step "list: pagination and status filter (and the same run twice gives the same texture)"
 second=$(post_run "$tiny")
 wait_status "$second" succeeded 300
+curl -sS --max-time 30 "$url/runs/$id/texture" >"$work/texture-first.json"
+curl -sS --max-time 30 "$url/runs/$second/texture" >"$work/texture-second.json"
+cmp -s "$work/texture-first.json" "$work/texture-second.json" ||
+  fail "two runs of the same parameters and seed gave different textures"
 status=$(http GET '/runs?limit=1')
 expect_status 200 "$status" "GET /runs?limit=1"
 [ "$(jq -r '.runs[0].id' "$work/body")" = "$second" ] || fail "not newest first"
