@@ -220,12 +220,6 @@ Status World::set_friction(double friction) {
   return status;
 }
 
-void World::set_velocity(BodyId body, const Vec2& velocity, double angular_velocity) {
-  assert(body.valid() && body.index < body_count());
-  if (impl_->bodies.fixed[body.index] != 0) return;
-  impl_->bodies.states[body.index] = {velocity.x(), velocity.y(), angular_velocity, 0.0};
-}
-
 const WorldSettings& World::settings() const {
   return impl_->settings;
 }
@@ -307,15 +301,6 @@ double World::kinetic_energy() const {
               0.5 * s.w * s.w / bodies.inv_inertia[i];
   }
   return energy;
-}
-
-double World::max_speed() const {
-  double speed = 0.0;
-  for (int i = 0; i < impl_->bodies.count(); ++i) {
-    const BodyState& s = impl_->bodies.states[i];
-    speed = std::max(speed, std::hypot(s.vx, s.vy));
-  }
-  return speed;
 }
 
 Snapshot World::snapshot(double theta_degrees) const {

@@ -34,9 +34,6 @@ struct SolverSettings {
   int max_sweeps = 2000;
   /// Sweeps between two convergence checks. Range [1, max_sweeps]. Default 5.
   int check_every = 5;
-  /// Also check after the first sweep, so a warm-started step that is already converged
-  /// costs one sweep. A one-sweep check can stop a slowly converging step early.
-  bool check_first_sweep = false;
   SweepOrder order = SweepOrder::ordered;
   /// Alternate forward and backward sweeps (symmetric Gauss–Seidel). A one-way sweep carries
   /// a load across the whole packing in the sweep's direction but only one contact per sweep

@@ -88,7 +88,6 @@ class World {
   void set_gravity(const Vec2& gravity);
   /// Fails for a value out of the range of WorldSettings::friction.
   Status set_friction(double friction);
-  void set_velocity(BodyId body, const Vec2& velocity, double angular_velocity);
 
   const WorldSettings& settings() const;
   int body_count() const;
@@ -107,8 +106,6 @@ class World {
   ContactSummary summarise_contacts() const;
   /// Translational plus rotational kinetic energy of the free bodies, in m g D.
   double kinetic_energy() const;
-  /// Largest speed of a free body, in sqrt(g D).
-  double max_speed() const;
   /// Grains and active contacts in the SPEC's frame, for the analysis (no walls in it).
   Snapshot snapshot(double theta_degrees) const;
   /// A hash of every body's position and velocity bits: equal hashes, identical states.

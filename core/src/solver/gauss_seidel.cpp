@@ -140,9 +140,8 @@ SolveReport GaussSeidelSolver::solve(std::span<ContactConstraint> contacts,
                                : HUGE_VAL;
   while (report.sweeps < settings_.max_sweeps) {
     ++report.sweeps;
-    const bool check = report.sweeps % settings_.check_every == 0 ||
-                       report.sweeps == settings_.max_sweeps ||
-                       (report.sweeps == 1 && settings_.check_first_sweep);
+    const bool check =
+        report.sweeps % settings_.check_every == 0 || report.sweeps == settings_.max_sweeps;
     // Symmetric Gauss–Seidel: every other sweep runs backward, so that force information
     // crosses the packing as fast downward as upward whatever the list order is.
     const bool backward = settings_.symmetric && report.sweeps % 2 == 0;

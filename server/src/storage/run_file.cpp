@@ -409,10 +409,12 @@ Result<Snapshot> read_snapshot_group(hid_t snapshots, const std::string& name) {
   return snapshot;
 }
 
-// A run file opened with its /snapshots group; the caller holds the HDF5 lock.
+// A run file opened with its /snapshots group and the names of its snapshots; the caller
+// holds the HDF5 lock.
 struct SnapshotsGroup {
   Id file;
   Id group;
+  std::vector<std::string> names;
 };
 
 Result<SnapshotsGroup> open_snapshots(const std::filesystem::path& path) {
@@ -420,7 +422,9 @@ Result<SnapshotsGroup> open_snapshots(const std::filesystem::path& path) {
   if (!file.ok()) return file.status();
   Id group(H5Gopen2(file.value().get(), "snapshots", H5P_DEFAULT), H5Gclose);
   if (!group.ok()) return Status::failure("storage", "no /snapshots in the file");
-  return SnapshotsGroup{std::move(file).value(), std::move(group)};
+  Result<std::vector<std::string>> names = snapshot_names(group.get());
+  if (!names.ok()) return names.status();
+  return SnapshotsGroup{std::move(file).value(), std::move(group), std::move(names).value()};
 }
 
 }  // namespace
@@ -431,10 +435,8 @@ Result<std::vector<Snapshot>> read_snapshots(const std::filesystem::path& path) 
   Result<SnapshotsGroup> opened = open_snapshots(path);
   if (!opened.ok()) return opened.status();
   const Id& group = opened.value().group;
-  Result<std::vector<std::string>> names = snapshot_names(group.get());
-  if (!names.ok()) return names.status();
   std::vector<Snapshot> snapshots;
-  for (const std::string& name : names.value()) {
+  for (const std::string& name : opened.value().names) {
     Result<Snapshot> snapshot = read_snapshot_group(group.get(), name);
     if (!snapshot.ok()) return snapshot.status();
     snapshots.push_back(std::move(snapshot).value());
@@ -448,10 +450,8 @@ Result<std::vector<SnapshotEntry>> list_snapshots(const std::filesystem::path& p
   Result<SnapshotsGroup> opened = open_snapshots(path);
   if (!opened.ok()) return opened.status();
   const Id& group = opened.value().group;
-  Result<std::vector<std::string>> names = snapshot_names(group.get());
-  if (!names.ok()) return names.status();
   std::vector<SnapshotEntry> entries;
-  for (const std::string& name : names.value()) {
+  for (const std::string& name : opened.value().names) {
     Id one(H5Gopen2(group.get(), name.c_str(), H5P_DEFAULT), H5Gclose);
     SnapshotEntry entry;
     double step = 0.0;
