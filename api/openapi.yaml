@@ -14,7 +14,9 @@ info:
     a Content-Length (chunked bodies are refused with 411).
 
     When the server runs with `--token`, `POST /runs`, `POST /runs/{id}/cancel` and
-    `DELETE /runs/{id}` need `Authorization: Bearer <token>` (401 otherwise); reads need none.
+    `DELETE /runs/{id}` need `Authorization: Bearer <token>` (401 otherwise); reads need none,
+    unless the server also runs with `--reads token`: then every GET under /runs needs it too
+    (`/healthz`, `/params` and the page stay open).
 
     Units: lengths in the mean grain diameter D, time in sqrt(D/g), energies in m g D, angles
     in degrees. Times are RFC 3339 in UTC with milliseconds.
@@ -103,6 +105,7 @@ paths:
                 properties:
                   runs: {type: array, items: {$ref: "#/components/schemas/Run"}}
                   next_page_token: {type: [string, "null"]}
+        "401": {$ref: "#/components/responses/Unauthorized"}
         "422": {$ref: "#/components/responses/ValidationProblem"}
   /runs/{id}:
     parameters:
@@ -115,6 +118,7 @@ paths:
           content:
             application/json:
               schema: {$ref: "#/components/schemas/Run"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/Problem"}
     delete:
       summary: Remove a finished run (succeeded, failed or cancelled) and its files.
@@ -144,6 +148,7 @@ paths:
             application/json:
               schema: {$ref: "#/components/schemas/Texture"}
         "304": {description: Not modified (If-None-Match matched the ETag).}
+        "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/Problem"}
         "409": {$ref: "#/components/responses/NotSucceeded"}
   /runs/{id}/series:
@@ -162,6 +167,7 @@ paths:
           content:
             application/json:
               schema: {$ref: "#/components/schemas/Series"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/Problem"}
         "409": {$ref: "#/components/responses/NotSucceeded"}
         "422": {$ref: "#/components/responses/ValidationProblem"}
@@ -182,6 +188,7 @@ paths:
           content:
             application/json:
               schema: {$ref: "#/components/schemas/Network"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/Problem"}
         "409": {$ref: "#/components/responses/NotSucceeded"}
         "422": {$ref: "#/components/responses/ValidationProblem"}
@@ -196,6 +203,7 @@ paths:
           content:
             application/x-hdf5:
               schema: {type: string, contentMediaType: application/x-hdf5}
+        "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/Problem"}
         "409": {$ref: "#/components/responses/NotSucceeded"}
   /runs/{id}/cancel:

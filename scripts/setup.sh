@@ -23,6 +23,9 @@ test_packages=(
   jq hdf5-tools
   # ... and Debian's python3 checks the API's answers and examples against api/openapi.yaml.
   python3-yaml python3-jsonschema
+  # The reliability suites (tests/reliability): wrk loads the read endpoints, strace kills the
+  # server in the middle of a given write, mount puts the data on a small tmpfs.
+  wrk strace mount
   # The web page's browser test (tests/e2e): Node (its npm installs playwright-core) and
   # Chromium. Not Debian's npm package: it conflicts with a NodeSource nodejs, which has npm.
   nodejs chromium

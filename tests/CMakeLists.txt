@@ -22,6 +22,7 @@ if(GRANULAR_BUILD_TESTS)
 
   add_executable(api_tests
     api/run_params_test.cpp
+    api/run_params_fuzz_test.cpp
     api/texture_json_test.cpp
   )
   target_link_libraries(api_tests PRIVATE nscd::api GTest::gtest_main granular_warnings
@@ -83,4 +84,27 @@ if(GRANULAR_BUILD_TESTS AND TARGET granular-server)
   else()
     message(STATUS "node not found: the web_e2e test is not registered")
   endif()
+endif()
+
+# The reliability suites of docs/reliability.md (tests/reliability/*.py, standard-library
+# Python against the real binary), in their short versions; tests/reliability/run.sh runs the
+# full ones. Exit code 77 = skipped (disk_full without the right to mount a tmpfs).
+if(GRANULAR_BUILD_TESTS AND TARGET granular-server)
+  find_program(GRANULAR_PYTHON3 NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+  find_program(GRANULAR_PYTHON3 NAMES python3)
+  set(granular_reliability_suites
+      "bad_input\;--count\;3000"
+      "crash\;--kills\;8"
+      "disk_full"
+      "load\;--seconds\;5\;--wrk-seconds\;2"
+      "determinism"
+      "access")
+  foreach(suite IN LISTS granular_reliability_suites)
+    list(POP_FRONT suite name)
+    add_test(NAME reliability.${name}
+             COMMAND ${GRANULAR_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/reliability/${name}.py
+                     --server $<TARGET_FILE:granular-server> ${suite})
+    set_tests_properties(reliability.${name} PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE 77
+                                                        LABELS reliability)
+  endforeach()
 endif()

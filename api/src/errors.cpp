@@ -6,16 +6,30 @@ namespace nscd::api {
 
 using nlohmann::json;
 
+namespace {
+
+// The texts of a problem often quote the request (a path, a query parameter, a header), which
+// may be any bytes; dump() throws on invalid UTF-8 (type_error 316), and a throw from httplib's
+// error handler terminated the server (GET /%FF). Invalid sequences become U+FFFD here, with
+// the JSON library's own decoder, so that every problem document can be dumped.
+std::string valid_utf8(std::string_view text) {
+  const std::string quoted =
+      json(std::string(text)).dump(-1, ' ', false, json::error_handler_t::replace);
+  return json::parse(quoted).get<std::string>();
+}
+
+}  // namespace
+
 nlohmann::json problem_json(int status, std::string_view title, std::string_view detail,
                             const Status& errors) {
   json list = json::array();
   for (const FieldError& error : errors.errors()) {
-    list.push_back({{"field", error.field}, {"message", error.message}});
+    list.push_back({{"field", valid_utf8(error.field)}, {"message", valid_utf8(error.message)}});
   }
   return {{"type", errors.ok() ? std::string("about:blank") : std::string(kValidationProblemType)},
-          {"title", std::string(title)},
+          {"title", valid_utf8(title)},
           {"status", status},
-          {"detail", std::string(detail)},
+          {"detail", valid_utf8(detail)},
           {"errors", std::move(list)}};
 }
 
@@ -41,8 +55,14 @@ std::string_view status_title(int status) {
       return "Length Required";
     case 413:
       return "Content Too Large";
+    case 414:
+      return "URI Too Long";
     case 415:
       return "Unsupported Media Type";
+    case 416:
+      return "Range Not Satisfiable";
+    case 417:
+      return "Expectation Failed";
     case 422:
       return "Unprocessable Content";
     case 429:

@@ -2,10 +2,12 @@
 // recomputed from /snapshots: with the analysis, and by hand for a few of them.
 #include <gtest/gtest.h>
 #include <hdf5.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -233,6 +235,35 @@ TEST(RunFile, UnwritableDestinationFailsCleanly) {
   const Status status = storage::write_run_file("/nonexistent-folder/run.h5", content);
   ASSERT_FALSE(status.ok());
   EXPECT_EQ(status.errors().front().field, "storage");
+}
+
+// A kill -9 in the middle of a write leaves <name>.<pid>-<thread>-<n>.partial behind: the
+// files of dead writers go at the next start, those of live ones (a CLI sharing the bed
+// cache) stay, and so does everything that is not such a temporary file.
+TEST(RunFile, AbandonedTemporaryFilesAreRemoved) {
+  TemporaryFolder folder;
+  const pid_t dead = ::fork();
+  ASSERT_GE(dead, 0);
+  if (dead == 0) ::_exit(0);
+  ASSERT_EQ(::waitpid(dead, nullptr, 0), dead);
+  const pid_t live = ::getppid();
+  const auto touch = [&](const std::string& name) {
+    std::ofstream(folder.path() / name) << "x";
+    return folder.path() / name;
+  };
+  const fs::path of_dead = touch("a.h5." + std::to_string(dead) + "-17-0.partial");
+  const fs::path of_predecessor = touch("b.h5." + std::to_string(::getpid()) + "-3-9.partial");
+  const fs::path of_live = touch("c.h5." + std::to_string(live) + "-17-0.partial");
+  const fs::path run_file = touch("d.h5");
+  const fs::path not_ours = touch("e.h5.notapid.partial");
+
+  EXPECT_EQ(storage::remove_abandoned_partials(folder.path()), 2);
+  EXPECT_FALSE(fs::exists(of_dead));
+  EXPECT_FALSE(fs::exists(of_predecessor));
+  EXPECT_TRUE(fs::exists(of_live));
+  EXPECT_TRUE(fs::exists(run_file));
+  EXPECT_TRUE(fs::exists(not_ours));
+  EXPECT_EQ(storage::remove_abandoned_partials(folder.path() / "missing"), 0);
 }
 
 }  // namespace

@@ -71,7 +71,8 @@ Reply reply_of(const httplib::Result& result) {
 class TestServer {
  public:
   explicit TestServer(int workers = 1, int queue_limit = 64, std::string token = {},
-                      std::optional<std::filesystem::path> dir = std::nullopt)
+                      std::optional<std::filesystem::path> dir = std::nullopt,
+                      bool private_reads = false)
       : dir_(dir ? *dir : fresh_directory()), owns_dir_(!dir) {
     std::filesystem::create_directories(dir_ / "web");
     std::ofstream(dir_ / "web" / "index.html") << "<!doctype html><title>granular</title>";
@@ -82,6 +83,7 @@ class TestServer {
     config_.workers = workers;
     config_.queue_limit = queue_limit;
     config_.token = std::move(token);
+    config_.private_reads = private_reads;
     config_.http_threads = 4;
     config_.progress_interval = 100ms;
     app_ = std::make_unique<nscd::app::Application>(config_);
@@ -523,6 +525,26 @@ TEST(Server, TokenGuardsTheMutatingEndpoints) {
   EXPECT_EQ(server.del("/runs/" + id, good).status, 204);
 }
 
+TEST(Server, PrivateReadsNeedTheTokenToo) {
+  TestServer server(0, 64, "s3cret-token", std::nullopt, /*private_reads=*/true);
+  const httplib::Headers good = {{"Authorization", "Bearer s3cret-token"}};
+  const std::string id = server.create(kTinyRun, good);
+  ASSERT_FALSE(id.empty());
+  for (const std::string& path : std::vector<std::string>{
+           "/runs", "/runs/" + id, "/runs/" + id + "/texture", "/runs/" + id + "/series",
+           "/runs/" + id + "/network", "/runs/" + id + "/data.h5", "/runs/nope"}) {
+    const Reply anonymous = server.get(path);
+    EXPECT_TRUE(is_problem(anonymous, 401)) << path;
+    EXPECT_NE(anonymous.body.find("Bearer"), std::string::npos) << path;
+  }
+  EXPECT_EQ(server.get("/runs/" + id, good).status, 200);
+  EXPECT_EQ(server.get("/runs", good).status, 200);
+  // What a page and a probe need before they have the token stays open.
+  EXPECT_EQ(server.get("/healthz").status, 200);
+  EXPECT_EQ(server.get("/params").status, 200);
+  EXPECT_EQ(server.get("/").status, 200);
+}
+
 TEST(Server, ServesTheStaticPageWithoutEscapingItsFolder) {
   TestServer server(0);
   const Reply page = server.get("/");
@@ -630,6 +652,18 @@ TEST(Server, EveryRouteIsInTheOpenApiDocument) {
     EXPECT_NE(block.find("\n    " + method + ":"), std::string::npos)
         << route.method << " " << route.template_path << " is not in openapi.yaml";
   }
+}
+
+TEST(ServerConfig, PrivateReadsNeedAToken) {
+  const auto none = [](const std::string&) { return std::optional<std::string>(); };
+  const auto line = nscd::app::parse_command_line({"--token", "t", "--reads", "token"}, none);
+  ASSERT_TRUE(line.ok()) << line.status().to_string();
+  EXPECT_TRUE(line.value().config.private_reads);
+  EXPECT_FALSE(nscd::app::parse_command_line({"--token", "t"}, none).value().config.private_reads);
+  const auto alone = nscd::app::parse_command_line({"--reads", "token"}, none);
+  ASSERT_FALSE(alone.ok());
+  EXPECT_EQ(alone.status().errors().front().field, "--reads");
+  EXPECT_FALSE(nscd::app::parse_command_line({"--token", "t", "--reads", "closed"}, none).ok());
 }
 
 TEST(ServerConfig, FlagsOverrideTheEnvironment) {

@@ -25,7 +25,8 @@ export function setToken(token) {
 
 async function request(method, path, body) {
   const init = { method, headers: { Accept: 'application/json' } };
-  const token = method === 'GET' ? '' : getToken();
+  // Sent on reads too: a server started with --reads token wants it there as well.
+  const token = getToken();
   if (token) init.headers.Authorization = `Bearer ${token}`;
   if (body !== undefined) {
     init.headers['Content-Type'] = 'application/json';

@@ -208,7 +208,10 @@ async function refreshRuns() {
     renderRuns();
     onRunsUpdated();
   } catch (error) {
-    $('#runs-error').textContent = `Cannot list the runs: ${error.message}`;
+    if (error.status === 401) showTokenField();
+    $('#runs-error').textContent = error.status === 401
+      ? 'This server shows its runs only with its API token: enter it in the launch form.'
+      : `Cannot list the runs: ${error.message}`;
   }
 }
 
@@ -266,7 +269,8 @@ async function onTableClick(event) {
   await refreshRuns();
 }
 
-/** A server started with --token wants it on POST and DELETE: ask for it after a 401. */
+/** A server started with --token wants it on POST and DELETE (and with --reads token on the
+ * GETs of runs): ask for it after a 401. */
 function showTokenField() {
   const wrap = $('#token-wrap');
   wrap.hidden = false;
@@ -309,7 +313,10 @@ function buildForm() {
   }
   resetForm();
   form.addEventListener('submit', onSubmit);
-  $('#api-token').addEventListener('change', (event) => setToken(event.target.value.trim()));
+  $('#api-token').addEventListener('change', (event) => {
+    setToken(event.target.value.trim());
+    refreshRuns();
+  });
   if (getToken()) $('#token-wrap').hidden = false;
   $('#launch-reset').addEventListener('click', () => { resetForm(); clearErrors(); });
 }

@@ -265,9 +265,15 @@ Response handle_create(const ApiContext& context, const Request& request) {
   const bool blank = std::all_of(request.body.begin(), request.body.end(),
                                  [](unsigned char c) { return std::isspace(c) != 0; });
   if (!blank) {
+    // nlohmann reads a NUL byte as the end of its input: {"grains": 150}<NUL>garbage passed.
+    // No JSON text holds one (control characters in strings are escaped).
+    if (request.body.find('\0') != std::string::npos) {
+      return problem(400, "the body is not valid JSON: it contains a NUL byte");
+    }
     try {
       body = json::parse(request.body);
-    } catch (const json::parse_error& error) {
+    } catch (const json::exception& error) {
+      // Not only parse_error: a number beyond a double (1e999) is out_of_range.406.
       return problem(400, std::string("the body is not valid JSON: ") + error.what());
     }
   }
@@ -288,7 +294,10 @@ Response handle_create(const ApiContext& context, const Request& request) {
       return response;
     }
     if (outcome == storage::RunStore::CreateOutcome::error) {
-      return problem(503, "the run could not be recorded");
+      Response response =
+          problem(503, "the run could not be recorded (is the data directory's disk full?)");
+      response.headers.emplace_back("Retry-After", std::to_string(context.retry_after_seconds));
+      return response;
     }
     id.clear();  // a duplicate id: draw another
   }
@@ -520,17 +529,26 @@ void register_api_routes(http::HttpServer& server, const ApiContext& context) {
   auto bind = [c](Response (*handler)(const ApiContext&, const Request&)) {
     return [c, handler](const Request& request) { return handler(*c, request); };
   };
+  // A read: behind the token when the server was started with --reads token.
+  auto bind_read = [c](Response (*handler)(const ApiContext&, const Request&)) {
+    return [c, handler](const Request& request) {
+      if (c->private_reads) {
+        if (auto denied = check_token(*c, request)) return *std::move(denied);
+      }
+      return handler(*c, request);
+    };
+  };
   const std::string id = "/runs/([^/]+)";
   server.add_route("GET", "/healthz", "/healthz", bind(handle_healthz));
   server.add_route("GET", "/params", "/params", handle_params);
   server.add_route("POST", "/runs", "/runs", bind(handle_create));
-  server.add_route("GET", "/runs", "/runs", bind(handle_list));
-  server.add_route("GET", id, "/runs/{id}", bind(handle_get));
+  server.add_route("GET", "/runs", "/runs", bind_read(handle_list));
+  server.add_route("GET", id, "/runs/{id}", bind_read(handle_get));
   server.add_route("DELETE", id, "/runs/{id}", bind(handle_delete));
-  server.add_route("GET", id + "/texture", "/runs/{id}/texture", bind(handle_texture));
-  server.add_route("GET", id + "/series", "/runs/{id}/series", bind(handle_series));
-  server.add_route("GET", id + "/network", "/runs/{id}/network", bind(handle_network));
-  server.add_route("GET", id + "/data\\.h5", "/runs/{id}/data.h5", bind(handle_data));
+  server.add_route("GET", id + "/texture", "/runs/{id}/texture", bind_read(handle_texture));
+  server.add_route("GET", id + "/series", "/runs/{id}/series", bind_read(handle_series));
+  server.add_route("GET", id + "/network", "/runs/{id}/network", bind_read(handle_network));
+  server.add_route("GET", id + "/data\\.h5", "/runs/{id}/data.h5", bind_read(handle_data));
   server.add_route("POST", id + "/cancel", "/runs/{id}/cancel", bind(handle_cancel));
   // Reached only when the static folder has no index.html.
   server.add_route("GET", "/", "/", handle_no_page);

@@ -14,7 +14,8 @@
 //   POST   /runs/{id}/cancel        queued | running -> cancelled
 //   DELETE /runs/{id}               a finished run and its file
 //   GET    /                        the static page (from --web), ?run= opens a run
-// With a token configured, the three mutating endpoints need `Authorization: Bearer <token>`.
+// With a token configured, the three mutating endpoints need `Authorization: Bearer <token>`;
+// with private_reads too, so do the GETs of runs (not /healthz, /params nor the page).
 #pragma once
 
 #include <filesystem>
@@ -53,7 +54,8 @@ struct ApiContext {
   storage::RunStore* store = nullptr;
   jobs::WorkerPool* pool = nullptr;
   std::filesystem::path runs_dir;
-  std::string token;  ///< empty: no authentication
+  std::string token;           ///< empty: no authentication
+  bool private_reads = false;  ///< the GETs but /healthz need the token too
   int queue_limit = 64;
   int workers = 1;
   /// Seconds a client is told to wait (Retry-After) when the queue is full.

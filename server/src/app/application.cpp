@@ -9,7 +9,7 @@ namespace {
 
 constexpr const char* kUsage =
     "usage: granular-server [--host H] [--port P] [--data DIR] [--web DIR] [--workers N]\n"
-    "                       [--queue-limit N] [--token T]\n"
+    "                       [--queue-limit N] [--token T] [--reads open|token]\n"
     "       granular-server --help\n"
     "\n"
     "Serves the REST API of granular-texture (POST /runs, GET /runs/{id}/texture, ...) and\n"
@@ -26,7 +26,10 @@ constexpr const char* kUsage =
     "  --queue-limit N   GRANULAR_QUEUE_LIMIT  queued runs before POST /runs answers 429\n"
     "                                          (default 64)\n"
     "  --token T         GRANULAR_TOKEN        if set, POST and DELETE need\n"
-    "                                          'Authorization: Bearer T'\n";
+    "                                          'Authorization: Bearer T' (prefer the\n"
+    "                                          variable: a flag shows in the process list)\n"
+    "  --reads R         GRANULAR_READS        'open' (default) or 'token': the GETs of\n"
+    "                                          runs need the token too\n";
 
 struct Flag {
   const char* name;  // without the leading "--"
@@ -36,7 +39,7 @@ constexpr Flag kFlags[] = {
     {"host", "GRANULAR_HOST"},       {"port", "GRANULAR_PORT"},
     {"data", "GRANULAR_DATA"},       {"web", "GRANULAR_WEB"},
     {"workers", "GRANULAR_WORKERS"}, {"queue-limit", "GRANULAR_QUEUE_LIMIT"},
-    {"token", "GRANULAR_TOKEN"},
+    {"token", "GRANULAR_TOKEN"},     {"reads", "GRANULAR_READS"},
 };
 
 std::optional<int> parse_int(const std::string& text) {
@@ -72,6 +75,11 @@ Status apply(ServerConfig& config, const std::string& name, const std::string& v
     return integer(config.queue_limit, 1, 1000000);
   } else if (name == "token") {
     config.token = value;
+  } else if (name == "reads") {
+    if (value != "open" && value != "token") {
+      return Status::failure("--reads", "must be 'open' or 'token', not '" + value + "'");
+    }
+    config.private_reads = value == "token";
   }
   return Status();
 }
@@ -119,6 +127,9 @@ Result<CommandLine> parse_command_line(
     }
     if (!known) status.add(arg, "unknown argument");
   }
+  if (line.config.private_reads && line.config.token.empty()) {
+    status.add("--reads", "'token' needs a token (--token or GRANULAR_TOKEN)");
+  }
   if (!status.ok()) return status;
   return line;
 }
@@ -135,6 +146,7 @@ Application::Application(ServerConfig config) : config_(std::move(config)) {
 
   context_.runs_dir = config_.data_dir / "runs";
   context_.token = config_.token;
+  context_.private_reads = config_.private_reads;
   context_.queue_limit = config_.queue_limit;
   context_.workers = config_.workers;
   register_api_routes(*http_, context_);

@@ -1,9 +1,12 @@
 #include "http/http_server.hpp"
 
 #include <httplib.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
 
 #include <algorithm>
 #include <cctype>
+#include <charconv>
 #include <chrono>
 #include <exception>
 #include <fstream>
@@ -16,6 +19,12 @@
 
 namespace nscd::http {
 namespace {
+
+// Longest path served. libstdc++'s std::regex recurses once per character of the path: one
+// route match of an 8 KiB path (httplib's bound on the request line) took 4.7 MB of a thread's
+// stack, and the stack a thread has touched stays resident (48 threads: +200 MB RSS). The
+// paths of this server are a few dozen bytes.
+constexpr std::size_t kMaxPathBytes = 512;
 
 std::string lower(std::string_view text) {
   std::string out(text);
@@ -35,6 +44,33 @@ std::string join_methods(const std::vector<std::string>& methods) {
 
 bool contains_token(std::string_view header_value, std::string_view token) {
   return lower(header_value).find(token) != std::string::npos;
+}
+
+// Debian's libcpp-httplib0.11 is compiled with a listen backlog of 5 (CPPHTTPLIB_LISTEN_BACKLOG):
+// 50 clients connecting at once overflow it, their SYNs are dropped (a 1 s retransmission) and
+// some connections are reset. listen() on a listening socket only sets its backlog anew, so
+// find httplib's socket (the one listening on our port) and give it the system's maximum.
+bool widen_listen_backlog(int port) {
+  std::error_code error;
+  for (const auto& entry : std::filesystem::directory_iterator("/proc/self/fd", error)) {
+    int fd = -1;
+    const std::string name = entry.path().filename().string();
+    if (std::from_chars(name.data(), name.data() + name.size(), fd).ec != std::errc()) continue;
+    int listening = 0;
+    socklen_t length = sizeof listening;
+    if (::getsockopt(fd, SOL_SOCKET, SO_ACCEPTCONN, &listening, &length) != 0 || !listening) {
+      continue;
+    }
+    sockaddr_storage address{};
+    length = sizeof address;
+    if (::getsockname(fd, reinterpret_cast<sockaddr*>(&address), &length) != 0) continue;
+    const in_port_t network_port =
+        address.ss_family == AF_INET    ? reinterpret_cast<sockaddr_in*>(&address)->sin_port
+        : address.ss_family == AF_INET6 ? reinterpret_cast<sockaddr_in6*>(&address)->sin6_port
+                                        : 0;
+    if (ntohs(network_port) == port) return ::listen(fd, SOMAXCONN) == 0;
+  }
+  return false;
 }
 
 void write_problem(httplib::Response& res, int status, std::string_view detail) {
@@ -172,11 +208,44 @@ HttpServer::HttpServer(HttpOptions options)
   // bound) and announced lengths beyond the limit, and close the connection since the body is
   // left unread.
   server.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
-    if (req.has_header("Transfer-Encoding") &&
-        contains_token(req.get_header_value("Transfer-Encoding"), "chunked")) {
+    // Range headers are ignored (RFC 9110 section 14.2 allows it): httplib 0.11 applies them to
+    // every response, so a problem document came out cut ("bytes=0-1") or wrapped in
+    // multipart/byteranges, an API answer cut but still 200, and a static file's 416 without a
+    // problem body. The Request is httplib's own non-const object; it reads the ranges later.
+    auto& request = const_cast<httplib::Request&>(req);
+    request.ranges.clear();
+    request.headers.erase("Range");  // httplib would still answer 206 to a static file
+    // Before any route is matched (see kMaxPathBytes); closed like the refusals below, since a
+    // body would be left unread.
+    if (req.path.size() > kMaxPathBytes) {
+      write_problem(res, 414,
+                    "the path is longer than " + std::to_string(kMaxPathBytes) + " bytes");
+      res.set_header("Connection", "close");
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    // httplib decodes %00 into the path, and opens a static file by its C string: /index.html%00.js
+    // was served as index.html with the type of a script. No path of this server has a NUL.
+    if (req.path.find('\0') != std::string::npos) {
+      write_problem(res, 400, "the path contains a NUL byte");
+      res.set_header("Connection", "close");
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    // Any Transfer-Encoding, not only chunked: httplib decodes no other, and with "identity"
+    // and no Content-Length a POST /runs was read as an empty body, queueing the paper's run.
+    if (req.has_header("Transfer-Encoding")) {
       write_problem(res, 411,
-                    "chunked request bodies are not accepted; send a Content-Length (at most " +
+                    (contains_token(req.get_header_value("Transfer-Encoding"), "chunked")
+                         ? std::string("chunked request bodies are not accepted")
+                         : "request bodies with a Transfer-Encoding are not accepted") +
+                        "; send a Content-Length (at most " +
                         std::to_string(options_.max_body_bytes) + " bytes)");
+      res.set_header("Connection", "close");
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    // httplib reads the first of several Content-Length headers; RFC 9112 section 6.3: the
+    // framing is invalid, answer 400 and close.
+    if (req.get_header_value_count("Content-Length") > 1) {
+      write_problem(res, 400, "the request has several Content-Length headers");
       res.set_header("Connection", "close");
       return httplib::Server::HandlerResponse::Handled;
     }
@@ -326,6 +395,9 @@ Result<int> HttpServer::bind() {
     return Status::failure("port", "cannot listen on " + options_.host + ":" +
                                        std::to_string(options_.port) +
                                        " (in use, or not an address of this host?)");
+  }
+  if (!widen_listen_backlog(port_) && options_.log) {
+    options_.log("could not widen the listen backlog: connections beyond 5 at once may wait");
   }
   return port_;
 }

@@ -10,9 +10,11 @@
 // - 404 for a path no route matches (and no static file), 405 with Allow for a path that a
 //   route of another method matches;
 // - 413 for a body longer than max_body_bytes (httplib reads no more than that);
-// - 411 for a chunked request body (httplib 0.11 does not bound those), and the connection is
-//   closed;
+// - 411 for a body sent with any Transfer-Encoding (httplib 0.11 does not bound chunked ones),
+//   400 for several Content-Length headers or a NUL in the path, 414 for a path over 512
+//   bytes; the connection is closed after each of these;
 // - 400 for a request httplib cannot parse, 500 for a handler that threw.
+// Range headers are ignored. The listen backlog is widened from httplib's 5 to SOMAXCONN.
 // Handlers must not do slow work: simulations go to the worker pool.
 #pragma once
 

@@ -10,6 +10,7 @@
 
 #include "jobs/experiment.hpp"
 #include "nscd/api/run_params.hpp"
+#include "storage/run_file.hpp"
 
 namespace nscd::jobs {
 namespace {
@@ -62,10 +63,9 @@ nlohmann::json result_json(const ExperimentOutcome& outcome, double wall_seconds
   };
 }
 
-void remove_run_files(const std::filesystem::path& file) {
+void remove_run_file(const std::filesystem::path& file) {
   std::error_code error;
   std::filesystem::remove(file, error);
-  std::filesystem::remove(file.string() + ".partial", error);
 }
 
 }  // namespace
@@ -89,6 +89,12 @@ void WorkerPool::start() {
   std::error_code error;
   std::filesystem::create_directories(options_.runs_dir, error);
   if (!options_.beds_dir.empty()) std::filesystem::create_directories(options_.beds_dir, error);
+  int abandoned = storage::remove_abandoned_partials(options_.runs_dir);
+  if (!options_.beds_dir.empty())
+    abandoned += storage::remove_abandoned_partials(options_.beds_dir);
+  if (abandoned > 0) {
+    log(std::to_string(abandoned) + " temporary file(s) of an interrupted write removed");
+  }
   for (int i = 0; i < options_.workers; ++i) threads_.emplace_back([this] { work(); });
 }
 
@@ -134,6 +140,21 @@ bool WorkerPool::stop(std::chrono::milliseconds grace) {
   return true;
 }
 
+storage::Transition WorkerPool::commit(const std::string& id, const char* what,
+                                       const std::function<storage::Transition()>& write) {
+  storage::Transition outcome = write();
+  // A full disk or a locked database: the outcome is not lost while the process lives, and if
+  // it ends first the run is still "running" in the store, so the next start runs it again.
+  for (int attempt = 1; outcome == storage::Transition::error && !stopping_; ++attempt) {
+    if (attempt == 1) log("run " + id + ": could not record " + what + "; retrying every second");
+    std::unique_lock lock(mutex_);
+    wake_cv_.wait_for(lock, std::chrono::seconds(1), [&] { return stopping_.load(); });
+    lock.unlock();
+    outcome = write();
+  }
+  return outcome;
+}
+
 void WorkerPool::work() {
   while (!stopping_) {
     Result<std::optional<storage::RunRecord>> claimed = store_.claim_next();
@@ -154,10 +175,11 @@ void WorkerPool::work() {
     try {
       execute(run, *active);
     } catch (const std::exception& error) {
-      (void)store_.mark_failed(run.id, std::string("internal error: ") + error.what());
-      log("run " + run.id + " failed: internal error: " + error.what());
+      const std::string message = std::string("internal error: ") + error.what();
+      commit(run.id, "the failure", [&] { return store_.mark_failed(run.id, message); });
+      log("run " + run.id + " failed: " + message);
     } catch (...) {
-      (void)store_.mark_failed(run.id, "internal error");
+      commit(run.id, "the failure", [&] { return store_.mark_failed(run.id, "internal error"); });
       log("run " + run.id + " failed: internal error");
     }
     --busy_;
@@ -175,8 +197,8 @@ void WorkerPool::execute(const storage::RunRecord& run, Active& active) {
   const nlohmann::json body = nlohmann::json::parse(run.params_json, nullptr, false);
   Result<api::RunParams> parsed = api::parse_run_params(body);
   if (!parsed.ok()) {
-    (void)store_.mark_failed(run.id,
-                             "the stored parameters are invalid: " + parsed.status().to_string());
+    const std::string message = "the stored parameters are invalid: " + parsed.status().to_string();
+    commit(run.id, "the failure", [&] { return store_.mark_failed(run.id, message); });
     return;
   }
   const api::RunParams& params = parsed.value();
@@ -238,16 +260,17 @@ void WorkerPool::execute(const storage::RunRecord& run, Active& active) {
 
   if (!outcome || !outcome->ok()) {
     if (active.cancelled) {
-      (void)store_.cancel(run.id);  // already cancelled by the caller; idempotent
-      remove_run_files(paths.run_file);
+      // Already cancelled by the caller; idempotent.
+      commit(run.id, "the cancellation", [&] { return store_.cancel(run.id); });
+      remove_run_file(paths.run_file);
       log("run " + run.id + " cancelled");
     } else if (stopping_) {
       (void)store_.requeue(run.id);
       log("run " + run.id + " interrupted by the shutdown; queued again");
     } else {
       const std::string error = outcome->status().to_string();
-      (void)store_.mark_failed(run.id, error);
-      remove_run_files(paths.run_file);
+      commit(run.id, "the failure", [&] { return store_.mark_failed(run.id, error); });
+      remove_run_file(paths.run_file);
       log("run " + run.id + " failed: " + error);
     }
     return;
@@ -255,10 +278,13 @@ void WorkerPool::execute(const storage::RunRecord& run, Active& active) {
 
   // The run file is in place (run_experiment renames it there): only now is it succeeded.
   const ExperimentOutcome& done = outcome->value();
+  const std::string result = result_json(done, wall).dump();
+  const std::string etag = etag_of(done.texture_json);
   const storage::Transition marked =
-      store_.mark_succeeded(run.id, result_json(done, wall).dump(), etag_of(done.texture_json));
+      commit(run.id, "the success", [&] { return store_.mark_succeeded(run.id, result, etag); });
+  if (marked == storage::Transition::error) return;  // stopping: the next start runs it again
   if (marked != storage::Transition::done) {
-    remove_run_files(paths.run_file);
+    remove_run_file(paths.run_file);
     log("run " + run.id + " finished but was cancelled meanwhile; its file is removed");
     return;
   }

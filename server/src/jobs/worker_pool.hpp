@@ -10,6 +10,8 @@
 // - A run is marked succeeded only once its HDF5 file is in place (run_experiment writes it
 //   under a temporary name and renames it); if the run was cancelled meanwhile, the file is
 //   removed.
+// - A final state the store cannot record (a full disk) is retried every second; temporary
+//   files that a killed process left are removed at start().
 // - stop(): running experiments are asked to stop and their runs go back to queued (not
 //   cancelled), so the next start runs them again from the beginning (no checkpoint).
 // - Beds: two runs with the same bed_cache_key do not rain it twice at once: the second waits
@@ -72,6 +74,10 @@ class WorkerPool {
 
   void work();
   void execute(const storage::RunRecord& run, Active& active);
+  /// Records a run's final state with `write`, retried every second while the database
+  /// fails (a full disk) until it succeeds or the pool stops; `what` names it in the log.
+  storage::Transition commit(const std::string& id, const char* what,
+                             const std::function<storage::Transition()>& write);
   void log(const std::string& line) const;
 
   storage::RunStore& store_;

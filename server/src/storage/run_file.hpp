@@ -49,6 +49,12 @@ Result<std::vector<SeriesPoint>> read_series(const std::filesystem::path& path);
 /// The texture document stored in a run file.
 Result<std::string> read_texture_json(const std::filesystem::path& path);
 
+/// Removes the temporary files in `directory` that a writer which is no longer alive left
+/// behind (a kill -9 in the middle of a write); a live writer's file is left alone, so a CLI
+/// and a server can share a bed cache. Call it before this process writes any. Returns how
+/// many were removed.
+int remove_abandoned_partials(const std::filesystem::path& directory);
+
 /// A prepared bed, cached so that runs differing only in the tilt or the friction skip the
 /// rain. Written atomically like run files.
 Status write_bed_file(const std::filesystem::path& path, const BedState& bed,
