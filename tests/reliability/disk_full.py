@@ -7,11 +7,13 @@
    data" that must come out untouched.
 2. A filler leaves less room than a run file needs; a run of another bed is queued: it must
    end failed with an error that says the disk is full, and leave no temporary file.
-3. The disk completely full: POST /runs is either refused (503 + Retry-After, problem+json)
-   or accepted; an accepted run must end (failed) once the filler is gone, never vanish.
+3. The disk completely full while a run runs: POST /runs is either refused (503 +
+   Retry-After, problem+json) or accepted; then a kill -9, and a restart on the full disk: the
+   server starts and serves, the interrupted run waits (it cannot even be queued again).
 4. Throughout, the service answers: /healthz, GET /runs, the first run's texture.
-5. The filler removed, a new run succeeds; after a kill -9 and a restart the database passes
-   PRAGMA integrity_check and every run is still there.
+5. The filler removed: the interrupted run is queued again and succeeds, an accepted run ends,
+   a new run succeeds; after a kill -9 and a restart the database passes PRAGMA
+   integrity_check and every run is still there.
 
 Needs root for mount(8) (exit 77, skipped, otherwise)."""
 import argparse
@@ -128,7 +130,15 @@ def run():
               "a failed run has a run file")
         still_serving(first_id, first_texture)
 
-        log("== the disk completely full")
+        log("== the disk completely full while a run runs")
+        slow = call("POST", "/runs", dict(harness.SHORT_RUN, tilt_rate=0.00001,
+                                          name="interrupted on a full disk"))
+        check(slow.status == 202, "POST of the slow run: %d" % slow.status)
+        slow_id = slow.json()["id"]
+        deadline = time.monotonic() + 120
+        while client.get_json("/runs/" + slow_id)["status"] != "running":
+            check(time.monotonic() < deadline, "the slow run did not start")
+            time.sleep(0.02)
         fill(mount_point, 0)
         full = call("POST", "/runs", dict(harness.TINY_RUN, seed=8, name="no room at all"))
         accepted = []
@@ -144,7 +154,14 @@ def run():
             log("   POST accepted (the database had room): run %s" % accepted[-1])
         for _ in range(20):
             still_serving(first_id, first_texture)
-        time.sleep(1.5)  # a worker meets the full disk meanwhile, if it took the run
+        server.kill9()
+        server.start()
+        client = server.client()
+        log("   killed during the run, restarted on the full disk: serving")
+        still_serving(first_id, first_texture)
+        waiting = client.get_json("/runs/" + slow_id)["status"]
+        check(waiting in ("running", "queued"), "the interrupted run is %s" % waiting)
+        time.sleep(1.5)  # the worker meets the full disk meanwhile
         still_serving(first_id, first_texture)
 
         log("== room again: pending runs end, a new run succeeds")
@@ -152,6 +169,11 @@ def run():
         for run_id, resource in harness.wait_terminal(client, accepted, 300).items():
             check(resource["status"] in ("succeeded", "failed"),
                   "run %s ended %s" % (run_id, resource["status"]))
+        resumed = harness.wait_terminal(client, [slow_id], 300)[slow_id]
+        check(resumed["status"] == "succeeded" and resumed["attempts"] >= 2,
+              "the interrupted run: %s after %d attempt(s)" %
+              (resumed["status"], resumed["attempts"]))
+        log("   the interrupted run succeeded at attempt %d" % resumed["attempts"])
         third = call("POST", "/runs", dict(harness.TINY_RUN, seed=9, name="after the disk fills"))
         check(third.status == 202, "POST after the disk emptied: %d" % third.status)
         third_id = third.json()["id"]
@@ -163,7 +185,7 @@ def run():
                   "%s does not open" % path)
 
         log("== kill -9 and restart: the database is intact, every run is there")
-        expected = {first_id, second_id, third_id, *accepted}
+        expected = {first_id, second_id, third_id, slow_id, *accepted}
         server.kill9()
         server.start()
         client = server.client()
@@ -171,7 +193,8 @@ def run():
         present = {r["id"]: r["status"] for r in harness.all_runs(client)}
         check(expected <= set(present), "runs lost: %s" % (expected - set(present)))
         check(present[first_id] == "succeeded" and present[third_id] == "succeeded"
-              and present[second_id] == "failed", "statuses changed: %s" % present)
+              and present[slow_id] == "succeeded" and present[second_id] == "failed",
+              "statuses changed: %s" % present)
         still_serving(first_id, first_texture)
         server.stop()
         server = None

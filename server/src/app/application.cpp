@@ -180,13 +180,6 @@ Status Application::start() {
   if (!store.ok()) return store.status();
   store_ = std::move(store).value();
 
-  // Nothing accepted is lost: runs that were running when the last process died start over.
-  Result<int> requeued = store_->requeue_all_running();
-  if (!requeued.ok()) return requeued.status();
-  if (requeued.value() > 0) {
-    log(std::to_string(requeued.value()) + " interrupted run(s) queued again");
-  }
-
   jobs::WorkerOptions options;
   options.workers = config_.workers;
   options.runs_dir = config_.data_dir / "runs";

@@ -95,7 +95,25 @@ void WorkerPool::start() {
   if (abandoned > 0) {
     log(std::to_string(abandoned) + " temporary file(s) of an interrupted write removed");
   }
+  recover_interrupted();
   for (int i = 0; i < options_.workers; ++i) threads_.emplace_back([this] { work(); });
+}
+
+bool WorkerPool::recover_interrupted() {
+  std::lock_guard lock(recovery_mutex_);
+  if (recovered_) return true;
+  // Nothing accepted is lost: runs that were running when the last process died start over.
+  // Before any claim of this process, so that none of its own runs is taken for one of them.
+  Result<int> requeued = store_.requeue_all_running();
+  if (!requeued.ok()) {
+    log("worker: " + requeued.status().to_string() + " (disk full?); runs start once it works");
+    return false;
+  }
+  if (requeued.value() > 0) {
+    log(std::to_string(requeued.value()) + " interrupted run(s) queued again");
+  }
+  recovered_ = true;
+  return true;
 }
 
 void WorkerPool::notify() {
@@ -157,6 +175,11 @@ storage::Transition WorkerPool::commit(const std::string& id, const char* what,
 
 void WorkerPool::work() {
   while (!stopping_) {
+    if (!recover_interrupted()) {
+      std::unique_lock lock(mutex_);
+      wake_cv_.wait_for(lock, options_.poll_interval, [&] { return stopping_.load(); });
+      continue;
+    }
     Result<std::optional<storage::RunRecord>> claimed = store_.claim_next();
     if (!claimed.ok() || !claimed.value()) {
       if (!claimed.ok()) log("worker: " + claimed.status().to_string());

@@ -10,8 +10,9 @@
 // - A run is marked succeeded only once its HDF5 file is in place (run_experiment writes it
 //   under a temporary name and renames it); if the run was cancelled meanwhile, the file is
 //   removed.
-// - A final state the store cannot record (a full disk) is retried every second; temporary
-//   files that a killed process left are removed at start().
+// - Runs a killed process left running are queued again at start(), or as soon as the store
+//   can be written (the server serves a full disk); a final state the store cannot record is
+//   retried every second; temporary files that a killed process left are removed at start().
 // - stop(): running experiments are asked to stop and their runs go back to queued (not
 //   cancelled), so the next start runs them again from the beginning (no checkpoint).
 // - Beds: two runs with the same bed_cache_key do not rain it twice at once: the second waits
@@ -73,6 +74,9 @@ class WorkerPool {
   };
 
   void work();
+  /// Queues again the runs a killed process left running; false (logged) while the database
+  /// cannot be written (a full disk): the workers claim nothing until it has succeeded once.
+  bool recover_interrupted();
   void execute(const storage::RunRecord& run, Active& active);
   /// Records a run's final state with `write`, retried every second while the database
   /// fails (a full disk) until it succeeds or the pool stops; `what` names it in the log.
@@ -91,6 +95,9 @@ class WorkerPool {
   std::condition_variable wake_cv_;
   bool wake_ = false;
   std::map<std::string, std::shared_ptr<Active>> active_;
+
+  std::mutex recovery_mutex_;  // guards recovered_
+  bool recovered_ = false;
 
   std::mutex beds_mutex_;  // guards bed_locks_
   std::map<std::string, std::shared_ptr<std::timed_mutex>> bed_locks_;
