@@ -1,6 +1,8 @@
 #include "nscd/api/run_params.hpp"
 
+#include <algorithm>
 #include <array>
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
@@ -337,6 +339,23 @@ std::string_view to_string(SweepOrder order) {
       return "shuffled";
   }
   return "ordered";
+}
+
+Result<json> parse_json_text(std::string_view text) {
+  if (std::all_of(text.begin(), text.end(), [](unsigned char c) { return std::isspace(c) != 0; })) {
+    return json::object();
+  }
+  // nlohmann reads a NUL byte as the end of its input: {"grains": 150}<NUL>garbage passed.
+  // No JSON text holds one (control characters in strings are escaped).
+  if (text.find('\0') != std::string_view::npos) {
+    return Status::failure("body", "is not valid JSON: it contains a NUL byte");
+  }
+  try {
+    return json::parse(text);
+  } catch (const json::exception& error) {
+    // Not only parse_error: a number beyond a double (1e999) is out_of_range.406.
+    return Status::failure("body", std::string("is not valid JSON: ") + error.what());
+  }
 }
 
 Result<RunParams> parse_run_params(const json& body) {

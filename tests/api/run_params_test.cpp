@@ -657,5 +657,21 @@ TEST(ProblemJson, ExplicitStatusAndBodyError) {
   EXPECT_NO_THROW((void)problem.dump());
 }
 
+// The text of a body or a parameter file: blank is every default; whatever is not exactly one
+// JSON value fails under "body", the NUL byte that nlohmann would take as the end included.
+TEST(RunParams, JsonTextIsOneValueOrABodyError) {
+  EXPECT_EQ(parse_json_text("").value(), nlohmann::json::object());
+  EXPECT_EQ(parse_json_text(" \n\t").value(), nlohmann::json::object());
+  EXPECT_EQ(parse_json_text(R"({"grains": 150})").value()["grains"], 150);
+  using namespace std::string_view_literals;
+  for (const std::string_view bad : {"{"sv, R"({"grains": 150} x)"sv, "{\"grains\": 150}\0junk"sv,
+                                     R"({"grains": 1e999})"sv, "NaN"sv}) {
+    const auto parsed = parse_json_text(bad);
+    ASSERT_FALSE(parsed.ok()) << bad;
+    EXPECT_EQ(parsed.status().errors().front().field, "body");
+    EXPECT_EQ(parsed.status().errors().front().message.rfind("is not valid JSON", 0), 0u);
+  }
+}
+
 }  // namespace
 }  // namespace nscd::api

@@ -261,23 +261,9 @@ Response handle_create(const ApiContext& context, const Request& request) {
       return problem(415, "the body must be application/json, not " + *type);
     }
   }
-  json body = json::object();
-  const bool blank = std::all_of(request.body.begin(), request.body.end(),
-                                 [](unsigned char c) { return std::isspace(c) != 0; });
-  if (!blank) {
-    // nlohmann reads a NUL byte as the end of its input: {"grains": 150}<NUL>garbage passed.
-    // No JSON text holds one (control characters in strings are escaped).
-    if (request.body.find('\0') != std::string::npos) {
-      return problem(400, "the body is not valid JSON: it contains a NUL byte");
-    }
-    try {
-      body = json::parse(request.body);
-    } catch (const json::exception& error) {
-      // Not only parse_error: a number beyond a double (1e999) is out_of_range.406.
-      return problem(400, std::string("the body is not valid JSON: ") + error.what());
-    }
-  }
-  Result<api::RunParams> parsed = api::parse_run_params(body);
+  Result<json> body = api::parse_json_text(request.body);
+  if (!body.ok()) return problem(400, "the body " + body.status().errors().front().message);
+  Result<api::RunParams> parsed = api::parse_run_params(body.value());
   if (!parsed.ok()) return validation_problem(parsed.status());
   const api::RunParams& params = parsed.value();
   const std::string params_json = api::to_json(params).dump();

@@ -161,8 +161,11 @@ int main(int argc, char** argv) {
   if (options.params_file) {
     const std::optional<std::string> text = read_text(*options.params_file);
     if (!text) return fail("cannot read " + *options.params_file, 2);
-    body = nlohmann::json::parse(*text, nullptr, false);
-    if (body.is_discarded()) return fail(*options.params_file + " is not valid JSON", 2);
+    nscd::Result<nlohmann::json> parsed = nscd::api::parse_json_text(*text);
+    if (!parsed.ok()) {
+      return fail(*options.params_file + " " + parsed.status().errors().front().message, 2);
+    }
+    body = std::move(parsed).value();
   }
   nscd::Result<nscd::api::RunParams> params = nscd::api::parse_run_params(body);
   if (!params.ok()) {

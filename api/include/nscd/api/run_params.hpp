@@ -87,6 +87,11 @@ inline constexpr double kMaxTiltSteps = 2e6;
 /// Longest name, in Unicode code points.
 inline constexpr std::size_t kMaxNameLength = 200;
 
+/// Reads the text of a request body or of a parameter file as one JSON value; blank text is
+/// the empty object (every default). Fails under the field "body" on a syntax error, a number
+/// beyond a double (1e999) or a NUL byte anywhere. Never throws.
+Result<nlohmann::json> parse_json_text(std::string_view text);
+
 /// Reads a request body. Missing (or null) fields take their defaults; every unknown field,
 /// wrong type and out-of-range value is reported, each under its JSON name. Never throws.
 Result<RunParams> parse_run_params(const nlohmann::json& body);
