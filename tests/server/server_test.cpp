@@ -610,6 +610,30 @@ TEST(Server, RunsLeftRunningByACrashAreRestarted) {
   std::filesystem::remove_all(dir, error);
 }
 
+// A kill between DELETE's removal of the row and of the file leaves a file of no run: it goes
+// at the next start, and the files of runs that exist stay.
+TEST(Server, RunFilesOfDeletedRunsAreRemovedAtStart) {
+  const std::filesystem::path dir = fresh_directory();
+  std::string kept;
+  {
+    TestServer server(1, 64, {}, dir);
+    kept = server.create(kTinyRun);
+    EXPECT_EQ(server.wait_finished(kept)["status"], "succeeded");
+  }
+  const std::filesystem::path runs = dir / "data" / "runs";
+  std::ofstream(runs / "00000000000000bb.h5") << "left by a killed DELETE";
+  std::ofstream(runs / "notes.txt") << "not a run file";
+  {
+    TestServer server(0, 64, {}, dir);
+    EXPECT_FALSE(std::filesystem::exists(runs / "00000000000000bb.h5"));
+    EXPECT_TRUE(std::filesystem::exists(runs / (kept + ".h5")));
+    EXPECT_TRUE(std::filesystem::exists(runs / "notes.txt"));
+    EXPECT_EQ(server.get("/runs/" + kept + "/texture").status, 200);
+  }
+  std::error_code error;
+  std::filesystem::remove_all(dir, error);
+}
+
 TEST(Server, HandlersRunConcurrentlyWithAWorker) {
   TestServer server(1);
   const std::string id = server.create(kTinyRun);

@@ -95,8 +95,25 @@ void WorkerPool::start() {
   if (abandoned > 0) {
     log(std::to_string(abandoned) + " temporary file(s) of an interrupted write removed");
   }
+  remove_orphan_run_files();
   recover_interrupted();
   for (int i = 0; i < options_.workers; ++i) threads_.emplace_back([this] { work(); });
+}
+
+void WorkerPool::remove_orphan_run_files() {
+  // DELETE removes the row, then the file: a kill between the two leaves a file of no run.
+  std::error_code error;
+  int removed = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(options_.runs_dir, error)) {
+    const std::filesystem::path& file = entry.path();
+    if (file.extension() != ".h5") continue;
+    const Result<std::optional<storage::RunRecord>> run = store_.get(file.stem().string());
+    if (run.ok() && !run.value()) {
+      std::error_code ignored;
+      if (std::filesystem::remove(file, ignored)) ++removed;
+    }
+  }
+  if (removed > 0) log(std::to_string(removed) + " run file(s) of deleted runs removed");
 }
 
 bool WorkerPool::recover_interrupted() {

@@ -12,7 +12,8 @@
 //   removed.
 // - Runs a killed process left running are queued again at start(), or as soon as the store
 //   can be written (the server serves a full disk); a final state the store cannot record is
-//   retried every second; temporary files that a killed process left are removed at start().
+//   retried every second; temporary files that a killed process left, and run files of
+//   deleted runs, are removed at start().
 // - stop(): running experiments are asked to stop and their runs go back to queued (not
 //   cancelled), so the next start runs them again from the beginning (no checkpoint).
 // - Beds: two runs with the same bed_cache_key do not rain it twice at once: the second waits
@@ -74,6 +75,9 @@ class WorkerPool {
   };
 
   void work();
+  /// Removes the run files whose run is not in the store (deleted, the process killed before
+  /// the file went).
+  void remove_orphan_run_files();
   /// Queues again the runs a killed process left running; false (logged) while the database
   /// cannot be written (a full disk): the workers claim nothing until it has succeeded once.
   bool recover_interrupted();
