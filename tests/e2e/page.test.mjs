@@ -11,8 +11,10 @@
 // It starts the server on a free port with a fresh data folder, makes two small finished runs
 // through the API, then checks in the browser: no console errors, the runs table, the six
 // figures of a run drawn from that run's own texture/series/network JSON, the overlay of the
-// second run, launching from the form, the server's 422 message next to its field, and cancel
-// and delete from the table. Every wait is bounded; the server is killed on exit.
+// second run, launching from the form, the server's 422 message next to its field, cancel
+// and delete from the table, and, restarted with a token and --reads token, the page asking
+// for the token before it lists, opens and launches. Every wait is bounded; the server is
+// killed on exit.
 
 import { after, before, test } from 'node:test';
 import assert from 'node:assert/strict';
@@ -98,10 +100,10 @@ const pageErrors = [];
 let phase = 'start';
 const runs = {};
 
-async function apiJson(method, path, body) {
+async function apiJson(method, path, body, headers = {}) {
   const response = await fetch(`${baseUrl}${path}`, {
     method,
-    headers: body === undefined ? {} : { 'Content-Type': 'application/json' },
+    headers: body === undefined ? headers : { 'Content-Type': 'application/json', ...headers },
     body: body === undefined ? undefined : JSON.stringify(body),
     signal: AbortSignal.timeout(30_000),
   });
@@ -116,10 +118,11 @@ async function waitFinished(id, timeoutMs) {
   }, timeoutMs, 500);
 }
 
-function startServer() {
-  dataDir = mkdtempSync(join(tmpdir(), 'granular-e2e-data-'));
-  server = spawn(serverBin, ['--port', '0', '--host', '127.0.0.1', '--data', dataDir, '--web', webDir, '--workers', '2'],
-    { stdio: ['ignore', 'pipe', 'pipe'] });
+/** The server on a free port; `extraArgs` and `env` for a restart with a token. */
+function startServer(extraArgs = [], env = {}) {
+  if (!dataDir) dataDir = mkdtempSync(join(tmpdir(), 'granular-e2e-data-'));
+  server = spawn(serverBin, ['--port', '0', '--host', '127.0.0.1', '--data', dataDir, '--web', webDir, '--workers', '2',
+    ...extraArgs], { stdio: ['ignore', 'pipe', 'pipe'], env: { ...process.env, ...env } });
   let stderr = '';
   server.stderr.on('data', (chunk) => { stderr += chunk; if (stderr.length > 20000) stderr = stderr.slice(-10000); });
   return new Promise((resolvePromise, reject) => {
@@ -416,4 +419,38 @@ test('cancel and delete from the table', async () => {
   assert.equal((await apiJson('GET', `/runs/${id}`)).status, 404);
   assert.deepEqual(pageErrors, []);
   assert.deepEqual(consoleErrors.filter((e) => !(e.phase === 'invalid' && /status of 422/.test(e.text))), []);
+});
+
+test('with --token and --reads token the page asks for the token, then lists, opens and launches', async () => {
+  phase = 'token';
+  const token = 'e2e-page-secret';
+  stopServer();
+  baseUrl = await startServer(['--reads', 'token'], { GRANULAR_TOKEN: token });
+  assert.equal((await apiJson('GET', '/runs')).status, 401);
+  await page.goto(`${baseUrl}/`, { waitUntil: 'load' });
+  await page.locator('#token-wrap').waitFor({ state: 'visible', timeout: 15_000 });
+  await page.waitForFunction(() => /API token/.test(document.getElementById('runs-error').textContent),
+    null, { timeout: 15_000 });
+  await page.locator('#api-token').fill(token);
+  await page.locator('#api-token').dispatchEvent('change');
+  const row = page.locator(`#runs-body tr[data-run-id="${runs.main.id}"]`);
+  await row.waitFor({ state: 'visible', timeout: 15_000 });
+  assert.equal(await page.locator('#runs-error').textContent(), '');
+  await row.locator('a[data-action="open"]').click();
+  await page.waitForFunction(() => document.getElementById('run-view').dataset.state === 'ready', null, { timeout: 30_000 });
+
+  await page.locator('#param-name').fill('e2e with the token');
+  await page.locator('#param-grains').fill('150');
+  await page.locator('#param-width').fill('10');
+  await page.locator('#param-tilt_rate').fill('0.02');
+  await page.locator('#launch-submit').click();
+  const launched = await until('the run launched with the token', async () => {
+    const { body } = await apiJson('GET', '/runs?limit=100', undefined, { Authorization: `Bearer ${token}` });
+    return body.runs.find((run) => run.name === 'e2e with the token');
+  }, 30_000);
+  await page.locator(`#runs-body tr[data-run-id="${launched.id}"]`).waitFor({ state: 'visible', timeout: 15_000 });
+  assert.deepEqual(pageErrors, []);
+  // The browser logs the 401 answers that made the page ask for the token; nothing else.
+  assert.deepEqual(consoleErrors.filter((e) => !((e.phase === 'invalid' && /status of 422/.test(e.text)) ||
+    (e.phase === 'token' && /status of 401/.test(e.text)))), []);
 });
