@@ -424,6 +424,8 @@ test('cancel and delete from the table', async () => {
 test('with --token and --reads token the page asks for the token, then lists, opens and launches', async () => {
   phase = 'token';
   const token = 'e2e-page-secret';
+  // The page polls the run list: leave it first, or its next poll goes to the old port.
+  await page.goto('about:blank');
   stopServer();
   baseUrl = await startServer(['--reads', 'token'], { GRANULAR_TOKEN: token });
   assert.equal((await apiJson('GET', '/runs')).status, 401);
