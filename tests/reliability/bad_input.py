@@ -112,7 +112,7 @@ import urllib.parse
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import harness  # noqa: E402
-from harness import Failure, check, log  # noqa: E402
+from harness import check, log  # noqa: E402
 
 TIMEOUT = 15.0  # seconds without an answer = a hang (the server's read timeout is 10 s)
 SLOW_LIMIT = 13.0  # a slow case must be answered or closed by then

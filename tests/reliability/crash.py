@@ -47,7 +47,7 @@ KINDS = ("queued", "running", "writing HDF5", "committing a state", "moving a fi
 PARTIAL = re.compile(r"\.(\d+)-\d+-\d+\.partial$")
 
 # Generous bounds: the suite also runs against an ASan build, 3-5 times slower.
-TRIGGER_TIMEOUT = 90  # s to wait for a kill's moment (a .partial, an injected kill)
+TRIGGER_TIMEOUT = 90  # s to wait for a kill's moment (a running run, an injected kill)
 START_TIMEOUT = 90
 FINAL_TIMEOUT = 600  # s for the last server to finish every run
 
