@@ -6,17 +6,18 @@ info:
   description: |
     A queue of 2D contact-dynamics tilt experiments and their texture analysis (SPEC
     sections 3 and 4). Runs are queued by `POST /runs`, run by the server's workers, and
-    their results served once they have succeeded.
+    their results served once they have succeeded. A run tilts the rain of its parameters, or
+    a bed uploaded by `POST /beds` (its parameter `bed`).
 
     Errors are RFC 9457 problem details (`application/problem+json`), always with an
     `errors` array (field errors of a validation problem, else empty). Unknown body fields
-    and unknown query parameters are errors. Request bodies are at most 64 KiB and must carry
-    a Content-Length (chunked bodies are refused with 411).
+    and unknown query parameters are errors. Request bodies are at most 64 KiB (8 MiB for
+    `POST /beds`) and must carry a Content-Length (chunked bodies are refused with 411).
 
-    When the server runs with `--token`, `POST /runs`, `POST /runs/{id}/cancel` and
-    `DELETE /runs/{id}` need `Authorization: Bearer <token>` (401 otherwise); reads need none,
-    unless the server also runs with `--reads token`: then every GET under /runs needs it too
-    (`/healthz`, `/params` and the page stay open).
+    When the server runs with `--token`, `POST /runs`, `POST /runs/{id}/cancel`,
+    `DELETE /runs/{id}` and `POST /beds` need `Authorization: Bearer <token>` (401 otherwise);
+    reads need none, unless the server also runs with `--reads token`: then every GET under
+    /runs and /beds needs it too (`/healthz`, `/params` and the page stay open).
 
     Units: lengths in the mean grain diameter D, time in sqrt(D/g), energies in m g D, angles
     in degrees. Times are RFC 3339 in UTC with milliseconds.
@@ -225,6 +226,83 @@ paths:
           content:
             application/problem+json:
               schema: {$ref: "#/components/schemas/Problem"}
+  /beds:
+    post:
+      summary: Upload a bed (a packing made elsewhere, or by `granular bed`) for runs to tilt.
+      description: The bed's id is the hash of its grains (16 hex digits of the FNV-1a of the
+        canonical document, the one GET /beds/{id}/data.json serves), so the same bed always
+        gets the same id and a repeated upload answers 200 with it. The grains are checked
+        (x in [0, width), no overlap deeper than 0.01 D, radii, at most 20000 free grains) and
+        the bed measured (height, solid fraction). A run names it by its parameter `bed`; its
+        grains and width are then the bed's.
+      security: [{bearer: []}, {}]
+      requestBody:
+        description: The bed document; at most 8 MiB (20000 grains take about 1.3 MB).
+        content:
+          application/json:
+            schema: {$ref: "#/components/schemas/BedDocument"}
+            examples:
+              four_on_four:
+                value:
+                  width: 4.0
+                  grain_position: [[0.5, 0], [1.5, 0], [2.5, 0], [3.5, 0], [1.0, 0.866025403784],
+                                   [2.0, 0.866025403784], [3.0, 0.866025403784],
+                                   [0.0, 0.866025403784]]
+                  grain_radius: [0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5]
+                  grain_fixed: [1, 1, 1, 1, 0, 0, 0, 0]
+      responses:
+        "201":
+          description: Stored.
+          headers:
+            Location: {schema: {type: string, example: /beds/9c1e4f0a7b3d2e65}}
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Bed"}
+        "200":
+          description: That bed was uploaded before (the same id).
+          headers:
+            Location: {schema: {type: string, example: /beds/9c1e4f0a7b3d2e65}}
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Bed"}
+        "400": {$ref: "#/components/responses/Problem"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "411": {$ref: "#/components/responses/Problem"}
+        "413": {$ref: "#/components/responses/Problem"}
+        "415": {$ref: "#/components/responses/Problem"}
+        "422":
+          description: A bad document (the key at fault named) or a bad packing (field
+            `grains`, the grains named, e.g. "grains 4 and 6 overlap by 0.8 D").
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
+        "503": {$ref: "#/components/responses/Problem"}
+  /beds/{id}:
+    parameters:
+      - {$ref: "#/components/parameters/BedId"}
+    get:
+      summary: An uploaded bed.
+      responses:
+        "200":
+          description: The bed.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Bed"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/Problem"}
+  /beds/{id}/data.json:
+    parameters:
+      - {$ref: "#/components/parameters/BedId"}
+    get:
+      summary: The document of an uploaded bed, canonical (grain_fixed as 0 and 1).
+      responses:
+        "200":
+          description: The bed document.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/BedDocument"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/Problem"}
   /:
     get:
       summary: The web page (from --web DIR); `/?run={id}` opens it on a run. Other static
@@ -246,6 +324,12 @@ components:
       in: path
       required: true
       description: An opaque run id (16 lower-case hex digits).
+      schema: {type: string}
+    BedId:
+      name: id
+      in: path
+      required: true
+      description: A bed id (16 lower-case hex digits, the hash of the bed's grains).
       schema: {type: string}
   responses:
     Problem:
@@ -311,10 +395,24 @@ components:
         window: {type: number, exclusiveMinimum: 0, maximum: 20, default: 3}
         snapshot_every: {type: number, default: 0.1, description: "Degrees, in [tilt_rate, window]."}
         series_every: {type: integer, minimum: 1, maximum: 10000, default: 1}
-        onset_energy: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.0001}
-        onset_persistence: {type: number, minimum: 0, maximum: 10, default: 0.25}
-        onset_run_past: {type: number, minimum: 0, maximum: 10, default: 0.25}
+        settle_energy: {type: number, exclusiveMinimum: 0, maximum: 0.001, default: 1.0e-7,
+                        description: m g D.}
+        settle_time: {type: number, exclusiveMinimum: 0, maximum: 100, default: 1,
+                      description: sqrt(D/g).}
+        onset_energy: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.001,
+                       description: m g D.}
+        onset_flow_energy: {type: number, exclusiveMinimum: 0, maximum: 10, default: 0.01,
+                            description: "m g D, greater than onset_energy."}
+        onset_persistence_time: {type: number, minimum: 0, maximum: 100, default: 1,
+                                 description: sqrt(D/g).}
+        onset_run_past_time: {type: number, minimum: 0, maximum: 100, default: 0.5,
+                              description: sqrt(D/g).}
         sweep_order: {type: string, enum: [ordered, shuffled], default: ordered}
+        convergence_norm: {type: string, description: "The Gauss-Seidel stopping test (the
+            values in GET /params)."}
+        bed: {type: string, pattern: "^([0-9a-f]{16})?$", default: "",
+              description: "Id of an uploaded bed (POST /beds) to tilt instead of a rain; its
+                grains and width replace grains, size_ratio, width and seed's rain."}
     Run:
       type: object
       required: [id, name, status, params, created_at, started_at, finished_at, progress,
@@ -363,8 +461,26 @@ components:
             height: {type: number}
             solid_fraction: {type: number}
             settled: {type: boolean}
+        precursors:
+          type: array
+          description: Episodes of motion (kinetic energy per grain above onset_energy) that
+            died before the avalanche, in increasing theta (core/include/nscd/experiment/onset.hpp).
+          items:
+            type: object
+            required: [theta_start, theta_end, theta_peak, peak_energy]
+            properties:
+              theta_start: {type: number}
+              theta_end: {type: number}
+              theta_peak: {type: number}
+              peak_energy: {type: number, description: In m g D per grain.}
         relax_steps: {type: integer}
         tilt_steps: {type: integer}
+        unconverged_steps: {type: integer, description: Tilt steps that reached max_iterations
+            without passing the convergence test.}
+        max_penetration: {type: number, description: Deepest overlap of two grains over the
+            tilt, in D.}
+        tilt_rate_per_time: {type: number, description: tilt_rate / time_step, degrees per
+            sqrt(D/g).}
         wall_seconds: {type: number}
         bed_seconds: {type: number}
         relax_seconds: {type: number}
@@ -431,7 +547,10 @@ components:
         kinetic_energy: {type: array, items: {type: number}}
         contacts: {type: array, items: {type: integer}}
         iterations: {type: array, items: {type: integer}}
-        residual: {type: array, items: {type: number}}
+        residual: {type: array, items: {type: [number, "null"]}}
+        converged: {type: array, items: {type: boolean}}
+        penetration: {type: array, items: {type: [number, "null"]}, description: Deepest
+            overlap of two grains at the step's detection, in D.}
     Network:
       type: object
       properties:
@@ -454,6 +573,40 @@ components:
             b: {type: array, items: {type: integer}}
             force: {type: array, items: {type: number}, description: F / F_h.}
             eta: {type: array, items: {type: number}}
+    BedDocument:
+      type: object
+      additionalProperties: false
+      required: [width, grain_position, grain_radius, grain_fixed]
+      description: A packing, with the names of a snapshot's datasets (SPEC section 5); the three
+        arrays have one entry per grain, in the same order. Lengths in D; no velocities (an
+        imported bed starts at rest and is relaxed before the tilt).
+      properties:
+        width: {type: number, minimum: 4, maximum: 400, description: The periodic width.}
+        grain_position:
+          type: array
+          maxItems: 40000
+          description: "[x, y] of each grain, x in [0, width), |y| <= 1e6."
+          items: {type: array, items: {type: number}, minItems: 2, maxItems: 2}
+        grain_radius: {type: array, maxItems: 40000, items: {type: number}}
+        grain_fixed:
+          type: array
+          maxItems: 40000
+          description: 1 (or true) for a grain of the rough base, which never moves.
+          items:
+            oneOf:
+              - {type: integer, enum: [0, 1]}
+              - {type: boolean}
+    Bed:
+      type: object
+      required: [id, width, free_grains, base_grains, height, solid_fraction]
+      properties:
+        id: {type: string, pattern: "^[0-9a-f]{16}$"}
+        width: {type: number}
+        free_grains: {type: integer}
+        base_grains: {type: integer}
+        height: {type: number, description: Mean height of the free surface above y = 0, in D.}
+        solid_fraction: {type: number, description: "In the band [2 D, height - 2 D] (0 when the
+            bed is thinner)."}
     Health:
       type: object
       properties:

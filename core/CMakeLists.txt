@@ -5,6 +5,7 @@ add_library(nscd_core
   src/contact/contact_set.cpp
   src/solver/gauss_seidel.cpp
   src/experiment/bed.cpp
+  src/experiment/onset.cpp
   src/experiment/tilt.cpp
   src/analysis/texture.cpp
 )

@@ -16,7 +16,7 @@ target_link_libraries(nscd_jobs
   PRIVATE granular_warnings granular_sanitizers)
 target_compile_definitions(nscd_jobs PRIVATE GRANULAR_VERSION="${PROJECT_VERSION}")
 
-add_executable(granular src/cli/granular_main.cpp)
+add_executable(granular src/cli/granular_main.cpp src/cli/analyse_command.cpp)
 target_link_libraries(granular PRIVATE nscd::jobs granular_warnings granular_sanitizers)
 
 add_executable(granular-demo src/cli/deposit_demo.cpp)

@@ -13,6 +13,7 @@ if(GRANULAR_BUILD_TESTS)
     core/settings_test.cpp
     core/texture_test.cpp
     core/tilt_test.cpp
+    core/onset_test.cpp
   )
   # White-box tests reach the engine's private headers (cell list, solver) too.
   target_include_directories(core_tests PRIVATE ${PROJECT_SOURCE_DIR}/core/src)
@@ -24,6 +25,7 @@ if(GRANULAR_BUILD_TESTS)
     api/run_params_test.cpp
     api/run_params_fuzz_test.cpp
     api/texture_json_test.cpp
+    api/bed_document_test.cpp
   )
   target_link_libraries(api_tests PRIVATE nscd::api GTest::gtest_main granular_warnings
                                           granular_sanitizers)
@@ -51,6 +53,7 @@ if(GRANULAR_BUILD_TESTS)
   add_executable(server_tests
     server/server_test.cpp
     server/run_store_test.cpp
+    server/bed_fixture.cpp
   )
   target_link_libraries(server_tests PRIVATE nscd::server PkgConfig::CPPHTTPLIB GTest::gtest_main
                                              granular_warnings granular_sanitizers)

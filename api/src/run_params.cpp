@@ -11,13 +11,53 @@
 #include <type_traits>
 #include <variant>
 
+#include "nscd/api/hash.hpp"
+
 namespace nscd::api {
 namespace {
 
 using nlohmann::json;
 
-using Member = std::variant<std::string RunParams::*, std::uint64_t RunParams::*, int RunParams::*,
-                            double RunParams::*, SweepOrder RunParams::*>;
+using Member =
+    std::variant<std::string RunParams::*, std::uint64_t RunParams::*, int RunParams::*,
+                 double RunParams::*, SweepOrder RunParams::*, ConvergenceNorm RunParams::*>;
+
+/// The JSON names of an enumerated field's values.
+template <class E>
+struct EnumNames;
+template <>
+struct EnumNames<SweepOrder> {
+  static constexpr std::array<std::pair<const char*, SweepOrder>, 2> values{
+      {{"ordered", SweepOrder::ordered}, {"shuffled", SweepOrder::shuffled}}};
+};
+template <>
+struct EnumNames<ConvergenceNorm> {
+  static constexpr std::array<std::pair<const char*, ConvergenceNorm>, 2> values{
+      {{"quad", ConvergenceNorm::quad}, {"qm16", ConvergenceNorm::quad_and_maximum}}};
+};
+
+template <class E>
+const char* enum_name(E value) {
+  for (const auto& [name, candidate] : EnumNames<E>::values) {
+    if (candidate == value) return name;
+  }
+  return nullptr;
+}
+
+/// "must be \"a\" or \"b\"", "must be \"a\", \"b\" or \"c\"".
+template <class E>
+std::string enum_message() {
+  std::string message = "must be ";
+  const auto& values = EnumNames<E>::values;
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    if (i > 0) message += i + 1 == values.size() ? " or " : ", ";
+    message += std::string("\"") + values[i].first + "\"";
+  }
+  return message;
+}
+
+template <class T>
+constexpr bool kIsEnum = std::is_enum_v<T>;
 
 /// One field of the body: its JSON name, where it lives, its static range (cross-field bounds
 /// are checked apart), its unit and a sentence for the docs.
@@ -35,7 +75,7 @@ struct Field {
 constexpr double kMaxSeedAsDouble = 9007199254740992.0;  // 2^53
 
 // clang-format off
-const std::array<Field, 21> kFields{{
+const std::array<Field, 26> kFields{{
   {"name", &RunParams::name, 0, 0, false, false, "",
    "Free label, at most 200 characters, no control characters."},
   {"seed", &RunParams::seed, 0, kMaxSeedAsDouble, false, false, "",
@@ -71,14 +111,28 @@ const std::array<Field, 21> kFields{{
    "Tilt between two contact snapshots; in [tilt_rate, window]."},
   {"series_every", &RunParams::series_every, 1, 10000, false, false, "steps",
    "Steps between two recorded points of the series."},
+  {"settle_energy", &RunParams::settle_energy, 0, 1e-3, true, false, "m g D",
+   "Rest: the bed is at rest when the mean kinetic energy per free grain stays below this."},
+  {"settle_time", &RunParams::settle_time, 0, 100, true, false, "sqrt(D/g)",
+   "Rest: how long the energy must stay below settle_energy (rain and relaxation)."},
   {"onset_energy", &RunParams::onset_energy, 0, 1, true, false, "m g D",
-   "Onset: mean kinetic energy per free grain above which the bed is moving."},
-  {"onset_persistence", &RunParams::onset_persistence, 0, 10, false, false, "degrees",
-   "Onset: tilt during which the energy must stay above onset_energy."},
-  {"onset_run_past", &RunParams::onset_run_past, 0, 10, false, false, "degrees",
-   "Tilt recorded after the onset is confirmed."},
+   "Onset: mean kinetic energy per free grain whose crossings start and end an episode of "
+   "motion; theta_c is where the avalanche's episode began."},
+  {"onset_flow_energy", &RunParams::onset_flow_energy, 0, 10, true, false, "m g D",
+   "Onset: the episode is the avalanche once the energy has stayed above this for "
+   "onset_persistence_time; greater than onset_energy."},
+  {"onset_persistence_time", &RunParams::onset_persistence_time, 0, 100, false, false,
+   "sqrt(D/g)", "Onset: how long the energy must stay above onset_flow_energy."},
+  {"onset_run_past_time", &RunParams::onset_run_past_time, 0, 100, false, false, "sqrt(D/g)",
+   "Time recorded after the onset is confirmed."},
   {"sweep_order", &RunParams::sweep_order, 0, 0, false, false, "",
    "Order in which the Gauss-Seidel loop visits the contacts: \"ordered\" or \"shuffled\"."},
+  {"convergence_norm", &RunParams::convergence_norm, 0, 0, false, false, "",
+   "Stopping test of the Gauss-Seidel loop: \"quad\" (LMGC90's Quad) or \"qm16\" (QM/16: Quad "
+   "and a bound of 16.666 tolerances on the largest change)."},
+  {"bed", &RunParams::bed, 0, 0, false, false, "",
+   "Id of an uploaded bed (POST /beds) to tilt instead of a rain; empty: the rain of seed, "
+   "grains, size_ratio and width."},
 }};
 // clang-format on
 
@@ -207,18 +261,16 @@ std::string read_field(const Field& field, const json& value, RunParams& params)
           if (!value.is_number()) return "must be a number";
           params.*member = value.get<double>();
           return {};
-        } else if constexpr (std::is_same_v<T, SweepOrder>) {
-          const std::string message = "must be \"ordered\" or \"shuffled\"";
-          if (!value.is_string()) return message;
+        } else if constexpr (kIsEnum<T>) {
+          if (!value.is_string()) return enum_message<T>();
           const auto& text = value.get_ref<const std::string&>();
-          if (text == "ordered") {
-            params.*member = SweepOrder::ordered;
-          } else if (text == "shuffled") {
-            params.*member = SweepOrder::shuffled;
-          } else {
-            return message;
+          for (const auto& [name, candidate] : EnumNames<T>::values) {
+            if (text == name) {
+              params.*member = candidate;
+              return {};
+            }
           }
-          return {};
+          return enum_message<T>();
         } else {
           auto number = read_integer(field, value);
           if (auto* message = std::get_if<std::string>(&number)) return *message;
@@ -249,8 +301,9 @@ json field_json(const Field& field, const RunParams& params) {
   return std::visit(
       [&](auto member) -> json {
         using T = std::remove_cvref_t<decltype(params.*member)>;
-        if constexpr (std::is_same_v<T, SweepOrder>) {
-          return std::string(to_string(params.*member));
+        if constexpr (kIsEnum<T>) {
+          const char* name = enum_name(params.*member);
+          return name != nullptr ? json(name) : json(nullptr);
         } else {
           return params.*member;
         }
@@ -273,9 +326,26 @@ Status validate_except(const RunParams& params, const std::set<std::string>& ski
       }
       continue;
     }
-    if (name == "sweep_order") {
-      if (params.sweep_order != SweepOrder::ordered && params.sweep_order != SweepOrder::shuffled) {
-        status.add(field.name, "must be \"ordered\" or \"shuffled\"");
+    const std::string enum_problem = std::visit(
+        [&](auto member) -> std::string {
+          using T = std::remove_cvref_t<decltype(params.*member)>;
+          if constexpr (kIsEnum<T>) {
+            return enum_name(params.*member) == nullptr ? enum_message<T>() : "-";
+          } else {
+            return {};
+          }
+        },
+        field.member);
+    if (!enum_problem.empty()) {
+      if (enum_problem != "-") {
+        status.add(field.name, enum_problem);
+        bad.insert(field.name);
+      }
+      continue;
+    }
+    if (name == "bed") {
+      if (!bed_id_is_valid(params.bed)) {
+        status.add(field.name, "must be empty or the id of an uploaded bed (16 hex digits)");
         bad.insert(field.name);
       }
       continue;
@@ -303,6 +373,11 @@ Status validate_except(const RunParams& params, const std::set<std::string>& ski
                                      format_number(params.tilt_rate) + ", " +
                                      format_number(params.window) + "] degrees");
   }
+  if (good("onset_flow_energy") && good("onset_energy") &&
+      !(params.onset_flow_energy > params.onset_energy)) {
+    status.add("onset_flow_energy", "must be a number in (onset_energy, 10] = (" +
+                                        format_number(params.onset_energy) + ", 10] m g D");
+  }
   if (good("tilt_rate") && good("theta_start") && good("theta_max")) {
     const double steps = (params.theta_max - params.theta_start) / params.tilt_rate;
     if (steps > kMaxTiltSteps) {
@@ -314,31 +389,20 @@ Status validate_except(const RunParams& params, const std::set<std::string>& ski
   return status;
 }
 
-constexpr std::uint64_t kFnvOffset = 0xcbf29ce484222325ull;
-constexpr std::uint64_t kFnvPrime = 0x100000001b3ull;
-
-std::uint64_t fnv1a(std::string_view text) {
-  std::uint64_t hash = kFnvOffset;
-  for (const char c : text) {
-    hash ^= static_cast<unsigned char>(c);
-    hash *= kFnvPrime;
-  }
-  return hash;
-}
-
 /// Bumped whenever the preparation protocol changes, so that old cached beds are not reused.
-constexpr int kBedProtocolVersion = 1;
+constexpr int kBedProtocolVersion = 2;
 
 }  // namespace
 
 std::string_view to_string(SweepOrder order) {
-  switch (order) {
-    case SweepOrder::ordered:
-      return "ordered";
-    case SweepOrder::shuffled:
-      return "shuffled";
-  }
-  return "ordered";
+  const char* name = enum_name(order);
+  return name != nullptr ? name : "ordered";
+}
+
+bool bed_id_is_valid(std::string_view id) {
+  return id.empty() || (id.size() == 16 && std::all_of(id.begin(), id.end(), [](char c) {
+                          return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f');
+                        }));
 }
 
 Result<json> parse_json_text(std::string_view text) {
@@ -406,9 +470,23 @@ json params_schema_json() {
     if (name == "name") {
       property["type"] = "string";
       property["maxLength"] = kMaxNameLength;
-    } else if (name == "sweep_order") {
+    } else if (name == "bed") {
       property["type"] = "string";
-      property["enum"] = json::array({"ordered", "shuffled"});
+      property["pattern"] = "^([0-9a-f]{16})?$";
+    } else if (std::visit(
+                   [&](auto member) {
+                     using T = std::remove_cvref_t<decltype(defaults.*member)>;
+                     if constexpr (kIsEnum<T>) {
+                       property["type"] = "string";
+                       json names = json::array();
+                       for (const auto& entry : EnumNames<T>::values) names.push_back(entry.first);
+                       property["enum"] = std::move(names);
+                       return true;
+                     } else {
+                       return false;
+                     }
+                   },
+                   field.member)) {
     } else {
       const bool integer = is_integer_field(field);
       property["type"] = integer ? "integer" : "number";
@@ -443,6 +521,9 @@ TiltSettings to_tilt_settings(const RunParams& params) {
   settings.world.solver.max_sweeps = params.max_iterations;
   settings.world.solver.check_every = params.check_every;
   settings.world.solver.order = params.sweep_order;
+  settings.world.solver.norm = params.convergence_norm;
+  settings.bed.settle_energy = params.settle_energy;
+  settings.bed.settle_time = params.settle_time;
   settings.world.solver.order_seed = params.seed;
 
   settings.preparation_friction = params.preparation_friction;
@@ -453,8 +534,9 @@ TiltSettings to_tilt_settings(const RunParams& params) {
   settings.snapshot_every = params.snapshot_every;
   settings.series_every = params.series_every;
   settings.onset.energy = params.onset_energy;
-  settings.onset.persistence = params.onset_persistence;
-  settings.onset.run_past = params.onset_run_past;
+  settings.onset.flow_energy = params.onset_flow_energy;
+  settings.onset.persistence_time = params.onset_persistence_time;
+  settings.onset.run_past_time = params.onset_run_past_time;
   return settings;
 }
 
@@ -469,15 +551,12 @@ std::string bed_cache_key(const RunParams& params) {
                           {"tolerance", params.tolerance},
                           {"max_iterations", params.max_iterations},
                           {"check_every", params.check_every},
-                          {"sweep_order", std::string(to_string(params.sweep_order))}};
+                          {"sweep_order", std::string(to_string(params.sweep_order))},
+                          {"convergence_norm", enum_name(params.convergence_norm)},
+                          {"settle_energy", params.settle_energy},
+                          {"settle_time", params.settle_time}};
   // nlohmann::json keeps object keys sorted and prints doubles in a fixed shortest form.
-  const std::uint64_t hash = fnv1a(canonical.dump());
-  static constexpr char kHex[] = "0123456789abcdef";
-  std::string key(16, '0');
-  for (int i = 15; i >= 0; --i) {
-    key[static_cast<std::size_t>(i)] = kHex[(hash >> (4 * (15 - i))) & 0xFu];
-  }
-  return key;
+  return fnv1a_hex(canonical.dump());
 }
 
 }  // namespace nscd::api

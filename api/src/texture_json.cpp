@@ -140,6 +140,8 @@ json series_to_json(std::span<const SeriesPoint> series, int every) {
   json contacts = json::array();
   json iterations = json::array();
   json residual = json::array();
+  json converged = json::array();
+  json penetration = json::array();
   const auto keep = [&](const SeriesPoint& point) {
     step.push_back(point.step);
     theta.push_back(number(point.theta));
@@ -148,6 +150,8 @@ json series_to_json(std::span<const SeriesPoint> series, int every) {
     contacts.push_back(point.contacts);
     iterations.push_back(point.sweeps);
     residual.push_back(number(point.residual));
+    converged.push_back(point.converged);
+    penetration.push_back(number(point.penetration));
   };
   const std::size_t size = series.size();
   std::size_t last_kept = size;  // none yet
@@ -164,7 +168,9 @@ json series_to_json(std::span<const SeriesPoint> series, int every) {
           {"kinetic_energy", std::move(kinetic_energy)},
           {"contacts", std::move(contacts)},
           {"iterations", std::move(iterations)},
-          {"residual", std::move(residual)}};
+          {"residual", std::move(residual)},
+          {"converged", std::move(converged)},
+          {"penetration", std::move(penetration)}};
 }
 
 json network_to_json(const NetworkView& view) {

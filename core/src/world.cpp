@@ -151,6 +151,9 @@ struct World::Impl {
     report.active_contacts = static_cast<int>(
         std::count_if(contacts.constraints().begin(), contacts.constraints().end(),
                       [](const detail::ContactConstraint& c) { return c.rn > 0.0; }));
+    for (const double gap : contacts.gaps()) {
+      report.max_penetration = std::max(report.max_penetration, -gap);
+    }
     report.detection_time = detected - start;
     report.solve_time = solved - detected;
     return report;

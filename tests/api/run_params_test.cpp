@@ -61,10 +61,15 @@ RunParams changed_params() {
   p.window = 2.5;
   p.snapshot_every = 0.05;
   p.series_every = 9;
+  p.settle_energy = 2e-8;
+  p.settle_time = 2.5;
   p.onset_energy = 3.3e-5;
-  p.onset_persistence = 0.4;
-  p.onset_run_past = 1.5;
+  p.onset_flow_energy = 4e-3;
+  p.onset_persistence_time = 0.4;
+  p.onset_run_past_time = 1.5;
   p.sweep_order = SweepOrder::shuffled;
+  p.convergence_norm = ConvergenceNorm::quad;
+  p.bed = "0123456789abcdef";
   return p;
 }
 
@@ -78,7 +83,7 @@ TEST(RunParams, DefaultsAreThePapersValues) {
   EXPECT_EQ(p.friction, 0.5);
   EXPECT_EQ(p.preparation_friction, 0.1);
   EXPECT_EQ(p.tilt_rate, 1e-3);
-  EXPECT_EQ(p.time_step, 0.02);
+  EXPECT_EQ(p.time_step, 0.0031);
   EXPECT_EQ(p.tolerance, 1e-4);
   EXPECT_EQ(p.max_iterations, 2000);
   EXPECT_EQ(p.check_every, 5);
@@ -87,10 +92,15 @@ TEST(RunParams, DefaultsAreThePapersValues) {
   EXPECT_EQ(p.window, 3.0);
   EXPECT_EQ(p.snapshot_every, 0.1);
   EXPECT_EQ(p.series_every, 1);
-  EXPECT_EQ(p.onset_energy, 1e-4);
-  EXPECT_EQ(p.onset_persistence, 0.25);
-  EXPECT_EQ(p.onset_run_past, 0.25);
+  EXPECT_EQ(p.settle_energy, 1e-7);
+  EXPECT_EQ(p.settle_time, 1.0);
+  EXPECT_EQ(p.onset_energy, 1e-3);
+  EXPECT_EQ(p.onset_flow_energy, 1e-2);
+  EXPECT_EQ(p.onset_persistence_time, 1.0);
+  EXPECT_EQ(p.onset_run_past_time, 0.5);
   EXPECT_EQ(p.sweep_order, SweepOrder::ordered);
+  EXPECT_EQ(p.convergence_norm, ConvergenceNorm::quad_and_maximum);
+  EXPECT_EQ(p.bed, "");
   EXPECT_TRUE(validate(p).ok()) << validate(p).to_string();
 }
 
@@ -109,7 +119,7 @@ TEST(RunParams, NullTakesTheDefault) {
 TEST(RunParams, DefaultParamsJsonHasEveryFieldWithItsDefault) {
   const json defaults = default_params_json();
   EXPECT_EQ(defaults, to_json(RunParams{}));
-  EXPECT_EQ(defaults.size(), 21u);
+  EXPECT_EQ(defaults.size(), 26u);
   EXPECT_EQ(defaults["grains"], 8000);
   EXPECT_EQ(defaults["tilt_rate"], 1e-3);
   EXPECT_EQ(defaults["sweep_order"], "ordered");
@@ -150,13 +160,19 @@ TEST(RunParams, ToJsonShowsEveryField) {
                                        "window",
                                        "snapshot_every",
                                        "series_every",
+                                       "settle_energy",
+                                       "settle_time",
                                        "onset_energy",
-                                       "onset_persistence",
-                                       "onset_run_past",
-                                       "sweep_order"};
+                                       "onset_flow_energy",
+                                       "onset_persistence_time",
+                                       "onset_run_past_time",
+                                       "sweep_order",
+                                       "convergence_norm",
+                                       "bed"};
   EXPECT_EQ(keys, expected);
   EXPECT_EQ(out["seed"], 123456789012345ull);
   EXPECT_EQ(out["sweep_order"], "shuffled");
+  EXPECT_EQ(out["convergence_norm"], "quad");
 }
 
 TEST(RunParams, BodyThatIsNotAnObjectIsRejected) {
@@ -203,6 +219,9 @@ TEST(RunParams, WrongTypesAreNamed) {
       {"name", json::array({"a"}), "must be a string"},
       {"sweep_order", 1, "must be \"ordered\" or \"shuffled\""},
       {"sweep_order", "random", "must be \"ordered\" or \"shuffled\""},
+      {"convergence_norm", "QM/16", "must be \"quad\" or \"qm16\""},
+      {"convergence_norm", 16, "must be \"quad\" or \"qm16\""},
+      {"bed", 12, "must be a string"},
   };
   for (const TypeCase& c : cases) {
     const Status status = errors_of({{c.field, c.value}});
@@ -307,12 +326,22 @@ TEST(RunParams, OutOfRangeValuesAreNamedForEveryField) {
       {"onset_energy", 0},
       {"onset_energy", -1e-4},
       {"onset_energy", 1.01},
-      {"onset_persistence", -0.1},
-      {"onset_persistence", 10.1},
-      {"onset_run_past", -0.1},
-      {"onset_run_past", 10.1},
+      {"onset_flow_energy", 0},
+      {"onset_flow_energy", 10.1},
+      {"onset_flow_energy", 1e-3},  // not above the default onset_energy
+      {"onset_persistence_time", -0.1},
+      {"onset_persistence_time", 100.1},
+      {"onset_run_past_time", -0.1},
+      {"onset_run_past_time", 100.1},
+      {"settle_energy", 0},
+      {"settle_energy", 1.1e-3},
+      {"settle_time", 0},
+      {"settle_time", 100.1},
       {"sweep_order", ""},
       {"sweep_order", "Ordered"},
+      {"convergence_norm", ""},
+      {"bed", "0123456789ABCDEF"},
+      {"bed", "abc"},
   };
   std::set<std::string> covered;
   for (const RangeCase& c : cases) {
@@ -360,12 +389,17 @@ TEST(RunParams, BoundaryValuesAreAccepted) {
       {{"snapshot_every", 3}},
       {{"series_every", 1}},
       {{"series_every", 10000}},
-      {{"onset_energy", 1}},
-      {{"onset_persistence", 0}},
-      {{"onset_persistence", 10}},
-      {{"onset_run_past", 0}},
-      {{"onset_run_past", 10}},
+      {{"onset_energy", 1}, {"onset_flow_energy", 10}},
+      {{"onset_persistence_time", 0}},
+      {{"onset_persistence_time", 100}},
+      {{"onset_run_past_time", 0}},
+      {{"onset_run_past_time", 100}},
+      {{"settle_energy", 1e-3}},
+      {{"settle_time", 100}},
       {{"sweep_order", "shuffled"}},
+      {{"convergence_norm", "quad"}},
+      {{"bed", ""}},
+      {{"bed", "0123456789abcdef"}},
       {{"name", std::string(200, 'x')}},
   };
   for (const json& body : bodies) {
@@ -489,9 +523,13 @@ TEST(RunParams, ToTiltSettingsMapsEveryField) {
   EXPECT_EQ(s.window, p.window);
   EXPECT_EQ(s.snapshot_every, p.snapshot_every);
   EXPECT_EQ(s.series_every, p.series_every);
+  EXPECT_EQ(s.world.solver.norm, ConvergenceNorm::quad);
+  EXPECT_EQ(s.bed.settle_energy, p.settle_energy);
+  EXPECT_EQ(s.bed.settle_time, p.settle_time);
   EXPECT_EQ(s.onset.energy, p.onset_energy);
-  EXPECT_EQ(s.onset.persistence, p.onset_persistence);
-  EXPECT_EQ(s.onset.run_past, p.onset_run_past);
+  EXPECT_EQ(s.onset.flow_energy, p.onset_flow_energy);
+  EXPECT_EQ(s.onset.persistence_time, p.onset_persistence_time);
+  EXPECT_EQ(s.onset.run_past_time, p.onset_run_past_time);
   // The defaults map to the core's defaults, apart from the periodic width.
   const TiltSettings d = to_tilt_settings(RunParams{});
   const TiltSettings core;
@@ -520,9 +558,12 @@ TEST(RunParams, EveryAcceptedCornerPassesTheCoresValidation) {
   low.window = 1e-3;
   low.snapshot_every = 1e-5;
   low.series_every = 1;
+  low.settle_energy = 1e-12;
+  low.settle_time = 1e-6;
   low.onset_energy = 1e-12;
-  low.onset_persistence = 0;
-  low.onset_run_past = 0;
+  low.onset_flow_energy = 2e-12;
+  low.onset_persistence_time = 0;
+  low.onset_run_past_time = 0;
   RunParams high;
   high.grains = 20000;
   high.seed = kMaxSeed;
@@ -540,9 +581,12 @@ TEST(RunParams, EveryAcceptedCornerPassesTheCoresValidation) {
   high.window = 20;
   high.snapshot_every = 20;
   high.series_every = 10000;
+  high.settle_energy = 1e-3;
+  high.settle_time = 100;
   high.onset_energy = 1;
-  high.onset_persistence = 10;
-  high.onset_run_past = 10;
+  high.onset_flow_energy = 10;
+  high.onset_persistence_time = 100;
+  high.onset_run_past_time = 100;
   high.sweep_order = SweepOrder::shuffled;
   for (const RunParams& p : {low, high, RunParams{}, changed_params()}) {
     ASSERT_TRUE(validate(p).ok()) << validate(p).to_string();
@@ -567,7 +611,7 @@ TEST(RunParams, BedCacheKeyIgnoresTheTilt) {
   same[3].window = 2;
   same[4].name = "another run";
   same[5].theta_start = 5;
-  same[6].onset_energy = 1e-3;
+  same[6].onset_energy = 1e-4;
   same[7].snapshot_every = 0.5;
   same[8].series_every = 10;
   for (const RunParams& p : same) EXPECT_EQ(bed_cache_key(p), key) << to_json(p).dump();
@@ -576,7 +620,7 @@ TEST(RunParams, BedCacheKeyIgnoresTheTilt) {
 TEST(RunParams, BedCacheKeyFollowsThePreparation) {
   const RunParams base;
   const std::string key = bed_cache_key(base);
-  std::vector<RunParams> other(10, base);
+  std::vector<RunParams> other(13, base);
   other[0].grains = 8001;
   other[1].seed = 2;
   other[2].width = 100;
@@ -587,6 +631,9 @@ TEST(RunParams, BedCacheKeyFollowsThePreparation) {
   other[7].max_iterations = 1000;
   other[8].check_every = 10;
   other[9].sweep_order = SweepOrder::shuffled;
+  other[10].convergence_norm = ConvergenceNorm::quad;
+  other[11].settle_energy = 1e-8;
+  other[12].settle_time = 2;
   std::set<std::string> keys{key};
   for (const RunParams& p : other) keys.insert(bed_cache_key(p));
   EXPECT_EQ(keys.size(), other.size() + 1);  // all distinct
@@ -595,10 +642,11 @@ TEST(RunParams, BedCacheKeyFollowsThePreparation) {
 TEST(RunParams, BedCacheKeyIsStableAcrossBuilds) {
   // Pinned: a change of this value invalidates every cached bed, so it must be deliberate
   // (bump the protocol version in run_params.cpp and update it here). It is the FNV-1a 64 of
-  // {"check_every":5,"grains":8000,"max_iterations":2000,"preparation_friction":0.1,"seed":1,
-  //  "size_ratio":1.5,"sweep_order":"ordered","time_step":0.02,"tolerance":0.0001,"version":1,
-  //  "width":200.0} (no spaces), which any language can recompute.
-  EXPECT_EQ(bed_cache_key(RunParams{}), "b0c6c71561c47d18");
+  // {"check_every":5,"convergence_norm":"qm16","grains":8000,"max_iterations":2000,
+  //  "preparation_friction":0.1,"seed":1,"settle_energy":1e-07,"settle_time":1.0,
+  //  "size_ratio":1.5,"sweep_order":"ordered","time_step":0.0031,"tolerance":0.0001,
+  //  "version":2,"width":200.0} (no spaces), which any language can recompute.
+  EXPECT_EQ(bed_cache_key(RunParams{}), "1ca3d4046ca51e7a");
 }
 
 TEST(RunParams, SchemaListsEveryFieldWithItsBounds) {
@@ -618,6 +666,8 @@ TEST(RunParams, SchemaListsEveryFieldWithItsBounds) {
   EXPECT_EQ(properties["tilt_rate"]["exclusiveMinimum"], 0.0);
   EXPECT_EQ(properties["theta_start"]["exclusiveMaximum"], 60.0);
   EXPECT_EQ(properties["sweep_order"]["enum"], json::array({"ordered", "shuffled"}));
+  EXPECT_EQ(properties["convergence_norm"]["enum"], json::array({"quad", "qm16"}));
+  EXPECT_EQ(properties["bed"]["type"], "string");
 }
 
 TEST(ProblemJson, ValidationProblemListsEveryField) {

@@ -235,7 +235,8 @@ TEST(TextureJson, NonFiniteNumbersBecomeNull) {
 std::vector<SeriesPoint> make_series(int n) {
   std::vector<SeriesPoint> series;
   for (int i = 0; i < n; ++i) {
-    series.push_back(SeriesPoint{i, 1e-3 * i, 0.3, 1e-6 * i, 1000 + i, 20 + i, 1e-5});
+    series.push_back(
+        SeriesPoint{i, 1e-3 * i, 0.3, 1e-6 * i, 1000 + i, 20 + i, 1e-5, i % 2 == 0, 1e-4 * i});
   }
   return series;
 }
@@ -243,9 +244,9 @@ std::vector<SeriesPoint> make_series(int n) {
 TEST(TextureJson, SeriesColumnsKeepEveryPointByDefault) {
   const std::vector<SeriesPoint> series = make_series(5);
   const json doc = series_to_json(series);
-  EXPECT_EQ(keys_of(doc),
-            (std::set<std::string>{"every", "step", "theta", "mean_eta", "kinetic_energy",
-                                   "contacts", "iterations", "residual"}));
+  EXPECT_EQ(keys_of(doc), (std::set<std::string>{"every", "step", "theta", "mean_eta",
+                                                 "kinetic_energy", "contacts", "iterations",
+                                                 "residual", "converged", "penetration"}));
   EXPECT_EQ(doc["every"], 1);
   EXPECT_EQ(doc["step"], json::array({0, 1, 2, 3, 4}));
   EXPECT_EQ(doc["iterations"], json::array({20, 21, 22, 23, 24}));
@@ -254,6 +255,8 @@ TEST(TextureJson, SeriesColumnsKeepEveryPointByDefault) {
   EXPECT_EQ(doc["kinetic_energy"][3], 3e-6);
   EXPECT_EQ(doc["residual"][0], 1e-5);
   EXPECT_EQ(doc["mean_eta"][1], 0.3);
+  EXPECT_EQ(doc["converged"], json::array({true, false, true, false, true}));
+  EXPECT_EQ(doc["penetration"][2], 2e-4);
 }
 
 TEST(TextureJson, SeriesDownsamplingKeepsTheLastPoint) {
@@ -265,8 +268,8 @@ TEST(TextureJson, SeriesDownsamplingKeepsTheLastPoint) {
   EXPECT_EQ(series_to_json(series, 0)["every"], 1);
   EXPECT_EQ(series_to_json(series, -5)["step"].size(), 10u);
   const json doc = series_to_json(series, 4);
-  for (const char* key :
-       {"theta", "mean_eta", "kinetic_energy", "contacts", "iterations", "residual"}) {
+  for (const char* key : {"theta", "mean_eta", "kinetic_energy", "contacts", "iterations",
+                          "residual", "converged", "penetration"}) {
     EXPECT_EQ(doc[key].size(), 4u) << key;
   }
   EXPECT_EQ(doc["iterations"][3], 29);

@@ -17,7 +17,7 @@ std::uint64_t rain_hash(std::uint64_t seed, SweepOrder order) {
   bed.grains = 120;
   bed.width = 10.0;
   bed.seed = seed;
-  bed.max_settle_steps = 1500;
+  bed.max_settle_time = 30.0;
   EXPECT_TRUE(prepare_bed(world, bed).ok());
   return world.state_hash();
 }

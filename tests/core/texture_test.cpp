@@ -94,7 +94,7 @@ TEST(TexturePrincipalValues, RotatedDiagonalTensor) {
   const PrincipalValues values = principal_values(tensor);
   EXPECT_NEAR(values.lambda1, 0.8, kTight);
   EXPECT_NEAR(values.lambda2, 0.2, kTight);
-  EXPECT_NEAR(values.anisotropy, 0.6, kTight);
+  EXPECT_NEAR(values.anisotropy, 2.0 * (0.8 - 0.2), kTight);
   EXPECT_NEAR(values.direction_degrees, 30.0, 1e-9);
 
   // Major axis along y, and the -y side of the axial range folded onto +90.
@@ -222,18 +222,18 @@ TEST(TextureFabric, PartialFabricOfAHandMadeSubset) {
   ASSERT_TRUE(report.fabric[0].has_value());
   EXPECT_NEAR(report.fabric[0]->lambda1, 2.0 / 3.0, 1e-12);
   EXPECT_NEAR(report.fabric[0]->lambda2, 1.0 / 3.0, 1e-12);
-  EXPECT_NEAR(report.fabric[0]->anisotropy, 1.0 / 3.0, 1e-12);
+  EXPECT_NEAR(report.fabric[0]->anisotropy, 2.0 / 3.0, 1e-12);
   EXPECT_NEAR(report.fabric[0]->direction_degrees, 45.0, 1e-9);
-  EXPECT_NEAR(report.fabric[79]->anisotropy, 1.0 / 3.0, 1e-12);
+  EXPECT_NEAR(report.fabric[79]->anisotropy, 2.0 / 3.0, 1e-12);
   ASSERT_TRUE(report.fabric[80].has_value());  // eta >= 0.2: all five
   EXPECT_NEAR(report.fabric[80]->lambda1, 0.6, 1e-12);
   EXPECT_NEAR(report.fabric[80]->lambda2, 0.4, 1e-12);
   EXPECT_NEAR(report.fabric[80]->direction_degrees, -45.0, 1e-9);
   ASSERT_TRUE(report.fabric_all.has_value());
-  EXPECT_NEAR(report.fabric_all->anisotropy, 0.2, 1e-12);
+  EXPECT_NEAR(report.fabric_all->anisotropy, 0.4, 1e-12);
   EXPECT_NEAR(report.fabric_all->direction_degrees, -45.0, 1e-9);
   ASSERT_TRUE(report.anisotropy_min.has_value());
-  EXPECT_NEAR(*report.anisotropy_min, 0.2, 1e-12);
+  EXPECT_NEAR(*report.anisotropy_min, 0.4, 1e-12);
   EXPECT_NEAR(*report.anisotropy_min_xi, 0.8, kTight);
 
   // One contact at eta = 0.5: C_xi is empty (null) below xi = 0.5.
@@ -245,7 +245,7 @@ TEST(TextureFabric, PartialFabricOfAHandMadeSubset) {
   EXPECT_EQ(sparse.p_xi[0], 0.0);
   EXPECT_TRUE(sparse.fabric[50].has_value());
   EXPECT_NEAR(*sparse.anisotropy_min_xi, 0.5, kTight);
-  EXPECT_NEAR(*sparse.anisotropy_min, 1.0, 1e-12);
+  EXPECT_NEAR(*sparse.anisotropy_min, 2.0, 1e-12);
 }
 
 TEST(TextureFabric, NormalsNearTheVerticalAverageToNinety) {
@@ -255,7 +255,7 @@ TEST(TextureFabric, NormalsNearTheVerticalAverageToNinety) {
   const TextureReport report = analyse(snapshot);
   EXPECT_NEAR(report.fabric[0]->direction_degrees, 90.0, 1e-9);
   const double c = std::cos(89.0 * kPi / 180.0);
-  EXPECT_NEAR(report.fabric[0]->anisotropy, 1.0 - 2.0 * c * c, 1e-12);
+  EXPECT_NEAR(report.fabric[0]->anisotropy, 2.0 * (1.0 - 2.0 * c * c), 1e-12);
 
   // 89 and -88 (= 92): the mean axis is 90.5, reported as -89.5.
   Snapshot tilted = flat_bed();

@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
+#include <vector>
 
 #include "nscd/experiment/tilt.hpp"
 
@@ -153,6 +155,51 @@ TEST(TiltExperiment, BadSettingsNameTheirField) {
   EXPECT_NE(std::find(fields.begin(), fields.end(), "theta_max"), fields.end());
   EXPECT_NE(std::find(fields.begin(), fields.end(), "snapshot_every"), fields.end());
   EXPECT_FALSE(run_tilt(settings, small_bed()).ok());
+}
+
+DiskDef disk_at(double x, double y, double radius, bool fixed = false) {
+  DiskDef disk;
+  disk.position = Vec2(x, y);
+  disk.radius = radius;
+  disk.fixed = fixed;
+  return disk;
+}
+
+std::string import_error(std::vector<DiskDef> disks, double width) {
+  const Result<BedState> imported = import_bed(std::move(disks), width);
+  return imported.ok() ? "" : imported.status().to_string();
+}
+
+TEST(ImportBed, OverlapsAreFoundAcrossThePeriodAndInNarrowBeds) {
+  // 0.1 and 3.9 in a period of 4: 0.2 apart through the boundary, overlapping by 0.8.
+  EXPECT_EQ(import_error({disk_at(0.1, 1.0, 0.5), disk_at(3.9, 1.0, 0.5)}, 4.0)
+                .rfind("grains: grains 0 and 1 overlap by 0.8 D", 0),
+            0u);
+  // Two cells across a period of 4 (radius 0.9): neighbours in the other column are seen.
+  EXPECT_NE(
+      import_error({disk_at(0.5, 1.0, 0.9), disk_at(2.2, 1.0, 0.9)}, 4.0).find("overlap by 0.1"),
+      std::string::npos);
+  // Touching (or overlapping by less than 0.01 D) is a resting packing.
+  EXPECT_EQ(import_error({disk_at(0.5, 0.0, 0.5, true), disk_at(0.5, 0.995, 0.5)}, 4.0), "");
+}
+
+TEST(ImportBed, AGoodBedIsMeasuredAndABadOneNamed) {
+  const Result<BedState> bed =
+      import_bed({disk_at(0.5, 0.0, 0.5, true), disk_at(1.5, 0.0, 0.5, true),
+                  disk_at(0.5, 1.0, 0.5), disk_at(1.5, 1.0, 0.5)},
+                 4.0);
+  ASSERT_TRUE(bed.ok()) << bed.status().to_string();
+  EXPECT_EQ(bed.value().report.free_grains, 2);
+  EXPECT_EQ(bed.value().report.base_grains, 2);
+  EXPECT_TRUE(bed.value().report.settled);
+  EXPECT_GT(bed.value().report.height, 1.0);
+
+  EXPECT_NE(import_error({disk_at(4.0, 1.0, 0.5)}, 4.0).find("outside the period"),
+            std::string::npos);
+  EXPECT_NE(import_error({disk_at(1.0, 1.0, 0.5, true)}, 4.0).find("no free grain"),
+            std::string::npos);
+  EXPECT_NE(import_error({disk_at(1.0, 1.0, 5e-3)}, 4.0).find("radius outside"), std::string::npos);
+  EXPECT_NE(import_error({}, 4.0).find("no grain"), std::string::npos);
 }
 
 }  // namespace

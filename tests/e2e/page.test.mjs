@@ -158,7 +158,7 @@ const trace = (data, uid) => data.find((t) => t.uid === uid);
 before(async () => {
   baseUrl = await startServer();
   // Two small runs that finish in seconds; the second has another friction, for the overlay.
-  const small = { grains: 150, width: 10, tilt_rate: 0.02 };
+  const small = { grains: 150, width: 10, tilt_rate: 0.02, time_step: 0.02 };
   const first = await apiJson('POST', '/runs', { name: 'e2e mu 0.5', ...small });
   assert.equal(first.status, 202, JSON.stringify(first.body));
   const second = await apiJson('POST', '/runs', { name: 'e2e mu 0.3', friction: 0.3, ...small });
@@ -318,6 +318,15 @@ test('opening a run from the table pushes /?run=<id> and draws the six figures f
   if (typeof texture.groups.low_mobilisation === 'number') {
     assert.equal(Number(await key('low_mobilisation')), texture.groups.low_mobilisation);
   }
+  // The solver's record: the unconverged steps as a key number, and a warning only when some.
+  const result = runs.main.result;
+  assert.equal(Number(await key('unconverged_steps')), result.unconverged_steps);
+  assert.equal(Number(await key('precursors')), result.precursors.length);
+  const warning = page.locator('[data-testid="solver-warning"]');
+  assert.equal(await warning.isVisible(), result.unconverged_steps > 0);
+  if (result.unconverged_steps > 0) {
+    assert.match(await warning.textContent(), new RegExp(`${result.unconverged_steps} of ${result.tilt_steps} tilt steps`));
+  }
   const h5 = await page.locator('#download-h5').getAttribute('href');
   const json = await page.locator('#download-texture').getAttribute('href');
   assert.equal(h5, `/runs/${runs.main.id}/data.h5`);
@@ -358,6 +367,7 @@ test('launching from the form adds the run to the table with its progress', asyn
   await page.locator('#param-grains').fill('150');
   await page.locator('#param-width').fill('10');
   await page.locator('#param-tilt_rate').fill('0.02');
+  await page.locator('#param-time_step').fill('0.02');
   await page.locator('#launch-submit').click();
   const row = page.locator('#runs-body tr[data-run-id]', { hasText: 'e2e from the form' });
   await row.first().waitFor({ state: 'visible', timeout: 15_000 });
@@ -445,6 +455,7 @@ test('with --token and --reads token the page asks for the token, then lists, op
   await page.locator('#param-grains').fill('150');
   await page.locator('#param-width').fill('10');
   await page.locator('#param-tilt_rate').fill('0.02');
+  await page.locator('#param-time_step').fill('0.02');
   await page.locator('#launch-submit').click();
   const launched = await until('the run launched with the token', async () => {
     const { body } = await apiJson('GET', '/runs?limit=100', undefined, { Authorization: `Bearer ${token}` });

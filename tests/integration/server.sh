@@ -27,7 +27,7 @@ step() { echo "== $*"; }
 
 # A tiny run (well under a second in a release build), one that takes a second or two, and
 # one that does not finish before it is cancelled (2e6 tilt steps, no avalanche below 10 deg).
-tiny='{"grains":150,"width":10,"tilt_rate":0.02}'
+tiny='{"grains":150,"width":10,"tilt_rate":0.02,"time_step":0.02}'
 short='{"grains":20,"width":4,"tilt_rate":0.00003,"theta_max":10,"series_every":100}'
 slow='{"grains":20,"width":4,"tilt_rate":0.000005,"theta_max":10,"series_every":1000}'
 
@@ -147,6 +147,23 @@ else
   [ "$(head -c 4 "$work/run.h5" | od -An -c | tr -d ' ')" = '211HDF' ] || fail "not HDF5"
 fi
 
+step "bring your own bed: a bad one is refused, a good one stored"
+# Two free grains closer than their radii (0.2 D apart, radius 0.5): the overlap names both.
+bad_bed='{"width":4,"grain_position":[[0.5,0],[1.5,0],[2.5,0],[3.5,0],[1,0.87],[1.2,0.87]],
+  "grain_radius":[0.5,0.5,0.5,0.5,0.5,0.5],"grain_fixed":[1,1,1,1,0,0]}'
+status=$(http POST /beds -H 'Content-Type: application/json' -d "$bad_bed")
+expect_status 422 "$status" "POST /beds with overlapping grains"
+[ "$(jq -r '.errors[0].field' "$work/body")" = grains ] || fail "422 does not name grains"
+jq -r '.errors[0].message' "$work/body" | grep -q 'grains 4 and 5' || fail "422 names not both"
+good_bed='{"width":4,"grain_position":[[0.5,0],[1.5,0],[2.5,0],[3.5,0],[1,0.87],[2,0.87]],
+  "grain_radius":[0.5,0.5,0.5,0.5,0.5,0.5],"grain_fixed":[1,1,1,1,0,0]}'
+status=$(http POST /beds -H 'Content-Type: application/json' -d "$good_bed")
+expect_status 201 "$status" "POST /beds"
+bed=$(jq -r .id "$work/body")
+grep -qi "^location: /beds/$bed" "$work/headers" || fail "no Location header for the bed"
+cp "$work/body" "$work/doc-bed.json"
+curl -sS --max-time 30 "$url/beds/$bed/data.json" >"$work/doc-bed-document.json"
+
 step "the answers validate against api/openapi.yaml"
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 curl -sS --max-time 30 "$url/runs/$id" >"$work/doc-run.json"
@@ -158,7 +175,8 @@ curl -sS --max-time 30 -X POST "$url/runs" -d '{"grains":5}' >"$work/doc-problem
 /usr/bin/python3 "$here/openapi_check.py" "$here/../../api/openapi.yaml" \
   "Run=$work/doc-run.json" "Texture=$work/doc-texture.json" "Series=$work/doc-series.json" \
   "Network=$work/doc-network.json" "Health=$work/doc-health.json" \
-  "Problem=$work/doc-problem.json" || fail "an answer does not match api/openapi.yaml"
+  "Problem=$work/doc-problem.json" "Bed=$work/doc-bed.json" \
+  "BedDocument=$work/doc-bed-document.json" || fail "an answer does not match api/openapi.yaml"
 
 step "the static page"
 status=$(http GET "/?run=$id")

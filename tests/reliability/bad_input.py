@@ -195,6 +195,8 @@ class Schema:
         if kind == "enum":
             return rng.choice(self.properties[name]["enum"])
         if kind == "string":
+            if "pattern" in self.properties[name]:
+                return ""  # "bed": empty (a rain) is the one id every server takes
             return rng.choice(["", "a run", "mu = 0.3, ξ", "x" * 200])
         return self.defaults[name]
 
@@ -212,6 +214,10 @@ class Schema:
                 return True  # not UTF-8: the parser refuses it
             if any(ord(c) < 0x20 or ord(c) == 0x7F or 0x80 <= ord(c) <= 0x9F for c in value):
                 return True
+            pattern = self.properties[name].get("pattern")
+            if pattern is not None:
+                # A well-formed bed id that was never uploaded is refused as well.
+                return value != ""
             return len(value) > self.properties[name].get("maxLength", 10 ** 9)
         if type(value) is int:
             number = value
@@ -315,7 +321,8 @@ class Generator:
 
     # Fields whose valid values keep a run tiny and need no cross-field bound.
     SAFE_FIELDS = ("name", "seed", "friction", "preparation_friction", "sweep_order",
-                   "series_every", "onset_energy", "onset_persistence", "onset_run_past")
+                   "series_every", "settle_energy", "settle_time", "onset_energy",
+                   "onset_flow_energy", "onset_persistence_time", "onset_run_past_time")
 
     def valid_body(self, rng):
         """A valid tiny run: mutated before it is sent, or sent with a refused media type."""

@@ -12,7 +12,8 @@ import time
 import urllib.parse
 
 # Small runs, each well under a second or two in a release build (a few seconds under ASan).
-TINY_RUN = {"grains": 150, "width": 10, "tilt_rate": 0.02}
+# The service's plumbing, not the physics: a small bed at the coarse step is quick.
+TINY_RUN = {"grains": 150, "width": 10, "tilt_rate": 0.02, "time_step": 0.02}
 SHORT_RUN = {"grains": 20, "width": 4, "tilt_rate": 0.00003, "theta_max": 10, "series_every": 100}
 TERMINAL = ("succeeded", "failed", "cancelled")
 

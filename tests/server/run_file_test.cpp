@@ -42,6 +42,7 @@ api::RunParams tiny_run() {
   params.grains = 120;
   params.width = 10.0;
   params.tilt_rate = 0.05;
+  params.time_step = 0.02;  // quick: the file's layout is tested here, not the physics
   params.snapshot_every = 0.25;
   params.theta_max = 40.0;
   return params;

@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <cctype>
 #include <chrono>
+#include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -23,6 +24,7 @@
 #include <thread>
 
 #include "app/application.hpp"
+#include "bed_fixture.hpp"
 #include "jobs/worker_pool.hpp"
 #include "storage/run_store.hpp"
 
@@ -31,9 +33,11 @@ namespace {
 using nlohmann::json;
 using namespace std::chrono_literals;
 
-// A run that finishes in a fraction of a second.
-const json kTinyRun = {
-    {"grains", 60}, {"width", 8}, {"tilt_rate", 0.05}, {"snapshot_every", 0.1}, {"theta_max", 30}};
+// A run that finishes in a fraction of a second: the service's plumbing, not the physics, so
+// the coarse time step of the engine's generic default.
+const json kTinyRun = {{"grains", 60},          {"width", 8},
+                       {"tilt_rate", 0.05},     {"time_step", 0.02},
+                       {"snapshot_every", 0.1}, {"theta_max", 40}};
 // A run that takes many seconds (500 000 tilt steps without an avalanche below 10 degrees):
 // long enough to be caught running, and cancelled or interrupted by the tests.
 const json kSlowRun = {{"grains", 60}, {"width", 8}, {"tilt_rate", 0.00002}, {"theta_max", 10}};
@@ -651,6 +655,169 @@ TEST(Server, HandlersRunConcurrentlyWithAWorker) {
   for (std::thread& reader : readers) reader.join();
   EXPECT_EQ(failures.load(), 0);
   EXPECT_EQ(server.wait_finished(id)["status"], "succeeded");
+}
+
+// --- Uploaded beds (POST /beds) ---------------------------------------------------------
+
+// A bed document by hand, 4 D wide: four base grains touching along y = 0, four free grains
+// resting on them.
+json little_bed() {
+  const double y = std::sqrt(0.75);
+  return {
+      {"width", 4.0},
+      {"grain_position",
+       {{0.5, 0.0}, {1.5, 0.0}, {2.5, 0.0}, {3.5, 0.0}, {1.0, y}, {2.0, y}, {3.0, y}, {0.0, y}}},
+      {"grain_radius", {0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5}},
+      {"grain_fixed", {1, 1, 1, 1, 0, 0, 0, 0}}};
+}
+
+TEST(Server, BedUploadIsIdempotentAndServedBack) {
+  TestServer server(0);
+  const Reply created = server.post("/beds", little_bed().dump());
+  ASSERT_EQ(created.status, 201) << created.body;
+  const json bed = created.document();
+  const std::string id = bed.value("id", "");
+  EXPECT_TRUE(is_hex_id(id)) << id;
+  EXPECT_EQ(created.header("Location"), "/beds/" + id);
+  EXPECT_EQ(bed["width"], 4.0);
+  EXPECT_EQ(bed["free_grains"], 4);
+  EXPECT_EQ(bed["base_grains"], 4);
+  EXPECT_GT(bed["height"].get<double>(), 1.0);
+  EXPECT_TRUE(bed.contains("solid_fraction"));
+  EXPECT_TRUE(std::filesystem::exists(server.dir() / "data" / "beds" / "uploaded" / (id + ".h5")));
+
+  // The same grains spelled otherwise: the same bed, 200.
+  json again = json::parse(little_bed().dump(2));
+  again["grain_fixed"] = {true, true, true, true, false, false, false, false};
+  const Reply repeated = server.post("/beds", again.dump(2));
+  ASSERT_EQ(repeated.status, 200) << repeated.body;
+  EXPECT_EQ(repeated.document(), bed);
+  EXPECT_EQ(repeated.header("Location"), "/beds/" + id);
+
+  const Reply got = server.get("/beds/" + id);
+  ASSERT_EQ(got.status, 200) << got.body;
+  EXPECT_EQ(got.document(), bed);
+  const Reply data = server.get("/beds/" + id + "/data.json");
+  ASSERT_EQ(data.status, 200) << data.body;
+  EXPECT_EQ(data.document(), little_bed());
+  // The document served is the canonical one: uploading it gives the same id.
+  EXPECT_EQ(server.post("/beds", data.body).document().value("id", ""), id);
+
+  for (const std::string unknown : {"0123456789abcdef", "ZZ", "..%2f..%2fruns.sqlite3"}) {
+    EXPECT_TRUE(is_problem(server.get("/beds/" + unknown), 404)) << unknown;
+    EXPECT_TRUE(is_problem(server.get("/beds/" + unknown + "/data.json"), 404)) << unknown;
+  }
+  EXPECT_TRUE(is_problem(server.del("/beds/" + id), 405));
+}
+
+TEST(Server, BadBedsAreRefusedWithWhatIsWrong) {
+  TestServer server(0);
+  EXPECT_TRUE(is_problem(server.post("/beds", "{\"width\": "), 400));
+  EXPECT_TRUE(is_problem(server.post("/beds", "<bed/>", "application/xml"), 415));
+
+  json overlap = little_bed();
+  overlap["grain_position"][6] = {1.2, std::sqrt(0.75)};
+  const Reply overlapping = server.post("/beds", overlap.dump());
+  EXPECT_TRUE(is_problem(overlapping, 422)) << overlapping.body;
+  EXPECT_EQ(problem_fields(overlapping), std::set<std::string>{"grains"});
+  EXPECT_NE(overlapping.body.find("grains 4 and 6 overlap"), std::string::npos) << overlapping.body;
+
+  json mismatched = little_bed();
+  mismatched["grain_radius"].erase(0);
+  mismatched["colour"] = "red";
+  const Reply lengths = server.post("/beds", mismatched.dump());
+  EXPECT_TRUE(is_problem(lengths, 422));
+  EXPECT_EQ(problem_fields(lengths), (std::set<std::string>{"grain_radius", "colour"}));
+  EXPECT_NE(lengths.body.find("has 7 entries, grain_position has 8"), std::string::npos)
+      << lengths.body;
+
+  json outside = little_bed();
+  outside["grain_position"][5] = {4.0, std::sqrt(0.75)};
+  const Reply out = server.post("/beds", outside.dump());
+  EXPECT_TRUE(is_problem(out, 422));
+  EXPECT_NE(out.body.find("grain 5"), std::string::npos) << out.body;
+
+  // Nothing was stored by any of these.
+  EXPECT_TRUE(std::filesystem::is_empty(server.dir() / "data" / "beds" / "uploaded"));
+
+  // A run on a bed that was never uploaded, or on no bed id at all.
+  const Reply unknown = server.post("/runs", R"({"bed": "0123456789abcdef"})");
+  EXPECT_TRUE(is_problem(unknown, 422)) << unknown.body;
+  EXPECT_EQ(problem_fields(unknown), std::set<std::string>{"bed"});
+  EXPECT_NE(unknown.body.find("no uploaded bed with id 0123456789abcdef"), std::string::npos);
+  const Reply malformed = server.post("/runs", R"({"bed": "../../etc/passwd"})");
+  EXPECT_TRUE(is_problem(malformed, 422));
+  EXPECT_EQ(problem_fields(malformed), std::set<std::string>{"bed"});
+  EXPECT_EQ(server.get("/runs").document()["runs"].size(), 0u);
+}
+
+TEST(Server, BedUploadsHaveTheirOwnBodyLimitAndNeedTheToken) {
+  TestServer server(0, 64, "s3cret-token");
+  const httplib::Headers good = {{"Authorization", "Bearer s3cret-token"}};
+  EXPECT_TRUE(is_problem(server.post("/beds", little_bed().dump()), 401));
+
+  // 20 000 free grains in rows on 400 base grains, 400 D wide: about 1 MB, within the limit.
+  json big = {{"width", 400.0}};
+  big["grain_position"] = json::array();
+  big["grain_radius"] = json::array();
+  big["grain_fixed"] = json::array();
+  for (int row = 0; row <= 50; ++row) {
+    for (int column = 0; column < 400; ++column) {
+      big["grain_position"].push_back({column + 0.5, 1.0 * row});
+      big["grain_radius"].push_back(0.49);
+      big["grain_fixed"].push_back(row == 0 ? 1 : 0);
+    }
+  }
+  const std::string body = big.dump();
+  ASSERT_GT(body.size(), 64u * 1024);
+  const Reply accepted = server.post("/beds", body, "application/json", good);
+  ASSERT_EQ(accepted.status, 201) << accepted.body.substr(0, 300);
+  EXPECT_EQ(accepted.document()["free_grains"], 20000);
+
+  // Beyond 8 MiB: refused by its Content-Length before it is read. /runs keeps 64 KiB.
+  const std::string oversized =
+      raw_exchange(server.port(),
+                   "POST /beds HTTP/1.1\r\nHost: localhost\r\nContent-Type: application/json\r\n"
+                   "Authorization: Bearer s3cret-token\r\nContent-Length: 9000000\r\n\r\n");
+  EXPECT_EQ(oversized.substr(0, 12), "HTTP/1.1 413") << oversized;
+  EXPECT_NE(oversized.find("8388608 bytes"), std::string::npos) << oversized;
+  const std::string runs =
+      raw_exchange(server.port(),
+                   "POST /runs HTTP/1.1\r\nHost: localhost\r\nContent-Type: application/json\r\n"
+                   "Authorization: Bearer s3cret-token\r\nContent-Length: 100000\r\n\r\n");
+  EXPECT_EQ(runs.substr(0, 12), "HTTP/1.1 413") << runs;
+  EXPECT_NE(runs.find("65536 bytes"), std::string::npos) << runs;
+}
+
+TEST(Server, ARunOnAnUploadedBedTiltsThatBed) {
+  TestServer server;
+  // A small rained bed, exported as `granular bed` does.
+  const std::string document = nscd::testing::rained_bed_document(60, 8.0, 5);
+  ASSERT_FALSE(document.empty());
+  const json grains = json::parse(document);
+  const Reply uploaded = server.post("/beds", document);
+  ASSERT_EQ(uploaded.status, 201) << uploaded.body;
+  const std::string bed = uploaded.document()["id"];
+  EXPECT_EQ(uploaded.document()["free_grains"], 60);
+
+  // grains and width are those of the bed, not of the parameters.
+  json params = kTinyRun;
+  params["bed"] = bed;
+  params["grains"] = 500;
+  params["width"] = 40;
+  const std::string id = server.create(params);
+  const json run = server.wait_finished(id);
+  ASSERT_EQ(run["status"], "succeeded") << run.dump();
+  EXPECT_EQ(run["params"]["bed"], bed);
+  EXPECT_EQ(run["result"]["bed"]["free_grains"], 60);
+  EXPECT_EQ(run["result"]["bed"]["base_grains"], uploaded.document()["base_grains"]);
+  EXPECT_FALSE(run["result"]["bed_from_cache"].get<bool>());
+  const json network = server.get("/runs/" + id + "/network").document();
+  EXPECT_EQ(network["grains"]["x"].size(), grains["grain_radius"].size());
+  // No rain was cached for it.
+  for (const auto& entry : std::filesystem::directory_iterator(server.dir() / "data" / "beds")) {
+    EXPECT_TRUE(entry.is_directory()) << entry.path();
+  }
 }
 
 // Every registered route is documented in api/openapi.yaml, with its method.

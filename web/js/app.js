@@ -405,7 +405,11 @@ const FIGURES = ['fig-series', 'fig-pxi', 'fig-polar', 'fig-fabric', 'fig-force'
 
 function seriesEvery(run) {
   const p = run.params || {};
-  const thetaEnd = finite(run.result && run.result.theta_c) ? run.result.theta_c + (p.onset_run_past ?? 0.25) : (p.theta_max ?? 40);
+  // The run goes on onset_run_past_time (sqrt(D/g)) past theta_c, tilt_rate / time_step degrees each.
+  const degreesPerTime = (p.tilt_rate || 1e-3) / (p.time_step || 0.02);
+  const runPast = (p.onset_persistence_time ?? 1) + (p.onset_run_past_time ?? 0.5);
+  const thetaEnd = finite(run.result && run.result.theta_c)
+    ? run.result.theta_c + runPast * degreesPerTime : (p.theta_max ?? 40);
   const steps = Math.max(0, thetaEnd - (p.theta_start ?? 0)) / (p.tilt_rate || 1e-3) / (p.series_every || 1);
   return Math.max(1, Math.ceil(steps / 4000));
 }
@@ -446,6 +450,19 @@ function showRunHeader(run) {
   $('#download-texture').setAttribute('download', `${run.id}-texture.json`);
 }
 
+// A run whose solver hit its sweep cap is flagged: its forces (and so its texture) are those of
+// an unconverged solve in those steps.
+function showSolverWarning(run) {
+  const warning = $('#view-solver-warning');
+  const result = run.result || {};
+  const unconverged = result.unconverged_steps;
+  warning.hidden = !(finite(unconverged) && unconverged > 0);
+  if (warning.hidden) return;
+  const share = finite(result.tilt_steps) && result.tilt_steps > 0 ? ` (${(100 * unconverged / result.tilt_steps).toFixed(1)} %)` : '';
+  warning.textContent = `Solver: ${unconverged} of ${result.tilt_steps ?? '?'} tilt steps${share} reached the sweep cap ` +
+    `(max_iterations) without converging; the series shows which (Fig. 1, iterations).`;
+}
+
 async function renderView() {
   const { id, overlay } = state.view;
   const section = $('#run-view');
@@ -478,6 +495,7 @@ async function renderView() {
   }
   if (token !== state.view.token) return;
   showRunHeader(main.run);
+  showSolverWarning(main.run);
   document.title = `${main.run.name || main.run.id} — granular-texture`;
   if (main.run.status !== 'succeeded') {
     $('#figures').hidden = true;

@@ -72,9 +72,19 @@ function thetaCShapes(texture, color, withWindow, legendName) {
   return shapes;
 }
 
+// The precursors of the run's result: episodes of motion that died before the avalanche.
+export function precursorShapes(run) {
+  const precursors = (run && run.result && Array.isArray(run.result.precursors)) ? run.result.precursors : [];
+  return precursors.filter((p) => finite(p.theta_start) && finite(p.theta_end)).map((p, i) => ({
+    type: 'rect', xref: 'x', yref: 'paper', x0: p.theta_start, x1: Math.max(p.theta_end, p.theta_start + 0.02),
+    y0: 0, y1: 0.44, fillcolor: 'rgba(208,96,27,0.25)', line: { width: 0 }, layer: 'below',
+    showlegend: i === 0, name: `precursors (${precursors.length}): E_k above onset_energy, then back`,
+  }));
+}
+
 export function drawSeries(div, main, overlay) {
   const data = seriesTraces(main.series, main.run, COLORS.main, '', 'solid', Boolean(overlay));
-  const shapes = thetaCShapes(main.texture, COLORS.main, true, '');
+  const shapes = [...thetaCShapes(main.texture, COLORS.main, true, ''), ...precursorShapes(main.run)];
   if (overlay) {
     data.push(...seriesTraces(overlay.series, overlay.run, COLORS.overlay, '-overlay', 'dot', true));
     shapes.push(...thetaCShapes(overlay.texture, COLORS.overlay, false, `${label(overlay.run)}: `));

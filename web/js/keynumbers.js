@@ -58,6 +58,12 @@ export function keyNumbers(run, texture) {
     ['strong_fraction', 'all contacts with F/F_h > 1 (strong)', texture.strong_fraction, pct, '—'],
     ['low_mobilisation', 'contacts with ξ → 1 (low mobilisation)', groups.low_mobilisation, pct, '40 %'],
     ['high_mobilisation', 'contacts with ξ → 0 (high mobilisation)', groups.high_mobilisation, pct, '—'],
+    ['precursors', 'precursor episodes before θc', Array.isArray(result.precursors) ? result.precursors.length : null,
+      (v) => (finite(v) ? String(v) : '—'), 'activity a few degrees before θc'],
+    ['tilt_rate_per_time', 'tilt rate in physical time', result.tilt_rate_per_time,
+      (v) => (finite(v) ? `${v.toFixed(3)}° per √(D/g)` : '—'), '10⁻³° per step'],
+    ['unconverged_steps', 'tilt steps at the sweep cap', result.unconverged_steps,
+      (v) => (finite(v) ? `${v} of ${result.tilt_steps ?? '?'}` : '—'), '—'],
     ['includes_base_contacts', 'base contacts included', texture.includes_base_contacts,
       (v) => (v === true ? 'yes' : v === false ? 'no' : '—'), '—'],
   ];

@@ -44,8 +44,9 @@ struct SolverSettings {
 };
 
 struct WorldSettings {
-  /// Time step h, in sqrt(D/g). Range (0, 1]. Default 0.02 (LMGC90's 2D examples use a few
-  /// hundredths of sqrt(D/g) for millimetric grains).
+  /// Time step h, in sqrt(D/g). Range (0, 1]. Default 0.02, a generic engine default; the tilt
+  /// experiment takes its h from its run parameters, where h also sets the physical tilt rate
+  /// (SPEC section 1; docs/solver-sensitivity.md).
   double time_step = 0.02;
   /// Moreau–Jean theta: X_{k+1} = X_k + h ((1 - theta) V_k + theta V_{k+1}). Range [0.5, 1].
   double theta = 0.5;

@@ -58,6 +58,8 @@ struct StepReport {
   int candidates = 0;       ///< pairs in the solver
   int active_contacts = 0;  ///< pairs with r_n > 0 at the end of the step
   bool rebuilt = false;     ///< the candidate list was rebuilt this step
+  /// Deepest overlap of a candidate pair at the predicted configuration, in D (0: none).
+  double max_penetration = 0.0;
   std::chrono::nanoseconds detection_time{0};
   std::chrono::nanoseconds solve_time{0};
 };

@@ -365,7 +365,12 @@ PrincipalValues principal_values(const Mat2& tensor) {
   PrincipalValues values;
   values.lambda1 = mean + radius;
   values.lambda2 = mean - radius;
-  values.anisotropy = values.lambda1 - values.lambda2;
+  // SPEC section 3: a = 2 (lambda1 - lambda2) for a fabric tensor (trace 1), the a of an
+  // orientation density (1/pi)(1 + a cos 2(phi - theta_Phi)); the paper's 0.75 comes out in
+  // this normalisation. Divided by the trace, the same formula makes the stress's a deviatoric
+  // ratio, 2 (sigma1 - sigma2) / (sigma1 + sigma2).
+  const double trace = values.lambda1 + values.lambda2;
+  values.anisotropy = 2.0 * (values.lambda1 - values.lambda2) / (trace > 0.0 ? trace : 1.0);
   const double scale = std::max({std::abs(a), std::abs(d), std::abs(b)});
   if (radius <= 1e-12 * scale) {
     values.direction_degrees = 0.0;  // isotropic: every direction is principal

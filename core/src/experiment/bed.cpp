@@ -87,11 +87,11 @@ Status validate(const BedSettings& settings) {
   if (!(settings.settle_energy > 0.0 && settings.settle_energy <= 1.0)) {
     status.add("settle_energy", "must be a number in (0, 1] m g D");
   }
-  if (settings.settle_patience < 1 || settings.settle_patience > 100000) {
-    status.add("settle_patience", "must be an integer in [1, 100000]");
+  if (!(settings.settle_time > 0.0 && settings.settle_time <= 1000.0)) {
+    status.add("settle_time", "must be a number in (0, 1000] sqrt(D/g)");
   }
-  if (settings.max_settle_steps < 1 || settings.max_settle_steps > 100000000) {
-    status.add("max_settle_steps", "must be an integer in [1, 1e8]");
+  if (!(settings.max_settle_time > 0.0 && settings.max_settle_time <= 1e5)) {
+    status.add("max_settle_time", "must be a number in (0, 1e5] sqrt(D/g)");
   }
   return status;
 }
@@ -114,26 +114,41 @@ Result<BedReport> prepare_bed(World& world, const BedSettings& settings,
   if (!status.ok()) return status;
   report.free_grains = world.body_count() - report.base_grains;
 
-  int calm_steps = 0;
-  while (report.settle_steps < settings.max_settle_steps) {
-    const StepReport step = world.step();
-    ++report.settle_steps;
-    report.final_energy = world.kinetic_energy() / report.free_grains;
-    if (progress.should_stop && progress.should_stop()) {
-      return Status::failure("run", "cancelled");
-    }
-    if (progress.callback && report.settle_steps % progress.every == 0) {
-      progress.callback(step, report.final_energy);
-    }
-    calm_steps = report.final_energy < settings.settle_energy ? calm_steps + 1 : 0;
-    if (calm_steps >= settings.settle_patience) {
-      report.settled = true;
-      break;
-    }
-  }
+  const SettleOutcome settled = settle(world, report.free_grains, settings, progress);
+  if (settled.stopped) return Status::failure("run", "cancelled");
+  report.settle_steps = settled.steps;
+  report.settled = settled.settled;
+  report.final_energy = settled.final_energy;
   report.height = surface_height(world);
   report.solid_fraction = solid_fraction(world, 2.0, report.height - 2.0);
   return report;
+}
+
+SettleOutcome settle(World& world, int free_grains, const BedSettings& settings,
+                     const SettleProgress& progress) {
+  const double h = world.settings().time_step;
+  const auto calm_needed = static_cast<std::int64_t>(std::ceil(settings.settle_time / h - 1e-9));
+  const auto max_steps = static_cast<std::int64_t>(std::ceil(settings.max_settle_time / h - 1e-9));
+  SettleOutcome outcome;
+  std::int64_t calm_steps = 0;
+  while (outcome.steps < max_steps) {
+    const StepReport step = world.step();
+    ++outcome.steps;
+    outcome.final_energy = world.kinetic_energy() / std::max(1, free_grains);
+    if (progress.should_stop && progress.should_stop()) {
+      outcome.stopped = true;
+      break;
+    }
+    if (progress.callback && outcome.steps % progress.every == 0) {
+      progress.callback(step, outcome.final_energy);
+    }
+    calm_steps = outcome.final_energy < settings.settle_energy ? calm_steps + 1 : 0;
+    if (calm_steps >= calm_needed) {
+      outcome.settled = true;
+      break;
+    }
+  }
+  return outcome;
 }
 
 double surface_height(const World& world) {

@@ -1,8 +1,13 @@
 #include "nscd/experiment/tilt.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <deque>
+#include <optional>
+#include <string>
+#include <unordered_map>
 
 #include "nscd/world.hpp"
 
@@ -44,69 +49,82 @@ Result<World> world_from_bed(const WorldSettings& world_settings, const BedState
   return created;
 }
 
-// Steps until the mean kinetic energy per free grain has stayed below the bed's threshold for
-// its patience; returns the steps taken.
-std::int64_t relax(World& world, const BedSettings& bed, int free_grains,
-                   const TiltObserver& observer, TiltProgress& progress, bool& stopped) {
-  int calm = 0;
-  std::int64_t steps = 0;
-  while (steps < bed.max_settle_steps) {
-    const StepReport report = world.step();
-    ++steps;
-    const double energy = world.kinetic_energy() / free_grains;
-    calm = energy < bed.settle_energy ? calm + 1 : 0;
-    if (observer.should_stop && observer.should_stop()) {
-      stopped = true;
-      break;
-    }
-    if (observer.on_progress && steps % observer.progress_every == 0) {
-      progress.step = steps;
-      progress.sweeps = report.sweeps;
-      progress.mean_energy = energy;
-      observer.on_progress(progress);
-    }
-    if (calm >= bed.settle_patience) break;
-  }
-  return steps;
+std::string unsettled_message(double final_energy, const BedSettings& bed, const char* what) {
+  char text[200];
+  std::snprintf(text, sizeof text,
+                "%s did not come to rest within %g sqrt(D/g): the mean kinetic energy per grain "
+                "was still %.3g m g D, above settle_energy %.3g",
+                what, bed.max_settle_time, final_energy, bed.settle_energy);
+  return text;
 }
 
-// The onset criterion of tilt.hpp, fed one step at a time.
-class OnsetDetector {
- public:
-  explicit OnsetDetector(const OnsetSettings& settings) : settings_(settings) {}
+// The largest overlap an imported bed may have: a solver at rest leaves far less, and more is
+// a mistake in the file (diameters given as radii, another unit of length).
+constexpr double kAcceptedOverlap = 0.01;
 
-  void observe(double theta, std::int64_t step, double energy) {
-    if (confirmed_) return;
-    if (!(energy > settings_.energy)) {
-      in_episode_ = false;  // a precursor burst that died
-      return;
-    }
-    if (!in_episode_) {
-      in_episode_ = true;
-      episode_theta_ = theta;
-      episode_step_ = step;
-    }
-    if (theta - episode_theta_ >= settings_.persistence - 1e-12) {
-      confirmed_ = true;
-      confirmed_theta_ = theta;
-    }
-  }
-
-  bool confirmed() const { return confirmed_; }
-  bool finished(double theta) const {
-    return confirmed_ && theta >= confirmed_theta_ + settings_.run_past - 1e-12;
-  }
-  double theta_c() const { return episode_theta_; }
-  std::int64_t onset_step() const { return episode_step_; }
-
- private:
-  OnsetSettings settings_;
-  bool in_episode_ = false;
-  double episode_theta_ = 0.0;
-  std::int64_t episode_step_ = -1;
-  bool confirmed_ = false;
-  double confirmed_theta_ = 0.0;
+struct Overlap {
+  int a = 0;
+  int b = 0;
+  double depth = 0.0;
 };
+
+// The deepest overlap of two disks (minimum image in x), through a sparse grid of cells one
+// largest diameter wide, each disk compared with the disks of its own and the neighbouring
+// cells. Positions and radii are within the bounds import_bed checks first.
+std::optional<Overlap> deepest_overlap(const std::vector<DiskDef>& disks, double width) {
+  double largest = 0.0;
+  for (const DiskDef& d : disks) largest = std::max(largest, d.radius);
+  const double cell = 2.0 * largest;
+  const std::int64_t columns = std::max<std::int64_t>(1, static_cast<std::int64_t>(width / cell));
+  const auto wrap = [&](std::int64_t column) { return (column % columns + columns) % columns; };
+  const auto key = [&](std::int64_t row, std::int64_t column) { return row * columns + column; };
+  const auto row_of = [&](const DiskDef& d) {
+    return static_cast<std::int64_t>(std::floor(d.position.y() / cell));
+  };
+  const auto column_of = [&](const DiskDef& d) {
+    return std::min(columns - 1, static_cast<std::int64_t>(d.position.x() / width *
+                                                           static_cast<double>(columns)));
+  };
+  std::unordered_map<std::int64_t, std::vector<int>> cells;
+  for (int i = 0; i < static_cast<int>(disks.size()); ++i) {
+    cells[key(row_of(disks[i]), column_of(disks[i]))].push_back(i);
+  }
+  std::optional<Overlap> deepest;
+  for (int i = 0; i < static_cast<int>(disks.size()); ++i) {
+    const std::int64_t row = row_of(disks[i]);
+    const std::int64_t column = column_of(disks[i]);
+    // The neighbouring columns, each once (with fewer than three columns they coincide).
+    std::vector<std::int64_t> neighbours;
+    for (std::int64_t dc = -1; dc <= 1; ++dc) {
+      const std::int64_t c = wrap(column + dc);
+      if (std::find(neighbours.begin(), neighbours.end(), c) == neighbours.end()) {
+        neighbours.push_back(c);
+      }
+    }
+    for (std::int64_t dr = -1; dr <= 1; ++dr) {
+      for (const std::int64_t c : neighbours) {
+        const auto found = cells.find(key(row + dr, c));
+        if (found == cells.end()) continue;
+        for (const int j : found->second) {
+          if (j <= i) continue;
+          double dx = disks[j].position.x() - disks[i].position.x();
+          dx -= width * std::round(dx / width);
+          const double dy = disks[j].position.y() - disks[i].position.y();
+          const double depth = disks[i].radius + disks[j].radius - std::hypot(dx, dy);
+          if (depth > kAcceptedOverlap && (!deepest || depth > deepest->depth)) {
+            deepest = Overlap{i, j, depth};
+          }
+        }
+      }
+    }
+  }
+  return deepest;
+}
+
+int count_free(const std::vector<DiskDef>& disks) {
+  return static_cast<int>(
+      std::count_if(disks.begin(), disks.end(), [](const DiskDef& d) { return !d.fixed; }));
+}
 
 }  // namespace
 
@@ -144,12 +162,15 @@ Status validate(const TiltSettings& settings) {
         "snapshot_every", "must be a number in [tilt_rate, window] degrees");
   check(status, settings.series_every >= 1 && settings.series_every <= 10000, "series_every",
         "must be an integer in [1, 10000]");
-  check(status, settings.onset.energy > 0.0 && settings.onset.energy <= 1.0, "onset_energy",
+  const OnsetSettings& onset = settings.onset;
+  check(status, onset.energy > 0.0 && onset.energy <= 1.0, "onset.energy",
         "must be a number in (0, 1] m g D");
-  check(status, settings.onset.persistence >= 0.0 && settings.onset.persistence <= 10.0,
-        "onset_persistence", "must be a number in [0, 10] degrees");
-  check(status, settings.onset.run_past >= 0.0 && settings.onset.run_past <= 10.0, "onset_run_past",
-        "must be a number in [0, 10] degrees");
+  check(status, onset.flow_energy > onset.energy && onset.flow_energy <= 10.0, "onset.flow_energy",
+        "must be a number in (onset.energy, 10] m g D");
+  check(status, onset.persistence_time >= 0.0 && onset.persistence_time <= 100.0,
+        "onset.persistence_time", "must be a number in [0, 100] sqrt(D/g)");
+  check(status, onset.run_past_time >= 0.0 && onset.run_past_time <= 100.0, "onset.run_past_time",
+        "must be a number in [0, 100] sqrt(D/g)");
   return status;
 }
 
@@ -171,18 +192,17 @@ Result<BedState> prepare_tilt_bed(const TiltSettings& settings, const TiltObserv
       progress.step = step.step;
       progress.sweeps = step.sweeps;
       progress.mean_energy = energy;
-      // Settling takes roughly the fall time; call the bed a tenth of the run.
-      progress.fraction = 0.1 * std::min(1.0, static_cast<double>(step.step) /
-                                                  (0.5 * settings.bed.max_settle_steps));
+      // Settling takes a few fall times; the cap is far longer. Call the bed a tenth of the run.
+      const double elapsed = static_cast<double>(step.step) * settings.world.time_step;
+      progress.fraction = 0.1 * std::min(1.0, elapsed / (0.05 * settings.bed.max_settle_time));
       observer.on_progress(progress);
     };
   }
   Result<BedReport> report = prepare_bed(world, settings.bed, settle);
   if (!report.ok()) return report.status();
   if (!report.value().settled) {
-    return Status::failure("max_settle_steps", "the bed did not come to rest within " +
-                                                   std::to_string(settings.bed.max_settle_steps) +
-                                                   " steps");
+    return Status::failure("max_settle_time", unsettled_message(report.value().final_energy,
+                                                                settings.bed, "the rain"));
   }
 
   BedState bed;
@@ -201,6 +221,60 @@ Result<BedState> prepare_tilt_bed(const TiltSettings& settings, const TiltObserv
   return bed;
 }
 
+double physical_tilt_rate(const TiltSettings& settings) {
+  return settings.tilt_rate / settings.world.time_step;
+}
+
+Result<BedState> import_bed(std::vector<DiskDef> disks, double width) {
+  Status status;
+  if (!(width >= 4.0 && width <= 10000.0)) status.add("width", "must be a number in [4, 10000] D");
+  if (disks.empty()) status.add("grains", "the bed has no grain");
+  if (!status.ok()) return status;
+  if (count_free(disks) == 0) return Status::failure("grains", "the bed has no free grain");
+
+  WorldSettings world_settings;
+  world_settings.periodic_width = width;
+  Result<World> created = World::create(world_settings);
+  if (!created.ok()) return created.status();
+  World& world = created.value();
+  for (std::size_t i = 0; i < disks.size(); ++i) {
+    const DiskDef& disk = disks[i];
+    const std::string grain = "grain " + std::to_string(i);
+    if (!(disk.position.x() >= 0.0 && disk.position.x() < width)) {
+      return Status::failure("grains", grain + " has x = " + std::to_string(disk.position.x()) +
+                                           ", outside the period [0, width)");
+    }
+    // Bounds that also keep the overlap search's grid of cells small.
+    if (!(std::abs(disk.position.y()) <= 1e6)) {
+      return Status::failure("grains", grain + " has y outside [-1e6, 1e6] D");
+    }
+    if (!(disk.radius >= 0.01 && disk.radius <= 100.0)) {
+      return Status::failure("grains", grain + " has a radius outside [0.01, 100] D");
+    }
+    Result<BodyId> added = world.add_disk(disk);
+    if (!added.ok()) {
+      const FieldError& error = added.status().errors().front();
+      return Status::failure("grains", grain + ": " + error.field + " " + error.message);
+    }
+  }
+  if (const std::optional<Overlap> overlap = deepest_overlap(disks, width); overlap) {
+    char text[200];
+    std::snprintf(text, sizeof text,
+                  "grains %d and %d overlap by %.3g D (at most %g D is accepted)", overlap->a,
+                  overlap->b, overlap->depth, kAcceptedOverlap);
+    return Status::failure("grains", text);
+  }
+
+  BedState bed;
+  bed.report.base_grains = static_cast<int>(disks.size()) - count_free(disks);
+  bed.report.free_grains = count_free(disks);
+  bed.report.height = surface_height(world);
+  bed.report.solid_fraction = solid_fraction(world, 2.0, bed.report.height - 2.0);
+  bed.report.settled = true;
+  bed.disks = std::move(disks);
+  return bed;
+}
+
 Result<TiltResult> run_tilt(const TiltSettings& settings, const BedState& bed,
                             const TiltObserver& observer) {
   Status status = validate(settings);
@@ -210,31 +284,45 @@ Result<TiltResult> run_tilt(const TiltSettings& settings, const BedState& bed,
       experiment_world(settings, settings.world.friction, settings.theta_start), bed);
   if (!created.ok()) return created.status();
   World& world = created.value();
-  int free_grains = 0;
-  for (const DiskDef& disk : bed.disks) free_grains += disk.fixed ? 0 : 1;
+  const int free_grains = count_free(bed.disks);
   if (free_grains == 0) return Status::failure("bed", "has no free grain");
 
   TiltResult result;
   result.bed = bed.report;
   TiltProgress progress;
-  bool stopped = false;
 
-  // The bed was rained with the preparation friction (and no tilt): let it find its rest
-  // under the run's friction and initial slope first.
+  // The bed was rained with the preparation friction (and no tilt), or comes from elsewhere:
+  // let it find its rest under the run's friction and initial slope first, by the rain's
+  // own rest criterion.
   const auto relax_start = Clock::now();
   progress.phase = TiltPhase::relax;
   progress.theta = settings.theta_start;
   progress.fraction = 0.1;
-  result.relax_steps = relax(world, settings.bed, free_grains, observer, progress, stopped);
+  SettleProgress relax_progress;
+  relax_progress.every = observer.progress_every;
+  relax_progress.should_stop = observer.should_stop;
+  if (observer.on_progress) {
+    relax_progress.callback = [&](const StepReport& step, double energy) {
+      progress.step = step.step;
+      progress.sweeps = step.sweeps;
+      progress.mean_energy = energy;
+      observer.on_progress(progress);
+    };
+  }
+  const SettleOutcome relaxed = settle(world, free_grains, settings.bed, relax_progress);
+  result.relax_steps = relaxed.steps;
   result.relax_seconds = seconds_since(relax_start);
-  if (stopped) return Status::failure("run", "cancelled");
+  if (relaxed.stopped) return Status::failure("run", "cancelled");
+  if (!relaxed.settled) {
+    return Status::failure("max_settle_time",
+                           unsettled_message(relaxed.final_energy, settings.bed,
+                                             "the bed, relaxed under the run's friction,"));
+  }
 
   const auto tilt_start = Clock::now();
   progress.phase = TiltPhase::tilt;
-  OnsetDetector onset(settings.onset);
+  OnsetDetector onset(settings.onset, settings.world.time_step);
   // Snapshots older than the window below any theta_c still possible are dropped as we go.
-  const double keep = settings.window + settings.onset.persistence + settings.onset.run_past +
-                      settings.snapshot_every;
   std::deque<Snapshot> recent;
   const auto total_steps = static_cast<std::int64_t>(
       std::ceil((settings.theta_max - settings.theta_start) / settings.tilt_rate - 1e-9));
@@ -242,6 +330,7 @@ Result<TiltResult> run_tilt(const TiltSettings& settings, const BedState& bed,
       std::max<std::int64_t>(1, std::llround(settings.snapshot_every / settings.tilt_rate));
 
   double theta = settings.theta_start;
+  bool stopped = false;
   for (std::int64_t step = 1; step <= total_steps; ++step) {
     theta = std::min(settings.theta_max,
                      settings.theta_start + static_cast<double>(step) * settings.tilt_rate);
@@ -249,15 +338,19 @@ Result<TiltResult> run_tilt(const TiltSettings& settings, const BedState& bed,
     const StepReport report = world.step();
     const double energy = world.kinetic_energy() / free_grains;
     onset.observe(theta, step, energy);
+    if (!report.converged) ++result.unconverged_steps;
+    result.max_penetration = std::max(result.max_penetration, report.max_penetration);
 
     if (step % settings.series_every == 0 || step == total_steps) {
       const ContactSummary contacts = world.summarise_contacts();
       result.series.push_back({step, theta, contacts.mean_mobilisation, energy, contacts.active,
-                               report.sweeps, report.residual});
+                               report.sweeps, report.residual, report.converged,
+                               report.max_penetration});
     }
     if (step % snapshot_interval == 0) {
       recent.push_back(world.snapshot(theta));
-      while (!recent.empty() && recent.front().theta_degrees < theta - keep) recent.pop_front();
+      const double oldest = onset.earliest_theta_c(theta) - settings.window - 1e-9;
+      while (!recent.empty() && recent.front().theta_degrees < oldest) recent.pop_front();
     }
     if (observer.should_stop && observer.should_stop()) {
       stopped = true;
@@ -272,12 +365,13 @@ Result<TiltResult> run_tilt(const TiltSettings& settings, const BedState& bed,
       observer.on_progress(progress);
     }
     result.tilt_steps = step;
-    if (onset.finished(theta)) break;
+    if (onset.finished(step)) break;
   }
   result.tilt_seconds = seconds_since(tilt_start);
   if (stopped) return Status::failure("run", "cancelled");
 
   result.avalanched = onset.confirmed();
+  result.precursors = onset.precursors();
   if (result.avalanched) {
     result.theta_c = onset.theta_c();
     result.onset_step = onset.onset_step();

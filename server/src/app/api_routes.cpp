@@ -17,6 +17,7 @@
 
 #include "jobs/experiment.hpp"
 #include "nscd/analysis/texture.hpp"
+#include "nscd/api/bed_document.hpp"
 #include "nscd/api/errors.hpp"
 #include "nscd/api/run_params.hpp"
 #include "nscd/api/texture_json.hpp"
@@ -35,6 +36,10 @@ using storage::Transition;
 constexpr int kDefaultLimit = 20;
 constexpr int kMaxLimit = 100;
 constexpr int kMaxEvery = 1000000;
+// The longest body of POST /beds: a bed document of 20000 free grains (the most a bed may
+// have) takes about 1.3 MB printed compactly, 2 to 3 MB indented; every other route keeps the
+// server's 64 KiB.
+constexpr std::size_t kMaxBedBodyBytes = 8u << 20;
 
 Response problem(int status, const std::string& detail) {
   return http::problem_response(status, detail);
@@ -250,8 +255,8 @@ Response handle_params(const Request&) {
   return json_ok({{"defaults", api::default_params_json()}, {"schema", api::params_schema_json()}});
 }
 
-Response handle_create(const ApiContext& context, const Request& request) {
-  if (auto denied = check_token(context, request)) return *denied;
+// A body labelled as something else than JSON: 415.
+std::optional<Response> check_json_type(const Request& request) {
   if (const auto type = request.header("content-type")) {
     const std::string media = lower(type->substr(0, type->find(';')));
     const std::string trimmed = media.substr(0, media.find_last_not_of(" \t") + 1);
@@ -261,11 +266,30 @@ Response handle_create(const ApiContext& context, const Request& request) {
       return problem(415, "the body must be application/json, not " + *type);
     }
   }
+  return std::nullopt;
+}
+
+Response handle_create(const ApiContext& context, const Request& request) {
+  if (auto denied = check_token(context, request)) return *denied;
+  if (auto refused = check_json_type(request)) return *refused;
   Result<json> body = api::parse_json_text(request.body);
   if (!body.ok()) return problem(400, "the body " + body.status().errors().front().message);
   Result<api::RunParams> parsed = api::parse_run_params(body.value());
   if (!parsed.ok()) return validation_problem(parsed.status());
   const api::RunParams& params = parsed.value();
+  if (!params.bed.empty()) {
+    Result<std::optional<json>> bed =
+        jobs::read_uploaded_bed_summary(context.uploaded_beds_dir, params.bed);
+    if (!bed.ok()) {
+      return validation_problem(Status::failure(
+          "bed",
+          "the uploaded bed " + params.bed + " cannot be read: " + bed.status().to_string()));
+    }
+    if (!bed.value()) {
+      return validation_problem(
+          Status::failure("bed", "no uploaded bed with id " + params.bed + " (POST /beds)"));
+    }
+  }
   const std::string params_json = api::to_json(params).dump();
 
   std::string id;
@@ -482,6 +506,55 @@ Response handle_delete(const ApiContext& context, const Request& request) {
   return response;
 }
 
+Response handle_create_bed(const ApiContext& context, const Request& request) {
+  if (auto denied = check_token(context, request)) return *denied;
+  if (auto refused = check_json_type(request)) return *refused;
+  Result<json> body = api::parse_json_text(request.body);
+  if (!body.ok()) return problem(400, "the body " + body.status().errors().front().message);
+  Result<api::ImportedBed> parsed = api::parse_bed_document(body.value());
+  if (!parsed.ok()) return validation_problem(parsed.status());
+  const api::ImportedBed& bed = parsed.value();
+
+  // The id is the hash of the content: a bed uploaded before is the same bed (a damaged copy
+  // is written again).
+  Result<std::optional<json>> known =
+      jobs::read_uploaded_bed_summary(context.uploaded_beds_dir, bed.id);
+  int status = 200;
+  if (!known.ok() || !known.value()) {
+    const Status stored = jobs::store_uploaded_bed(context.uploaded_beds_dir, bed);
+    if (!stored.ok()) {
+      Response response =
+          problem(503, "the bed could not be stored (is the data directory's disk full?): " +
+                           stored.to_string());
+      response.headers.emplace_back("Retry-After", std::to_string(context.retry_after_seconds));
+      return response;
+    }
+    status = 201;
+  }
+  Response response = json_ok(api::bed_summary_json(bed), status);
+  response.headers.emplace_back("Location", "/beds/" + bed.id);
+  return response;
+}
+
+Response handle_get_bed(const ApiContext& context, const Request& request) {
+  const std::string& id = request.path_params.at(0);
+  Result<std::optional<json>> summary =
+      jobs::read_uploaded_bed_summary(context.uploaded_beds_dir, id);
+  if (!summary.ok()) return problem(500, summary.status().to_string());
+  if (!summary.value()) return problem(404, "no bed '" + id + "'");
+  return json_ok(*summary.value());
+}
+
+Response handle_bed_data(const ApiContext& context, const Request& request) {
+  const std::string& id = request.path_params.at(0);
+  Result<std::optional<json>> summary =
+      jobs::read_uploaded_bed_summary(context.uploaded_beds_dir, id);
+  if (summary.ok() && !summary.value()) return problem(404, "no bed '" + id + "'");
+  Result<api::ImportedBed> bed = jobs::load_uploaded_bed(context.uploaded_beds_dir, id);
+  if (!bed.ok()) return problem(500, bed.status().to_string());
+  return json_ok(api::bed_to_json(bed.value().bed, bed.value().width));
+}
+
 Response handle_no_page(const Request&) {
   return problem(404, "no web page is installed (start the server with --web DIR)");
 }
@@ -536,6 +609,10 @@ void register_api_routes(http::HttpServer& server, const ApiContext& context) {
   server.add_route("GET", id + "/network", "/runs/{id}/network", bind_read(handle_network));
   server.add_route("GET", id + "/data\\.h5", "/runs/{id}/data.h5", bind_read(handle_data));
   server.add_route("POST", id + "/cancel", "/runs/{id}/cancel", bind(handle_cancel));
+  const std::string bed = "/beds/([^/]+)";
+  server.add_route("POST", "/beds", "/beds", bind(handle_create_bed), kMaxBedBodyBytes);
+  server.add_route("GET", bed, "/beds/{id}", bind_read(handle_get_bed));
+  server.add_route("GET", bed + "/data\\.json", "/beds/{id}/data.json", bind_read(handle_bed_data));
   // Reached only when the static folder has no index.html.
   server.add_route("GET", "/", "/", handle_no_page);
 }

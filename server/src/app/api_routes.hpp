@@ -13,8 +13,11 @@
 //   GET    /runs/{id}/data.h5       the run file
 //   POST   /runs/{id}/cancel        queued | running -> cancelled
 //   DELETE /runs/{id}               a finished run and its file
+//   POST   /beds                    upload a bed document: 201 + Location (200 if known)
+//   GET    /beds/{id}               the bed's summary
+//   GET    /beds/{id}/data.json     the bed document
 //   GET    /                        the static page (from --web), ?run= opens a run
-// With a token configured, the three mutating endpoints need `Authorization: Bearer <token>`;
+// With a token configured, the four mutating endpoints need `Authorization: Bearer <token>`;
 // with private_reads too, so do the GETs of runs (not /healthz, /params nor the page).
 #pragma once
 
@@ -54,8 +57,9 @@ struct ApiContext {
   storage::RunStore* store = nullptr;
   jobs::WorkerPool* pool = nullptr;
   std::filesystem::path runs_dir;
-  std::string token;           ///< empty: no authentication
-  bool private_reads = false;  ///< the GETs but /healthz need the token too
+  std::filesystem::path uploaded_beds_dir;  ///< beds of POST /beds (jobs::store_uploaded_bed)
+  std::string token;                        ///< empty: no authentication
+  bool private_reads = false;               ///< the GETs but /healthz need the token too
   int queue_limit = 64;
   int workers = 1;
   /// Seconds a client is told to wait (Retry-After) when the queue is full.

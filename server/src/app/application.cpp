@@ -4,6 +4,9 @@
 #include <system_error>
 #include <utility>
 
+#include "jobs/experiment.hpp"
+#include "storage/run_file.hpp"
+
 namespace nscd::app {
 namespace {
 
@@ -145,6 +148,7 @@ Application::Application(ServerConfig config) : config_(std::move(config)) {
   http_ = std::make_unique<http::HttpServer>(std::move(options));
 
   context_.runs_dir = config_.data_dir / "runs";
+  context_.uploaded_beds_dir = jobs::uploaded_beds_dir(config_.data_dir / "beds");
   context_.token = config_.token;
   context_.private_reads = config_.private_reads;
   context_.queue_limit = config_.queue_limit;
@@ -175,6 +179,9 @@ Status Application::start() {
     return Status::failure(
         "--data", "cannot create " + (config_.data_dir / "runs").string() + ": " + error.message());
   }
+  // Uploads a killed process left half-written (before this process writes any).
+  std::filesystem::create_directories(context_.uploaded_beds_dir, error);
+  (void)storage::remove_abandoned_partials(context_.uploaded_beds_dir);
   Result<std::unique_ptr<storage::RunStore>> store =
       storage::RunStore::open(config_.data_dir / "runs.sqlite3");
   if (!store.ok()) return store.status();

@@ -1,11 +1,18 @@
 // granular: one tilt experiment without the server (SPEC section 6).
-//   granular run [params.json] --out run.h5 [--texture texture.json] [--bed-cache DIR]
+//   granular run [params.json] --out run.h5 [--texture texture.json] [--bed FILE]
+//                [--bed-cache DIR]
+//   granular bed [params.json] --out bed.json|bed.h5 [--bed-cache DIR]
+//   granular analyse FILE.h5 [--texture texture.json] (cli/analyse_command.hpp)
 // Same parameters, defaults and validation as POST /runs. Progress goes to stderr, one line
 // every couple of seconds (readable in a terminal and in a log); the texture document goes to
-// stdout unless --texture names a file.
+// stdout unless --texture names a file. Beds are exchanged as the bed document of
+// api/include/nscd/api/bed_document.hpp, in JSON or in its HDF5 variant (root attribute
+// `width`, root datasets grain_position N x 2, grain_radius N, grain_fixed N uint8).
+#include <hdf5.h>
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -16,22 +23,37 @@
 #include <string>
 #include <string_view>
 
+#include "cli/analyse_command.hpp"
 #include "jobs/experiment.hpp"
+#include "nscd/api/bed_document.hpp"
 #include "nscd/api/run_params.hpp"
 
 namespace {
 
 constexpr const char* kUsage =
-    "usage: granular run [params.json] --out run.h5 [--texture texture.json] [--bed-cache DIR]\n"
+    "usage: granular run [params.json] --out run.h5 [--texture texture.json] [--bed FILE]\n"
+    "                    [--bed-cache DIR] [--no-bed-cache]\n"
+    "       granular bed [params.json] --out bed.json|bed.h5 [--bed-cache DIR] [--no-bed-cache]\n"
+    "       granular analyse FILE.h5 [--texture OUT.json] [options: granular analyse --help]\n"
     "       granular --help\n"
     "\n"
-    "Runs one tilt experiment of Staron & Radjai (2005): rains a bed, tilts it by rotating\n"
-    "gravity until it avalanches, analyses the contacts of the window below theta_c, and\n"
-    "writes the run's HDF5 file. params.json holds any of the parameters of POST /runs (every\n"
-    "one optional, the paper's values by default); '-' reads it from standard input.\n"
+    "run: one tilt experiment of Staron & Radjai (2005): rains a bed (or takes --bed), tilts it\n"
+    "by rotating gravity until it avalanches, analyses the contacts of the window below\n"
+    "theta_c, and writes the run's HDF5 file.\n"
+    "bed: rains and settles the bed of the parameters (as run would) and writes it as a bed\n"
+    "document, for --bed, POST /beds or another code; its summary (id, grains, height, solid\n"
+    "fraction) goes to standard output.\n"
+    "analyse: the onset criterion and the texture analysis applied to any HDF5 file in the\n"
+    "layout of SPEC section 5 (a run file, or another code's tilt written in that layout).\n"
+    "params.json holds any of the parameters of POST /runs (every one optional, the paper's\n"
+    "values by default); '-' reads it from standard input.\n"
     "\n"
-    "  --out FILE        the run's HDF5 file (required)\n"
-    "  --texture FILE    write the texture JSON there instead of standard output\n"
+    "  --out FILE        run: the run's HDF5 file; bed: the bed document, JSON, or HDF5 if FILE\n"
+    "                    ends in .h5 (required)\n"
+    "  --texture FILE    run: write the texture JSON there instead of standard output\n"
+    "  --bed FILE        run: tilt this bed document (.json, or .h5) instead of a rain; its id\n"
+    "                    becomes the parameter bed (grains and width are the bed's). A params\n"
+    "                    bed without --bed is looked for in DIR/uploaded (the server's uploads)\n"
     "  --bed-cache DIR   cache of prepared beds (default: data/beds, shared with the server)\n"
     "  --no-bed-cache    always rain a new bed\n";
 
@@ -39,6 +61,7 @@ struct Options {
   std::optional<std::string> params_file;
   std::string out;
   std::optional<std::string> texture;
+  std::optional<std::string> bed;
   std::string bed_cache = "data/beds";
 };
 
@@ -57,6 +80,167 @@ std::optional<std::string> read_text(const std::string& path) {
   if (!file) return std::nullopt;
   text << file.rdbuf();
   return text.str();
+}
+
+bool is_hdf5_name(const std::string& path) {
+  const std::string extension = std::filesystem::path(path).extension().string();
+  return extension == ".h5" || extension == ".hdf5";
+}
+
+// An HDF5 identifier closed on scope exit.
+class H5Handle {
+ public:
+  H5Handle(hid_t id, herr_t (*close)(hid_t)) : id_(id), close_(close) {}
+  H5Handle(const H5Handle&) = delete;
+  H5Handle& operator=(const H5Handle&) = delete;
+  ~H5Handle() {
+    if (id_ >= 0) close_(id_);
+  }
+  hid_t get() const { return id_; }
+  bool ok() const { return id_ >= 0; }
+
+ private:
+  hid_t id_;
+  herr_t (*close_)(hid_t);
+};
+
+// A root dataset of `file` read as `memory_type`, with its dimensions; false if it is not there.
+template <class T>
+bool read_dataset(hid_t file, const char* name, hid_t memory_type, std::vector<T>& values,
+                  std::vector<hsize_t>& dims) {
+  if (H5Lexists(file, name, H5P_DEFAULT) <= 0) return false;
+  H5Handle set(H5Dopen2(file, name, H5P_DEFAULT), H5Dclose);
+  if (!set.ok()) return false;
+  H5Handle space(H5Dget_space(set.get()), H5Sclose);
+  const int rank = H5Sget_simple_extent_ndims(space.get());
+  if (rank < 0 || rank > 2) return false;
+  dims.assign(static_cast<std::size_t>(rank), 0);
+  H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr);
+  const hssize_t count = H5Sget_simple_extent_npoints(space.get());
+  if (count < 0) return false;
+  values.resize(static_cast<std::size_t>(count));
+  return count == 0 ||
+         H5Dread(set.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()) >= 0;
+}
+
+// The HDF5 variant of the bed document, as the JSON document, so that one parser checks both.
+// A dataset of the wrong shape is reported by its name; other objects in the file are ignored.
+nscd::Result<nlohmann::json> read_bed_hdf5(const std::string& path) {
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  H5Handle file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
+  if (!file.ok()) return nscd::Status::failure("", "cannot open " + path + " as an HDF5 file");
+  nlohmann::json document = nlohmann::json::object();
+  nscd::Status status;
+  if (H5Aexists(file.get(), "width") > 0) {
+    H5Handle attribute(H5Aopen(file.get(), "width", H5P_DEFAULT), H5Aclose);
+    double width = 0.0;
+    if (attribute.ok() && H5Aread(attribute.get(), H5T_NATIVE_DOUBLE, &width) >= 0) {
+      document["width"] = width;
+    } else {
+      status.add("width", "must be a numeric attribute of the root");
+    }
+  }
+  std::vector<double> numbers;
+  std::vector<std::int64_t> integers;
+  std::vector<hsize_t> dims;
+  if (read_dataset(file.get(), "grain_position", H5T_NATIVE_DOUBLE, numbers, dims)) {
+    if (dims.size() != 2 || dims[1] != 2) {
+      status.add("grain_position", "must be an N x 2 dataset of numbers");
+    } else {
+      nlohmann::json positions = nlohmann::json::array();
+      for (std::size_t i = 0; i + 1 < numbers.size(); i += 2) {
+        positions.push_back({numbers[i], numbers[i + 1]});
+      }
+      document["grain_position"] = std::move(positions);
+    }
+  }
+  if (read_dataset(file.get(), "grain_radius", H5T_NATIVE_DOUBLE, numbers, dims)) {
+    if (dims.size() != 1) {
+      status.add("grain_radius", "must be a 1-D dataset of numbers");
+    } else {
+      document["grain_radius"] = numbers;
+    }
+  }
+  if (read_dataset(file.get(), "grain_fixed", H5T_NATIVE_INT64, integers, dims)) {
+    if (dims.size() != 1) {
+      status.add("grain_fixed", "must be a 1-D dataset of 0 and 1");
+    } else {
+      document["grain_fixed"] = integers;
+    }
+  }
+  if (!status.ok()) return status;
+  return document;
+}
+
+// Writes the HDF5 variant under a temporary name, then renames it into place.
+bool write_bed_hdf5(const std::string& path, const nscd::BedState& bed, double width) {
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  const std::string temporary = path + ".partial";
+  bool ok = false;
+  {
+    H5Handle file(H5Fcreate(temporary.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
+    ok = file.ok();
+    const auto write = [&](const char* name, hid_t type, const void* data, int rank,
+                           const hsize_t* dims) {
+      H5Handle space(H5Screate_simple(rank, dims, nullptr), H5Sclose);
+      H5Handle set(
+          H5Dcreate2(file.get(), name, type, space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+          H5Dclose);
+      ok = ok && space.ok() && set.ok() &&
+           (dims[0] == 0 || H5Dwrite(set.get(), type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data) >= 0);
+    };
+    if (ok) {
+      H5Handle scalar(H5Screate(H5S_SCALAR), H5Sclose);
+      H5Handle attribute(H5Acreate2(file.get(), "width", H5T_NATIVE_DOUBLE, scalar.get(),
+                                    H5P_DEFAULT, H5P_DEFAULT),
+                         H5Aclose);
+      ok = attribute.ok() && H5Awrite(attribute.get(), H5T_NATIVE_DOUBLE, &width) >= 0;
+      std::vector<double> positions, radii;
+      std::vector<std::uint8_t> fixed;
+      for (const nscd::DiskDef& disk : bed.disks) {
+        positions.insert(positions.end(), {disk.position.x(), disk.position.y()});
+        radii.push_back(disk.radius);
+        fixed.push_back(disk.fixed ? 1 : 0);
+      }
+      const hsize_t n = bed.disks.size();
+      const hsize_t pairs[2] = {n, 2};
+      write("grain_position", H5T_NATIVE_DOUBLE, positions.data(), 2, pairs);
+      write("grain_radius", H5T_NATIVE_DOUBLE, radii.data(), 1, &n);
+      write("grain_fixed", H5T_NATIVE_UINT8, fixed.data(), 1, &n);
+    }
+  }
+  std::error_code error;
+  if (ok) std::filesystem::rename(temporary, path, error);
+  if (!ok || error) {
+    std::filesystem::remove(temporary, error);
+    return false;
+  }
+  return true;
+}
+
+// A bed document from a file (.h5/.hdf5: the HDF5 variant, else JSON), imported.
+nscd::Result<nscd::api::ImportedBed> read_bed_document(const std::string& path) {
+  nlohmann::json document;
+  if (is_hdf5_name(path)) {
+    nscd::Result<nlohmann::json> read = read_bed_hdf5(path);
+    if (!read.ok()) return read.status();
+    document = std::move(read).value();
+  } else {
+    const std::optional<std::string> text = read_text(path);
+    if (!text) return nscd::Status::failure("", "cannot read " + path);
+    nscd::Result<nlohmann::json> parsed = nscd::api::parse_json_text(*text);
+    if (!parsed.ok()) return nscd::Status::failure("", parsed.status().errors().front().message);
+    document = std::move(parsed).value();
+  }
+  return nscd::api::parse_bed_document(document);
+}
+
+// "granular: <what> <field>: <message>", one line per error.
+void print_errors(const std::string& what, const nscd::Status& status) {
+  for (const nscd::FieldError& error : status.errors()) {
+    const std::string where = error.field.empty() ? what : what + " " + error.field;
+    std::fprintf(stderr, "granular: %s: %s\n", where.c_str(), error.message.c_str());
+  }
 }
 
 std::string format_seconds(double seconds) {
@@ -109,6 +293,44 @@ class ProgressPrinter {
   std::optional<nscd::TiltPhase> phase_;
 };
 
+// granular bed: the rain of `params`, written as a bed document; its summary to stdout.
+int write_bed(const nscd::api::RunParams& params, const Options& options, bool use_cache) {
+  if (!params.bed.empty()) {
+    return fail("parameter bed: granular bed rains the bed of the parameters; leave bed empty", 2);
+  }
+  ProgressPrinter printer(nscd::api::to_tilt_settings(params));
+  nscd::TiltObserver observer;
+  observer.progress_every = 50;
+  observer.on_progress = [&printer](const nscd::TiltProgress& p) { printer(p); };
+  nscd::Result<nscd::jobs::RainedBed> rained =
+      nscd::jobs::rained_bed(params, use_cache ? options.bed_cache : std::string(), observer);
+  if (!rained.ok()) return fail(rained.status().to_string(), 1);
+
+  // Through the importer, as a reader of the file will: the document is checked, and its id
+  // and summary are those POST /beds gives.
+  const nlohmann::json document = nscd::api::bed_to_json(rained.value().bed, params.width);
+  nscd::Result<nscd::api::ImportedBed> imported = nscd::api::parse_bed_document(document);
+  if (!imported.ok()) {
+    print_errors("the rained bed", imported.status());
+    return 1;
+  }
+  if (is_hdf5_name(options.out)) {
+    if (!write_bed_hdf5(options.out, imported.value().bed, params.width)) {
+      return fail("cannot write " + options.out, 1);
+    }
+  } else {
+    std::ofstream file(options.out, std::ios::binary | std::ios::trunc);
+    file << document.dump() << '\n';
+    if (!file) return fail("cannot write " + options.out, 1);
+  }
+  std::fprintf(stderr, "granular: bed %s (%s, %d free and %d base grains) written to %s\n",
+               imported.value().id.c_str(), rained.value().from_cache ? "from cache" : "rained",
+               imported.value().bed.report.free_grains, imported.value().bed.report.base_grains,
+               options.out.c_str());
+  std::printf("%s\n", nscd::api::bed_summary_json(imported.value()).dump().c_str());
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -118,7 +340,11 @@ int main(int argc, char** argv) {
     std::fputs(kUsage, stdout);
     return 0;
   }
-  if (command != "run") return fail("unknown command '" + std::string(command) + "'\n" + kUsage, 2);
+  if (command == "analyse") return nscd::cli::analyse_command(argc - 1, argv + 1);
+  if (command != "run" && command != "bed") {
+    return fail("unknown command '" + std::string(command) + "'\n" + kUsage, 2);
+  }
+  const bool bed_command = command == "bed";
 
   Options options;
   bool use_cache = true;
@@ -132,9 +358,12 @@ int main(int argc, char** argv) {
     std::string text;
     if (arg == "--out") {
       if (!value(options.out)) return fail("--out needs a file", 2);
-    } else if (arg == "--texture") {
+    } else if (arg == "--texture" && !bed_command) {
       if (!value(text)) return fail("--texture needs a file", 2);
       options.texture = text;
+    } else if (arg == "--bed" && !bed_command) {
+      if (!value(text)) return fail("--bed needs a file", 2);
+      options.bed = text;
     } else if (arg == "--bed-cache") {
       if (!value(options.bed_cache)) return fail("--bed-cache needs a folder", 2);
     } else if (arg == "--no-bed-cache") {
@@ -175,28 +404,56 @@ int main(int argc, char** argv) {
     }
     return 2;
   }
+  if (bed_command) return write_bed(params.value(), options, use_cache);
 
-  ProgressPrinter printer(nscd::api::to_tilt_settings(params.value()));
+  // The bed: a document given with --bed (its id recorded as the parameter bed), a bed the
+  // server received (params bed, looked for among its uploads), or the rain.
+  nscd::jobs::ExperimentPaths paths;
+  if (use_cache) paths.bed_cache = options.bed_cache;
+  paths.uploaded_beds = nscd::jobs::uploaded_beds_dir(options.bed_cache);
+  paths.run_file = options.out;
+  std::optional<nscd::api::ImportedBed> bed;
+  if (options.bed) {
+    nscd::Result<nscd::api::ImportedBed> imported = read_bed_document(*options.bed);
+    if (!imported.ok()) {
+      print_errors("bed " + *options.bed, imported.status());
+      return 2;
+    }
+    bed = std::move(imported).value();
+    params.value().bed = bed->id;
+  } else if (!params.value().bed.empty()) {
+    nscd::Result<nscd::api::ImportedBed> uploaded =
+        nscd::jobs::load_uploaded_bed(paths.uploaded_beds, params.value().bed);
+    if (!uploaded.ok()) {
+      print_errors("parameter", uploaded.status());
+      return 2;
+    }
+    bed = std::move(uploaded).value();
+  }
+
+  ProgressPrinter printer(bed ? nscd::jobs::tilt_settings_for(params.value(), *bed)
+                              : nscd::api::to_tilt_settings(params.value()));
   nscd::TiltObserver observer;
   observer.progress_every = 50;
   observer.on_progress = [&printer](const nscd::TiltProgress& p) { printer(p); };
 
-  nscd::jobs::ExperimentPaths paths;
-  if (use_cache) paths.bed_cache = options.bed_cache;
-  paths.run_file = options.out;
   nscd::Result<nscd::jobs::ExperimentOutcome> outcome =
-      nscd::jobs::run_experiment(params.value(), paths, observer);
+      bed ? nscd::jobs::run_experiment(params.value(), *bed, paths, observer)
+          : nscd::jobs::run_experiment(params.value(), paths, observer);
   if (!outcome.ok()) return fail(outcome.status().to_string(), 1);
 
   const nscd::jobs::ExperimentOutcome& o = outcome.value();
   const nscd::TiltResult& r = o.result;
+  const std::string origin = bed                ? "imported " + bed->id
+                             : o.bed_from_cache ? "from cache"
+                                                : "rained";
   std::fprintf(stderr,
                "granular: %s; theta_c %s; bed %s (%d grains, height %.2f D, solid fraction "
                "%.3f); %zu snapshots in [%.3f, %.3f]\n",
                r.avalanched ? "avalanche" : "no avalanche before theta_max",
-               r.theta_c ? std::to_string(*r.theta_c).c_str() : "none",
-               o.bed_from_cache ? "from cache" : "rained", r.bed.free_grains, r.bed.height,
-               r.bed.solid_fraction, r.snapshots.size(), r.window_low, r.window_high);
+               r.theta_c ? std::to_string(*r.theta_c).c_str() : "none", origin.c_str(),
+               r.bed.free_grains, r.bed.height, r.bed.solid_fraction, r.snapshots.size(),
+               r.window_low, r.window_high);
   std::fprintf(stderr,
                "granular: wall time bed %.1fs, relax %.1fs (%lld steps), tilt %.1fs (%lld "
                "steps), analysis %.2fs, write %.2fs\n",

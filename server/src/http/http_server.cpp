@@ -164,10 +164,25 @@ class HttpServer::Impl {
     std::string method;
     std::regex pattern;
     Handler handler;
+    std::size_t max_body_bytes = 0;  ///< 0: the server's
   };
 
   httplib::Server server;
   std::vector<CompiledRoute> compiled;
+  bool any_body_limit = false;   ///< a route has a limit of its own
+  std::size_t largest_body = 0;  ///< httplib's payload limit: the largest of all
+
+  // The longest body a request may send: its route's limit, else `fallback`.
+  std::size_t body_limit(const std::string& method, const std::string& path,
+                         std::size_t fallback) const {
+    if (!any_body_limit) return fallback;
+    for (const CompiledRoute& route : compiled) {
+      if (route.method == method && std::regex_match(path, route.pattern)) {
+        return route.max_body_bytes > 0 ? route.max_body_bytes : fallback;
+      }
+    }
+    return fallback;
+  }
 
   // The methods of the routes whose pattern matches `path`, for 405 and Allow.
   std::vector<std::string> methods_for(const std::string& path) const {
@@ -193,6 +208,7 @@ HttpServer::HttpServer(HttpOptions options)
     return new httplib::ThreadPool(static_cast<std::size_t>(threads));
   };
   server.set_payload_max_length(options_.max_body_bytes);
+  impl_->largest_body = options_.max_body_bytes;
   server.set_keep_alive_timeout(5);
   // httplib closes a kept-alive connection after 5 requests by default: a polling page or a
   // script pays a new connection every fifth request. A bound still rotates the connections
@@ -230,6 +246,8 @@ HttpServer::HttpServer(HttpOptions options)
       res.set_header("Connection", "close");
       return httplib::Server::HandlerResponse::Handled;
     }
+    // The body limit of the route the request goes to.
+    const std::size_t limit = impl_->body_limit(req.method, req.path, options_.max_body_bytes);
     // Any Transfer-Encoding, not only chunked: httplib decodes no other, and with "identity"
     // and no Content-Length a POST /runs was read as an empty body, queueing the paper's run.
     if (req.has_header("Transfer-Encoding")) {
@@ -237,8 +255,7 @@ HttpServer::HttpServer(HttpOptions options)
                     (contains_token(req.get_header_value("Transfer-Encoding"), "chunked")
                          ? std::string("chunked request bodies are not accepted")
                          : "request bodies with a Transfer-Encoding are not accepted") +
-                        "; send a Content-Length (at most " +
-                        std::to_string(options_.max_body_bytes) + " bytes)");
+                        "; send a Content-Length (at most " + std::to_string(limit) + " bytes)");
       res.set_header("Connection", "close");
       return httplib::Server::HandlerResponse::Handled;
     }
@@ -254,11 +271,10 @@ HttpServer::HttpServer(HttpOptions options)
       const bool digits = !value.empty() && value.size() <= 19 &&
                           std::all_of(value.begin(), value.end(),
                                       [](unsigned char c) { return std::isdigit(c) != 0; });
-      if (!digits || std::stoull(value) > options_.max_body_bytes) {
-        write_problem(
-            res, digits ? 413 : 400,
-            digits ? "the body is longer than " + std::to_string(options_.max_body_bytes) + " bytes"
-                   : "the Content-Length header is not a number");
+      if (!digits || std::stoull(value) > limit) {
+        write_problem(res, digits ? 413 : 400,
+                      digits ? "the body is longer than " + std::to_string(limit) + " bytes"
+                             : "the Content-Length header is not a number");
         res.set_header("Connection", "close");
         return httplib::Server::HandlerResponse::Handled;
       }
@@ -301,9 +317,9 @@ HttpServer::HttpServer(HttpOptions options)
         if (req.has_header("Transfer-Encoding")) {
           return refuse(411, "chunked request bodies are not accepted");
         }
-        if (req.get_header_value<std::uint64_t>("Content-Length") > options_.max_body_bytes) {
-          return refuse(
-              413, "the body is longer than " + std::to_string(options_.max_body_bytes) + " bytes");
+        const std::size_t limit = impl_->body_limit(req.method, req.path, options_.max_body_bytes);
+        if (req.get_header_value<std::uint64_t>("Content-Length") > limit) {
+          return refuse(413, "the body is longer than " + std::to_string(limit) + " bytes");
         }
         return 100;
       });
@@ -342,8 +358,15 @@ HttpServer::~HttpServer() {
 }
 
 void HttpServer::add_route(std::string method, std::string pattern, std::string template_path,
-                           Handler handler) {
-  impl_->compiled.push_back({method, std::regex(pattern), handler});
+                           Handler handler, std::size_t max_body_bytes) {
+  impl_->compiled.push_back({method, std::regex(pattern), handler, max_body_bytes});
+  if (max_body_bytes > 0) impl_->any_body_limit = true;
+  if (max_body_bytes > impl_->largest_body) {
+    // httplib's own bound only backs up the largest limit; the pre-routing handler refuses a
+    // body beyond its route's limit by its Content-Length, before it is read.
+    impl_->largest_body = max_body_bytes;
+    impl_->server.set_payload_max_length(max_body_bytes);
+  }
   routes_.push_back({method, pattern, std::move(template_path)});
 
   httplib::Server::Handler adapter = [handler](const httplib::Request& req,

@@ -9,7 +9,8 @@
 // What the layer answers by itself, always as application/problem+json (SPEC section 4):
 // - 404 for a path no route matches (and no static file), 405 with Allow for a path that a
 //   route of another method matches;
-// - 413 for a body longer than max_body_bytes (httplib reads no more than that);
+// - 413 for a body longer than max_body_bytes, or than the limit of its route (httplib reads
+//   no more than the largest of them);
 // - 411 for a body sent with any Transfer-Encoding (httplib 0.11 does not bound chunked ones),
 //   400 for several Content-Length headers or a NUL in the path, 414 for a path over 512
 //   bytes; the connection is closed after each of these;
@@ -98,8 +99,9 @@ class HttpServer {
   HttpServer& operator=(const HttpServer&) = delete;
 
   /// Registers a route; only before bind(). Routes are tried in registration order.
+  /// `max_body_bytes`: the longest body of this route, 0 for HttpOptions::max_body_bytes.
   void add_route(std::string method, std::string pattern, std::string template_path,
-                 Handler handler);
+                 Handler handler, std::size_t max_body_bytes = 0);
   const std::vector<RouteInfo>& routes() const { return routes_; }
 
   /// Binds and listens on the socket (connections queue from then on); returns the port.

@@ -1,7 +1,16 @@
 #include "jobs/experiment.hpp"
 
+#include <unistd.h>
+
+#include <atomic>
 #include <chrono>
+#include <cstdint>
+#include <fstream>
+#include <functional>
+#include <sstream>
 #include <system_error>
+#include <thread>
+#include <utility>
 
 #include "nscd/api/texture_json.hpp"
 #include "storage/run_file.hpp"
@@ -15,48 +24,17 @@ double seconds_since(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
 
-}  // namespace
-
-std::string program_version() {
-  return "granular-texture " GRANULAR_VERSION;
-}
-
-Result<ExperimentOutcome> run_experiment(const api::RunParams& params, const ExperimentPaths& paths,
-                                         const TiltObserver& observer) {
-  Status status = api::validate(params);
-  if (!status.ok()) return status;
-  const TiltSettings settings = api::to_tilt_settings(params);
-
-  ExperimentOutcome outcome;
-  const auto bed_start = Clock::now();
-  std::optional<BedState> bed;
-  std::filesystem::path bed_file;
-  const std::string key = api::bed_cache_key(params);
-  if (!paths.bed_cache.empty()) {
-    bed_file = paths.bed_cache / ("bed-" + key + ".h5");
-    Result<BedState> cached = storage::read_bed_file(bed_file, key);
-    if (cached.ok()) {
-      bed = std::move(cached).value();
-      outcome.bed_from_cache = true;
-    }
-  }
-  if (!bed) {
-    Result<BedState> prepared = prepare_tilt_bed(settings, observer);
-    if (!prepared.ok()) return prepared.status();
-    bed = std::move(prepared).value();
-    if (!bed_file.empty()) {
-      // A cache that cannot be written (full disk) costs the next run the rain, nothing more.
-      std::error_code error;
-      std::filesystem::create_directories(paths.bed_cache, error);
-      (void)storage::write_bed_file(bed_file, *bed, key);
-    }
-  }
-  const double bed_seconds = outcome.bed_from_cache ? 0.0 : seconds_since(bed_start);
-
-  Result<TiltResult> tilted = run_tilt(settings, *bed, observer);
+// The tilt, the texture analysis and the run file, from the bed in hand.
+Result<ExperimentOutcome> tilt_and_record(const api::RunParams& params,
+                                          const TiltSettings& settings, const BedState& bed,
+                                          ExperimentOutcome outcome, double bed_seconds,
+                                          const ExperimentPaths& paths,
+                                          const TiltObserver& observer) {
+  Result<TiltResult> tilted = run_tilt(settings, bed, observer);
   if (!tilted.ok()) return tilted.status();
   outcome.result = std::move(tilted).value();
   outcome.result.bed_seconds = bed_seconds;
+  outcome.tilt_rate_per_time = physical_tilt_rate(settings);
 
   const auto analysis_start = Clock::now();
   Result<TextureReport> texture =
@@ -74,10 +52,182 @@ Result<ExperimentOutcome> run_experiment(const api::RunParams& params, const Exp
   content.result = &outcome.result;
   content.texture = &outcome.texture;
   content.texture_json = outcome.texture_json;
-  status = storage::write_run_file(paths.run_file, content);
+  const Status status = storage::write_run_file(paths.run_file, content);
   if (!status.ok()) return status;
   outcome.write_seconds = seconds_since(write_start);
   return outcome;
+}
+
+std::filesystem::path summary_path(const std::filesystem::path& dir, const std::string& id) {
+  return dir / (id + ".json");
+}
+
+// Written like storage's files: under a name unique to this writer (which
+// storage::remove_abandoned_partials recognises), then renamed into place.
+Status write_text_atomically(const std::filesystem::path& path, const std::string& text) {
+  static std::atomic<std::uint64_t> counter{0};
+  const auto thread = std::hash<std::thread::id>{}(std::this_thread::get_id());
+  const std::filesystem::path temporary = path.string() + "." + std::to_string(::getpid()) + "-" +
+                                          std::to_string(thread % 100000) + "-" +
+                                          std::to_string(counter++) + ".partial";
+  std::error_code error;
+  {
+    std::ofstream file(temporary, std::ios::binary | std::ios::trunc);
+    file << text;
+    file.flush();
+    if (!file) {
+      file.close();
+      std::filesystem::remove(temporary, error);
+      return Status::failure(
+          "storage", "could not write " + path.filename().string() + " (is the disk full?)");
+    }
+  }
+  std::filesystem::rename(temporary, path, error);
+  if (error) {
+    std::filesystem::remove(temporary, error);
+    return Status::failure("storage", "could not move " + path.filename().string() +
+                                          " into place: " + error.message());
+  }
+  return {};
+}
+
+}  // namespace
+
+std::string program_version() {
+  return "granular-texture " GRANULAR_VERSION;
+}
+
+Result<RainedBed> rained_bed(const api::RunParams& params, const std::filesystem::path& bed_cache,
+                             const TiltObserver& observer) {
+  api::RunParams rain = params;
+  rain.bed.clear();
+  Status status = api::validate(rain);
+  if (!status.ok()) return status;
+  const TiltSettings settings = api::to_tilt_settings(rain);
+
+  RainedBed rained;
+  const auto start = Clock::now();
+  std::filesystem::path bed_file;
+  const std::string key = api::bed_cache_key(rain);
+  if (!bed_cache.empty()) {
+    bed_file = bed_cache / ("bed-" + key + ".h5");
+    Result<BedState> cached = storage::read_bed_file(bed_file, key);
+    if (cached.ok()) {
+      rained.bed = std::move(cached).value();
+      rained.from_cache = true;
+      return rained;
+    }
+  }
+  Result<BedState> prepared = prepare_tilt_bed(settings, observer);
+  if (!prepared.ok()) return prepared.status();
+  rained.bed = std::move(prepared).value();
+  if (!bed_file.empty()) {
+    // A cache that cannot be written (full disk) costs the next run the rain, nothing more.
+    std::error_code error;
+    std::filesystem::create_directories(bed_cache, error);
+    (void)storage::write_bed_file(bed_file, rained.bed, key);
+  }
+  rained.seconds = seconds_since(start);
+  return rained;
+}
+
+Result<ExperimentOutcome> run_experiment(const api::RunParams& params, const ExperimentPaths& paths,
+                                         const TiltObserver& observer) {
+  Status status = api::validate(params);
+  if (!status.ok()) return status;
+  ExperimentOutcome outcome;
+  if (!params.bed.empty()) {
+    // An uploaded bed: no rain, no cache.
+    const auto start = Clock::now();
+    Result<api::ImportedBed> uploaded = load_uploaded_bed(paths.uploaded_beds, params.bed);
+    if (!uploaded.ok()) return uploaded.status();
+    return tilt_and_record(params, tilt_settings_for(params, uploaded.value()),
+                           uploaded.value().bed, std::move(outcome), seconds_since(start), paths,
+                           observer);
+  }
+  Result<RainedBed> rained = rained_bed(params, paths.bed_cache, observer);
+  if (!rained.ok()) return rained.status();
+  outcome.bed_from_cache = rained.value().from_cache;
+  return tilt_and_record(params, api::to_tilt_settings(params), rained.value().bed,
+                         std::move(outcome), rained.value().seconds, paths, observer);
+}
+
+Result<ExperimentOutcome> run_experiment(const api::RunParams& params, const api::ImportedBed& bed,
+                                         const ExperimentPaths& paths,
+                                         const TiltObserver& observer) {
+  Status status = api::validate(params);
+  if (!status.ok()) return status;
+  if (params.bed != bed.id) {
+    return Status::failure("bed", "must be the id of the bed given, " + bed.id);
+  }
+  return tilt_and_record(params, tilt_settings_for(params, bed), bed.bed, ExperimentOutcome{}, 0.0,
+                         paths, observer);
+}
+
+TiltSettings tilt_settings_for(const api::RunParams& params, const api::ImportedBed& bed) {
+  TiltSettings settings = api::to_tilt_settings(params);
+  settings.bed.width = bed.width;
+  settings.world.periodic_width = bed.width;
+  settings.bed.grains = bed.bed.report.free_grains;
+  return settings;
+}
+
+std::filesystem::path uploaded_beds_dir(const std::filesystem::path& bed_cache) {
+  return bed_cache / "uploaded";
+}
+
+Status store_uploaded_bed(const std::filesystem::path& dir, const api::ImportedBed& bed) {
+  std::error_code error;
+  std::filesystem::create_directories(dir, error);
+  if (error) {
+    return Status::failure("storage",
+                           "cannot create the folder of uploaded beds: " + error.message());
+  }
+  Status status = storage::write_bed_file(dir / (bed.id + ".h5"), bed.bed, bed.id);
+  if (!status.ok()) return status;
+  return write_text_atomically(summary_path(dir, bed.id), api::bed_summary_json(bed).dump() + "\n");
+}
+
+Result<std::optional<nlohmann::json>> read_uploaded_bed_summary(const std::filesystem::path& dir,
+                                                                const std::string& id) {
+  using Found = std::optional<nlohmann::json>;
+  if (dir.empty() || id.empty() || !api::bed_id_is_valid(id)) return Found();
+  const std::filesystem::path path = summary_path(dir, id);
+  std::error_code error;
+  if (!std::filesystem::exists(path, error)) {
+    if (error) return Status::failure("storage", "cannot look for " + path.string());
+    return Found();
+  }
+  std::ifstream file(path, std::ios::binary);
+  std::ostringstream text;
+  text << file.rdbuf();
+  nlohmann::json summary = nlohmann::json::parse(text.str(), nullptr, false);
+  if (!file || summary.is_discarded() || !summary.is_object() || !summary.contains("width") ||
+      !summary["width"].is_number() || summary.value("id", std::string()) != id) {
+    return Status::failure("storage", "the summary of uploaded bed " + id + " is damaged");
+  }
+  return Found(std::move(summary));
+}
+
+Result<api::ImportedBed> load_uploaded_bed(const std::filesystem::path& dir,
+                                           const std::string& id) {
+  Result<std::optional<nlohmann::json>> summary = read_uploaded_bed_summary(dir, id);
+  if (!summary.ok()) return summary.status();
+  if (!summary.value()) return Status::failure("bed", "no uploaded bed with id " + id);
+  api::ImportedBed bed;
+  bed.id = id;
+  bed.width = (*summary.value())["width"].get<double>();
+  Result<BedState> stored = storage::read_bed_file(dir / (id + ".h5"), id);
+  if (!stored.ok()) {
+    return Status::failure(
+        "bed", "the uploaded bed " + id + " cannot be read: " + stored.status().to_string());
+  }
+  bed.bed = std::move(stored).value();
+  // The files hold what was uploaded: the grains still hash to the id.
+  if (api::bed_id(bed.bed, bed.width) != id) {
+    return Status::failure("bed", "the files of uploaded bed " + id + " do not match its id");
+  }
+  return bed;
 }
 
 }  // namespace nscd::jobs

@@ -1,12 +1,21 @@
 // One experiment from parameters to files, shared by the command-line tool and the server's
-// workers: the prepared bed (from the cache when one matches), the tilt, the texture analysis
-// and the run's HDF5 file.
+// workers: the prepared bed (from the cache when one matches, or the uploaded bed the run
+// names), the tilt, the texture analysis and the run's HDF5 file.
+//
+// Uploaded beds (POST /beds) live in one folder, two files per bed id:
+//   <id>.h5    the grains and their report (storage::write_bed_file, key = the id)
+//   <id>.json  its summary, api::bed_summary_json: {id, width, free_grains, ...}; it also
+//              holds the width, which the bed file does not
+// written in that order, each atomically; a bed exists once its summary does.
 #pragma once
 
 #include <filesystem>
+#include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 
 #include "nscd/analysis/texture.hpp"
+#include "nscd/api/bed_document.hpp"
 #include "nscd/api/run_params.hpp"
 #include "nscd/experiment/tilt.hpp"
 #include "nscd/status.hpp"
@@ -16,6 +25,9 @@ namespace nscd::jobs {
 struct ExperimentPaths {
   std::filesystem::path bed_cache;  ///< folder of cached beds; empty: no cache
   std::filesystem::path run_file;   ///< where the run's HDF5 file goes
+  /// Folder of uploaded beds: a run whose params.bed is set tilts <uploaded_beds>/<id>.h5
+  /// (no rain, no cache). Last, so that {bed_cache, run_file} still reads as it did.
+  std::filesystem::path uploaded_beds = {};
 };
 
 struct ExperimentOutcome {
@@ -23,6 +35,7 @@ struct ExperimentOutcome {
   TextureReport texture;
   std::string texture_json;
   bool bed_from_cache = false;
+  double tilt_rate_per_time = 0.0;  ///< degrees per sqrt(D/g): tilt_rate / time_step
   double analysis_seconds = 0.0;
   double write_seconds = 0.0;
 };
@@ -30,7 +43,45 @@ struct ExperimentOutcome {
 /// The program's version, stored in every run file.
 std::string program_version();
 
+/// A rained bed, and whether it came from the cache.
+struct RainedBed {
+  BedState bed;
+  bool from_cache = false;
+  double seconds = 0.0;  ///< wall time of the rain; 0 from the cache
+};
+
+/// The rain of `params` (params.bed is ignored), read from the cache folder `bed_cache` when
+/// it holds it, else rained and written there; an empty `bed_cache`: no cache.
+Result<RainedBed> rained_bed(const api::RunParams& params, const std::filesystem::path& bed_cache,
+                             const TiltObserver& observer = {});
+
+/// Runs the experiment of `params`: on the uploaded bed params.bed if it is set, else on the
+/// rain of the parameters (from paths.bed_cache when it holds it).
 Result<ExperimentOutcome> run_experiment(const api::RunParams& params, const ExperimentPaths& paths,
                                          const TiltObserver& observer = {});
+
+/// Runs it on a bed already imported (granular run --bed FILE); params.bed must be its id.
+Result<ExperimentOutcome> run_experiment(const api::RunParams& params, const api::ImportedBed& bed,
+                                         const ExperimentPaths& paths,
+                                         const TiltObserver& observer = {});
+
+/// The core's settings of a run on `bed`: those of `params`, with the bed's width
+/// (bed.width and world.periodic_width) and its number of free grains.
+TiltSettings tilt_settings_for(const api::RunParams& params, const api::ImportedBed& bed);
+
+/// The folder of uploaded beds beside a bed cache: <bed_cache>/uploaded.
+std::filesystem::path uploaded_beds_dir(const std::filesystem::path& bed_cache);
+
+/// Stores an uploaded bed (creating the folder); its summary last.
+Status store_uploaded_bed(const std::filesystem::path& dir, const api::ImportedBed& bed);
+
+/// The summary of the uploaded bed `id`; std::nullopt when there is none (or `id` is not a
+/// bed id); a failure when its files cannot be read.
+Result<std::optional<nlohmann::json>> read_uploaded_bed_summary(const std::filesystem::path& dir,
+                                                                const std::string& id);
+
+/// The uploaded bed `id`, its grains checked against the id. Fails under the field "bed"
+/// with "no uploaded bed with id ..." when there is none.
+Result<api::ImportedBed> load_uploaded_bed(const std::filesystem::path& dir, const std::string& id);
 
 }  // namespace nscd::jobs

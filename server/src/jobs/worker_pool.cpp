@@ -33,7 +33,19 @@ nlohmann::json optional_number(const std::optional<double>& value) {
   return value ? nlohmann::json(*value) : nlohmann::json(nullptr);
 }
 
-// The `result` of the run resource: the headline numbers and where the time went.
+nlohmann::json precursors_json(const std::vector<Precursor>& precursors) {
+  nlohmann::json list = nlohmann::json::array();
+  for (const Precursor& p : precursors) {
+    list.push_back({{"theta_start", p.theta_start},
+                    {"theta_end", p.theta_end},
+                    {"theta_peak", p.theta_peak},
+                    {"peak_energy", p.peak_energy}});
+  }
+  return list;
+}
+
+// The `result` of the run resource: the headline numbers, the solver's record and where the
+// time went.
 nlohmann::json result_json(const ExperimentOutcome& outcome, double wall_seconds) {
   const TiltResult& r = outcome.result;
   return {
@@ -51,8 +63,12 @@ nlohmann::json result_json(const ExperimentOutcome& outcome, double wall_seconds
         {"height", r.bed.height},
         {"solid_fraction", r.bed.solid_fraction},
         {"settled", r.bed.settled}}},
+      {"precursors", precursors_json(r.precursors)},
       {"relax_steps", r.relax_steps},
       {"tilt_steps", r.tilt_steps},
+      {"unconverged_steps", r.unconverged_steps},
+      {"max_penetration", r.max_penetration},
+      {"tilt_rate_per_time", outcome.tilt_rate_per_time},
       {"wall_seconds", wall_seconds},
       {"bed_seconds", r.bed_seconds},
       {"relax_seconds", r.relax_seconds},
@@ -244,6 +260,7 @@ void WorkerPool::execute(const storage::RunRecord& run, Active& active) {
   const api::RunParams& params = parsed.value();
   ExperimentPaths paths;
   paths.bed_cache = options_.beds_dir;
+  if (!options_.beds_dir.empty()) paths.uploaded_beds = uploaded_beds_dir(options_.beds_dir);
   paths.run_file = run_file_path(options_.runs_dir, run.id);
   log("run " + run.id + " started (attempt " + std::to_string(run.attempts) + ")");
 
@@ -253,9 +270,10 @@ void WorkerPool::execute(const storage::RunRecord& run, Active& active) {
   };
 
   // One rain per bed at a time: a second run of the same bed waits, then reads the cache.
+  // An uploaded bed is not rained.
   std::shared_ptr<std::timed_mutex> bed_lock;
   std::unique_lock<std::timed_mutex> bed_guard;
-  if (!paths.bed_cache.empty()) {
+  if (!paths.bed_cache.empty() && params.bed.empty()) {
     const std::string key = api::bed_cache_key(params);
     {
       std::lock_guard lock(beds_mutex_);

@@ -12,6 +12,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <mutex>
 #include <system_error>
 #include <thread>
@@ -121,8 +122,8 @@ class Writer {
 
 void write_series(Writer& w, hid_t file, std::span<const SeriesPoint> series) {
   Id group = w.group(file, "series");
-  std::vector<std::int64_t> step, contacts, iterations;
-  std::vector<double> theta, mean_eta, energy, residual;
+  std::vector<std::int64_t> step, contacts, iterations, converged;
+  std::vector<double> theta, mean_eta, energy, residual, penetration;
   for (const SeriesPoint& p : series) {
     step.push_back(p.step);
     theta.push_back(p.theta);
@@ -131,6 +132,8 @@ void write_series(Writer& w, hid_t file, std::span<const SeriesPoint> series) {
     contacts.push_back(p.contacts);
     iterations.push_back(p.sweeps);
     residual.push_back(p.residual);
+    converged.push_back(p.converged ? 1 : 0);
+    penetration.push_back(p.penetration);
   }
   w.ints(group.get(), "step", step);
   w.doubles(group.get(), "theta", theta);
@@ -139,6 +142,8 @@ void write_series(Writer& w, hid_t file, std::span<const SeriesPoint> series) {
   w.ints(group.get(), "contacts", contacts);
   w.ints(group.get(), "iterations", iterations);
   w.doubles(group.get(), "residual", residual);
+  w.ints(group.get(), "converged", converged);
+  w.doubles(group.get(), "penetration", penetration);
 }
 
 void write_snapshot(Writer& w, hid_t parent, const Snapshot& snapshot) {
@@ -373,6 +378,8 @@ Status write_run_file(const std::filesystem::path& path, const RunFileContent& c
         w.attribute(file.get(), "avalanched", static_cast<std::int64_t>(r.avalanched));
         w.attribute(file.get(), "bed_height", r.bed.height);
         w.attribute(file.get(), "bed_solid_fraction", r.bed.solid_fraction);
+        w.attribute(file.get(), "unconverged_steps", r.unconverged_steps);
+        w.attribute(file.get(), "max_penetration", r.max_penetration);
         write_series(w, file.get(), r.series);
         Id snapshots = w.group(file.get(), "snapshots");
         for (const Snapshot& snapshot : r.snapshots) write_snapshot(w, snapshots.get(), snapshot);
@@ -410,9 +417,16 @@ Result<Snapshot> read_snapshot_group(hid_t snapshots, const std::string& name) {
   double step = 0.0;
   std::vector<double> position, radius, normal, force, point;
   std::vector<std::int64_t> fixed, grains;
+  // The width and the friction are the file's root attributes in files of other codes (SPEC
+  // section 5 puts only theta and step on a snapshot); this program writes them on each too.
+  Id root(one.ok() ? H5Gopen2(one.get(), "/", H5P_DEFAULT) : H5I_INVALID_HID, H5Gclose);
+  const auto own_or_root = [&](const char* attribute, double& out) {
+    return read_attribute(one.get(), attribute, out) ||
+           (root.ok() && read_attribute(root.get(), attribute, out));
+  };
   const bool ok = one.ok() && read_attribute(one.get(), "theta", snapshot.theta_degrees) &&
-                  read_attribute(one.get(), "width", snapshot.width) &&
-                  read_attribute(one.get(), "friction", snapshot.friction) &&
+                  own_or_root("width", snapshot.width) &&
+                  own_or_root("friction", snapshot.friction) &&
                   read_attribute(one.get(), "step", step) &&
                   read_doubles(one.get(), "grain_position", position) &&
                   read_doubles(one.get(), "grain_radius", radius) &&
@@ -516,8 +530,8 @@ Result<std::vector<SeriesPoint>> read_series(const std::filesystem::path& path) 
   Result<Id> file = open_file(path);
   if (!file.ok()) return file.status();
   Id group(H5Gopen2(file.value().get(), "series", H5P_DEFAULT), H5Gclose);
-  std::vector<std::int64_t> step, contacts, iterations;
-  std::vector<double> theta, mean_eta, energy, residual;
+  std::vector<std::int64_t> step, contacts, iterations, converged;
+  std::vector<double> theta, mean_eta, energy, residual, penetration;
   const bool ok = group.ok() && read_ints(group.get(), "step", step) &&
                   read_doubles(group.get(), "theta", theta) &&
                   read_doubles(group.get(), "mean_eta", mean_eta) &&
@@ -526,8 +540,15 @@ Result<std::vector<SeriesPoint>> read_series(const std::filesystem::path& path) 
                   read_ints(group.get(), "iterations", iterations) &&
                   read_doubles(group.get(), "residual", residual);
   const std::size_t n = step.size();
+  // The solver's record came later than the series, and other codes may not write it: a
+  // file without it reads as converged steps of unknown penetration.
+  if (!read_ints(group.get(), "converged", converged)) converged.assign(n, 1);
+  if (!read_doubles(group.get(), "penetration", penetration)) {
+    penetration.assign(n, std::numeric_limits<double>::quiet_NaN());
+  }
   if (!ok || theta.size() != n || mean_eta.size() != n || energy.size() != n ||
-      contacts.size() != n || iterations.size() != n || residual.size() != n) {
+      contacts.size() != n || iterations.size() != n || residual.size() != n ||
+      converged.size() != n || penetration.size() != n) {
     return Status::failure("storage", "bad /series in the file");
   }
   std::vector<SeriesPoint> series(n);
@@ -538,9 +559,23 @@ Result<std::vector<SeriesPoint>> read_series(const std::filesystem::path& path) 
                  energy[k],
                  static_cast<std::int32_t>(contacts[k]),
                  static_cast<std::int32_t>(iterations[k]),
-                 residual[k]};
+                 residual[k],
+                 converged[k] != 0,
+                 penetration[k]};
   }
   return series;
+}
+
+Result<double> read_root_attribute(const std::filesystem::path& path, const char* name) {
+  std::lock_guard lock(hdf5_mutex());
+  silence_hdf5_errors();
+  Result<Id> file = open_file(path);
+  if (!file.ok()) return file.status();
+  double value = 0.0;
+  if (!read_attribute(file.value().get(), name, value)) {
+    return Status::failure(name, std::string("no root attribute ") + name + " in the file");
+  }
+  return value;
 }
 
 Result<std::string> read_texture_json(const std::filesystem::path& path) {

@@ -46,6 +46,8 @@ Result<std::vector<SnapshotEntry>> list_snapshots(const std::filesystem::path& p
 Result<Snapshot> read_snapshot(const std::filesystem::path& path, std::int64_t step);
 /// The series stored in a run file.
 Result<std::vector<SeriesPoint>> read_series(const std::filesystem::path& path);
+/// A numeric root attribute of a run file (a parameter such as "time_step").
+Result<double> read_root_attribute(const std::filesystem::path& path, const char* name);
 /// The texture document stored in a run file.
 Result<std::string> read_texture_json(const std::filesystem::path& path);
 

@@ -46,8 +46,10 @@ struct RunParams {
   /// Degrees of tilt per step. Range (0, 0.05]; also (theta_max - theta_start) / tilt_rate
   /// must not exceed 2e6 steps. Paper: 1e-3.
   double tilt_rate = 1e-3;
-  /// Time step h, in sqrt(D/g). Range (0, 0.1]. Default 0.02.
-  double time_step = 0.02;
+  /// Time step h, in sqrt(D/g). Range (0, 0.1]. Default 0.0031: with the paper's 1e-3 degree
+  /// per step it fixes the tilt rate in physical time (0.32 degree per sqrt(D/g)), and with it
+  /// the share of contacts at the Coulomb threshold (docs/solver-sensitivity.md).
+  double time_step = 0.0031;
   /// Relative tolerance of the Gauss–Seidel solver. Range [1e-8, 1e-1]. Default 1e-4.
   double tolerance = 1e-4;
   /// Cap on Gauss–Seidel sweeps per step (solver.max_sweeps). Range [1, 100000]. Default 2000.
@@ -66,16 +68,30 @@ struct RunParams {
   double snapshot_every = 0.1;
   /// Steps between two recorded points of the series. Range [1, 10000]. Default 1.
   int series_every = 1;
-  /// Onset: mean kinetic energy per free grain above which the bed moves, in m g D.
-  /// Range (0, 1]. Default 1e-4.
-  double onset_energy = 1e-4;
-  /// Onset: degrees of tilt the energy must stay above onset_energy. Range [0, 10].
-  /// Default 0.25.
-  double onset_persistence = 0.25;
-  /// Degrees recorded past the confirmed onset. Range [0, 10]. Default 0.25.
-  double onset_run_past = 0.25;
+  /// Rest: mean kinetic energy per free grain below which the bed is at rest, in m g D.
+  /// Range (0, 1e-3]. Default 1e-7 (a converged solve leaves 1e-10 to 1e-9).
+  double settle_energy = 1e-7;
+  /// Rest: how long the energy must stay below settle_energy, in sqrt(D/g), for the rain and
+  /// for the relaxation before the tilt. Range (0, 100]. Default 1.
+  double settle_time = 1.0;
+  /// Onset: mean kinetic energy per free grain whose crossings start and end an episode of
+  /// motion, in m g D. Range (0, 1]. Default 1e-3.
+  double onset_energy = 1e-3;
+  /// Onset: the episode is the avalanche once the energy has stayed above this level for
+  /// onset_persistence_time, in m g D. Range (onset_energy, 10]. Default 1e-2.
+  double onset_flow_energy = 1e-2;
+  /// Onset: how long the energy must stay above onset_flow_energy, in sqrt(D/g). Range
+  /// [0, 100]. Default 1.
+  double onset_persistence_time = 1.0;
+  /// Time recorded past the confirmed onset, in sqrt(D/g). Range [0, 100]. Default 0.5.
+  double onset_run_past_time = 0.5;
   /// Gauss–Seidel visiting order: JSON "ordered" (default) or "shuffled".
   SweepOrder sweep_order = SweepOrder::ordered;
+  /// Gauss–Seidel stopping test: JSON "quad" (LMGC90's Quad) or "qm16" (default, QM/16).
+  ConvergenceNorm convergence_norm = ConvergenceNorm::quad_and_maximum;
+  /// Id of an uploaded bed to tilt instead of a rain (16 lower-case hex digits, the hash of
+  /// the bed's content); empty: the rain of seed, grains, size_ratio and width.
+  std::string bed;
 
   friend bool operator==(const RunParams&, const RunParams&) = default;
 };
@@ -112,6 +128,9 @@ nlohmann::json params_schema_json();
 
 /// "ordered" / "shuffled".
 std::string_view to_string(SweepOrder order);
+
+/// An empty id or 16 lower-case hex digits.
+bool bed_id_is_valid(std::string_view id);
 
 /// The core's settings of the run. bed.seed and world.solver.order_seed are both `seed`;
 /// world.periodic_width is `width`; the rest of the core's settings keep their defaults.

@@ -32,8 +32,8 @@ namespace nscd::api {
 nlohmann::json texture_to_json(const TextureReport& report);
 
 /// The series as column arrays: {every, step, theta, mean_eta, kinetic_energy, contacts,
-/// iterations, residual}, keeping the points 0, every, 2 every, ... and always the last one.
-/// `every` below 1 counts as 1; the document reports the value used.
+/// iterations, residual, converged, penetration}, keeping the points 0, every, 2 every, ... and
+/// always the last one. `every` below 1 counts as 1; the document reports the value used.
 nlohmann::json series_to_json(std::span<const SeriesPoint> series, int every = 1);
 
 /// A network snapshot: {theta, width, grains {x, y, r, fixed}, contacts {a, b, force, eta}},

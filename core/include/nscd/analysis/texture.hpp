@@ -40,7 +40,7 @@ Status validate(const TextureSettings& settings);
 struct PrincipalValues {
   double lambda1 = 0.0;          ///< largest eigenvalue
   double lambda2 = 0.0;          ///< smallest eigenvalue
-  double anisotropy = 0.0;       ///< lambda1 - lambda2 (the paper's a)
+  double anisotropy = 0.0;       ///< 2 (lambda1 - lambda2) / (lambda1 + lambda2) (SPEC 3)
   double direction_degrees = 0;  ///< of lambda1's eigenvector, anticlockwise from +x, (-90, 90]
 };
 

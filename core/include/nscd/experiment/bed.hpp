@@ -23,11 +23,15 @@ struct BedSettings {
   /// Seed of the diameters, the lattice and the initial jitter.
   std::uint64_t seed = 1;
   /// The bed is at rest when the mean kinetic energy per free grain stays below this, in
-  /// m g D, for `settle_patience` consecutive steps. Range (0, 1].
-  double settle_energy = 1e-6;
-  int settle_patience = 50;
-  /// Cap on the settling steps; a bed that does not settle by then is reported unsettled.
-  int max_settle_steps = 200000;
+  /// m g D, for `settle_time`. It must sit far above the solver's floor (a converged solve
+  /// leaves 1e-10 to 1e-9 on a resting bed) and far below the onset's threshold. Range (0, 1].
+  double settle_energy = 1e-7;
+  /// How long the energy must stay below settle_energy, in sqrt(D/g): a physical time, so that
+  /// a bed is as settled at every time step. Range (0, 1000]. Default 1.
+  double settle_time = 1.0;
+  /// Cap on the settling time, in sqrt(D/g); a bed that does not come to rest by then is
+  /// reported unsettled and is not tilted. Range (0, 1e5]. Default 2000.
+  double max_settle_time = 2000.0;
 };
 
 struct BedReport {
@@ -54,6 +58,20 @@ struct SettleProgress {
 /// bed's width) and steps it until it rests.
 Result<BedReport> prepare_bed(World& world, const BedSettings& settings,
                               const SettleProgress& progress = {});
+
+/// How a settling ended.
+struct SettleOutcome {
+  std::int64_t steps = 0;
+  bool settled = false;
+  bool stopped = false;  ///< progress.should_stop asked for it
+  double final_energy = 0.0;
+};
+
+/// Steps `world` until the mean kinetic energy per free grain has stayed below
+/// settle_energy for settle_time, or max_settle_time has passed. The one rest criterion of
+/// the rain and of the relaxation before the tilt.
+SettleOutcome settle(World& world, int free_grains, const BedSettings& settings,
+                     const SettleProgress& progress = {});
 
 /// Mean height of the free surface: the top of the highest free grain in each column of width
 /// about 2 D, averaged over the columns.

@@ -1,13 +1,10 @@
-// The tilt experiment of the paper: a bed prepared by random rain is tilted by rotating
-// gravity in the bed frame, g(theta) = (sin theta, -cos theta), by `tilt_rate` degrees per step
-// until a surface avalanche starts (theta_c) or theta_max is reached. It records the series of
-// Fig. 1 and keeps the contact snapshots of the averaging window [theta_c - window, theta_c].
+// The tilt experiment of the paper: a bed prepared by random rain (or given by the user) is
+// tilted by rotating gravity in the bed frame, g(theta) = (sin theta, -cos theta), by
+// `tilt_rate` degrees per step until a surface avalanche starts (theta_c) or theta_max is
+// reached. It records the series of Fig. 1 and the solver's diagnostics, and keeps the contact
+// snapshots of the averaging window [theta_c - window, theta_c].
 //
-// Onset criterion (it does not use any expected value of theta_c): the mean kinetic energy per
-// free grain, in m g D, must exceed `onset.energy` and then stay above it for
-// `onset.persistence` degrees of tilt. Precursor bursts rise above the threshold and die within
-// a fraction of that; a flow keeps growing. theta_c is the slope where the persistent episode
-// began. The run goes on `onset.run_past` degrees past confirmation, then stops.
+// The onset of the avalanche is detected by experiment/onset.hpp.
 #pragma once
 
 #include <cstdint>
@@ -17,23 +14,13 @@
 #include <vector>
 
 #include "nscd/experiment/bed.hpp"
+#include "nscd/experiment/onset.hpp"
 #include "nscd/settings.hpp"
 #include "nscd/snapshot.hpp"
 #include "nscd/status.hpp"
 #include "nscd/types.hpp"
 
 namespace nscd {
-
-struct OnsetSettings {
-  /// Mean kinetic energy per free grain above which the bed is moving, in m g D. Range
-  /// (0, 1]. Default 1e-4.
-  double energy = 1e-4;
-  /// Degrees of tilt the energy must stay above `energy` for the motion to count as the
-  /// avalanche. Range [0, 10]. Default 0.25.
-  double persistence = 0.25;
-  /// Degrees of tilt recorded after the onset is confirmed. Range [0, 10]. Default 0.25.
-  double run_past = 0.25;
-};
 
 struct TiltSettings {
   BedSettings bed;
@@ -71,7 +58,9 @@ struct SeriesPoint {
   double kinetic_energy;  ///< mean per free grain, translational + rotational, in m g D
   std::int32_t contacts;  ///< active contacts
   std::int32_t sweeps;    ///< Gauss–Seidel sweeps of the step
-  double residual;        ///< final relative residual of the step
+  double residual;        ///< final relative residual of the step (the solver's norm)
+  bool converged;         ///< the convergence test passed before the sweep cap
+  double penetration;     ///< deepest overlap of two grains at the step's detection, in D
 };
 
 /// A prepared bed: enough to restart the tilt without the rain.
@@ -107,18 +96,29 @@ struct TiltResult {
   double window_low = 0.0;       ///< the averaging window actually used
   double window_high = 0.0;
   std::vector<SeriesPoint> series;
-  std::vector<Snapshot> snapshots;  ///< those inside the window, in increasing theta
+  std::vector<Snapshot> snapshots;    ///< those inside the window, in increasing theta
+  std::vector<Precursor> precursors;  ///< in increasing theta
   std::int64_t relax_steps = 0;
   std::int64_t tilt_steps = 0;
-  double bed_seconds = 0.0;  ///< 0 when the bed came from a cache
+  std::int64_t unconverged_steps = 0;  ///< tilt steps that reached the sweep cap
+  double max_penetration = 0.0;        ///< deepest overlap over the tilt, in D
+  double bed_seconds = 0.0;            ///< 0 when the bed came from a cache
   double relax_seconds = 0.0;
   double tilt_seconds = 0.0;
 };
 
+/// Tilt per unit of physical time, degrees per sqrt(D/g): tilt_rate / h.
+double physical_tilt_rate(const TiltSettings& settings);
+
 /// Rains and settles the bed of `settings` with the preparation friction.
 Result<BedState> prepare_tilt_bed(const TiltSettings& settings, const TiltObserver& observer = {});
 
-/// Runs the experiment from a prepared bed (from prepare_tilt_bed or a cache of it).
+/// A bed given by the user (another code's packing, or one exported from here): checks that
+/// it fits the periodic width and does not overlap, and measures its height and solid
+/// fraction. Velocities are kept; the relaxation before the tilt settles it anyway.
+Result<BedState> import_bed(std::vector<DiskDef> disks, double width);
+
+/// Runs the experiment from a prepared bed (from prepare_tilt_bed, import_bed or a cache).
 Result<TiltResult> run_tilt(const TiltSettings& settings, const BedState& bed,
                             const TiltObserver& observer = {});
 
