@@ -6,6 +6,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdint>
+#include <optional>
 #include <set>
 #include <string>
 #include <type_traits>
@@ -326,19 +327,20 @@ Status validate_except(const RunParams& params, const std::set<std::string>& ski
       }
       continue;
     }
-    const std::string enum_problem = std::visit(
-        [&](auto member) -> std::string {
+    // An enumerated field: nullopt for the others, an empty message when its value is named.
+    const std::optional<std::string> enum_problem = std::visit(
+        [&](auto member) -> std::optional<std::string> {
           using T = std::remove_cvref_t<decltype(params.*member)>;
           if constexpr (kIsEnum<T>) {
-            return enum_name(params.*member) == nullptr ? enum_message<T>() : "-";
+            return enum_name(params.*member) == nullptr ? enum_message<T>() : std::string();
           } else {
-            return {};
+            return std::nullopt;
           }
         },
         field.member);
-    if (!enum_problem.empty()) {
-      if (enum_problem != "-") {
-        status.add(field.name, enum_problem);
+    if (enum_problem) {
+      if (!enum_problem->empty()) {
+        status.add(field.name, *enum_problem);
         bad.insert(field.name);
       }
       continue;

@@ -107,7 +107,9 @@ def run():
         check(done["status"] == "succeeded", "the first run %s" % done["status"])
         first_texture = call("GET", "/runs/%s/texture" % first_id).body
         protected = [os.path.join(data, "runs", first_id + ".h5")]
-        protected += [os.path.join(data, "beds", n) for n in os.listdir(os.path.join(data, "beds"))]
+        beds = os.path.join(data, "beds")
+        protected += [os.path.join(beds, n) for n in os.listdir(beds)
+                      if os.path.isfile(os.path.join(beds, n))]  # not the uploads' folder
         digests = {p: sha256(p) for p in protected}
         run_size = os.path.getsize(protected[0])
         log("   run file %d KiB, %d KiB free" % (run_size // 1024, free_bytes(mount_point) // 1024))

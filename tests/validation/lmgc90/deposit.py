@@ -28,13 +28,13 @@ import time
 
 import numpy as np
 
-from pylmgc90 import pre
-
 from lmgc90_bed import ENGINE, Bed, Lmgc90Bed
+from pylmgc90 import pre  # after lmgc90_bed, which keeps our command line from it
 
 
 def parse_args():
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("out", help="bed document to write (JSON)")
     p.add_argument("--grains", type=int, default=2000, help="free grains")
     p.add_argument("--width", type=float, default=50.0)

@@ -25,9 +25,12 @@ import sys
 
 import numpy as np
 
-from pylmgc90 import chipy, pre
-
-import pylmgc90
+# pylmgc90.pre parses the command line when first imported (and answers --help itself):
+# let it see none of ours.
+_argv, sys.argv = sys.argv, sys.argv[:1]
+import pylmgc90  # noqa: E402
+from pylmgc90 import chipy, pre  # noqa: E402
+sys.argv = _argv
 
 ENGINE = "LMGC90 " + pylmgc90.__release__
 

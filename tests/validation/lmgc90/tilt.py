@@ -39,7 +39,8 @@ FLUSH_EVERY = 200  # steps between writes of the series to the file
 
 
 def parse_args():
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("bed", help="bed document (JSON)")
     p.add_argument("out", help="HDF5 file to write")
     p.add_argument("--time-step", type=float, default=0.0031)
