@@ -15,11 +15,13 @@
    falls onto the base and comes to rest, and the run goes on until the mean
    kinetic energy per free grain has stayed below --rest-energy for --rest-time (or until
    --max-time, then it says so and fails).
-5. The final positions go to OUT_BED.json (base grains first), with the preparation's
-   parameters as extra keys.
+5. The final positions go to OUT_BED.json (base grains first; exactly the bed document's
+   keys, which POST /beds and granular check strictly), the preparation's parameters to
+   OUT_BED.provenance.json beside it.
 """
 
 import argparse
+import json
 import math
 import os
 import sys
@@ -123,10 +125,15 @@ def main():
         sys.exit("not at rest after %g time units: energy %.3e" % (args.max_time, energy))
 
     settled = Bed(args.width, model.positions(), bed.radius, bed.fixed)
-    settled.save(out, source=ENGINE + " (deposit.py: depositInBox2D, then settled)",
-                 seed=args.seed, size_ratio=args.size_ratio, base=args.base,
-                 friction=args.friction, time_step=args.time_step,
-                 settle_time=step * args.time_step, final_kinetic_energy=energy)
+    settled.save(out)
+    # How the bed was made, beside it (the bed document itself has no room for it).
+    provenance = dict(source=ENGINE + " (deposit.py: depositInBox2D, then settled)",
+                      seed=args.seed, size_ratio=args.size_ratio, base=args.base,
+                      friction=args.friction, time_step=args.time_step,
+                      settle_time=step * args.time_step, final_kinetic_energy=energy)
+    with open(os.path.splitext(out)[0] + ".provenance.json", "w") as f:
+        json.dump(provenance, f, indent=1)
+        f.write("\n")
     print("t %.1f: at rest (energy %.3e), %s written" % (step * args.time_step, energy, args.out),
           file=sys.stderr, flush=True)
 

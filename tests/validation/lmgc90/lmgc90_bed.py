@@ -68,14 +68,14 @@ class Bed:
             doc = json.load(f)
         return cls(doc["width"], doc["grain_position"], doc["grain_radius"], doc["grain_fixed"])
 
-    def save(self, path, **extra):
+    def save(self, path):
+        # Exactly the document's four keys: POST /beds and granular refuse unknown keys.
         doc = {
             "width": self.width,
             "grain_position": self.position.tolist(),
             "grain_radius": self.radius.tolist(),
             "grain_fixed": [int(f) for f in self.fixed],
         }
-        doc.update(extra)
         with open(path, "w") as f:
             json.dump(doc, f)
             f.write("\n")
