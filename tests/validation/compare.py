@@ -6,7 +6,8 @@ onset criterion and one texture analysis serve both.
     compare.py LABEL=RUN.h5:TEXTURE.json [LABEL=RUN.h5:TEXTURE.json ...]
 
 RUN.h5 gives the series (kinetic energy against theta, sweeps); TEXTURE.json is the document
-that `granular analyse RUN.h5 --texture TEXTURE.json` wrote. Prints a Markdown table.
+that `granular analyse RUN.h5 --texture TEXTURE.json` wrote. Prints two Markdown tables: the
+texture side by side, then the median kinetic energy per grain in each degree of the tilt.
 """
 
 import json
@@ -26,6 +27,13 @@ def first_theta_above(theta, energy, level):
 def median_in(theta, values, low, high):
     inside = (theta >= low) & (theta < high)
     return float(np.median(values[inside])) if inside.any() else float("nan")
+
+
+def energy_by_degree(run_file):
+    with h5py.File(run_file, "r") as f:
+        theta = f["series/theta"][:]
+        energy = f["series/kinetic_energy"][:]
+    return {int(d): median_in(theta, energy, d, d + 1) for d in np.unique(np.floor(theta))}
 
 
 def row_values(run_file, texture_file):
@@ -72,6 +80,16 @@ def main(argv):
     print("|---" * (len(columns) + 1) + "|")
     for key in columns[0][1]:
         print("| %s | %s |" % (key, " | ".join(values[key] for _, values in columns)))
+
+    energies = [energy_by_degree(files.partition(":")[0]) for files in
+                (arg.partition("=")[2] for arg in argv[1:])]
+    degrees = sorted(set().union(*energies))
+    print()
+    print("| theta (degrees) | " + " | ".join(label for label, _ in columns) + " |")
+    print("|---" * (len(columns) + 1) + "|")
+    for d in degrees:
+        cells = ("%.1e" % e[d] if d in e else "-" for e in energies)
+        print("| %d-%d | %s |" % (d, d + 1, " | ".join(cells)))
 
 
 if __name__ == "__main__":
