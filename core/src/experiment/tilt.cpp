@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <deque>
+#include <functional>
 #include <optional>
 #include <string>
 #include <unordered_map>
@@ -121,6 +122,26 @@ std::optional<Overlap> deepest_overlap(const std::vector<DiskDef>& disks, double
   return deepest;
 }
 
+// The observer's view of a settling (the rain or the relaxation): `progress` updated from
+// each reported step, its fraction of the whole run given by `fraction`.
+SettleProgress settle_progress(const TiltObserver& observer, TiltProgress& progress,
+                               std::function<double(const StepReport&)> fraction) {
+  SettleProgress settle;
+  settle.every = observer.progress_every;
+  settle.should_stop = observer.should_stop;
+  if (observer.on_progress) {
+    settle.callback = [&observer, &progress, fraction = std::move(fraction)](const StepReport& step,
+                                                                             double energy) {
+      progress.step = step.step;
+      progress.sweeps = step.sweeps;
+      progress.mean_energy = energy;
+      progress.fraction = fraction(step);
+      observer.on_progress(progress);
+    };
+  }
+  return settle;
+}
+
 int count_free(const std::vector<DiskDef>& disks) {
   return static_cast<int>(
       std::count_if(disks.begin(), disks.end(), [](const DiskDef& d) { return !d.fixed; }));
@@ -184,20 +205,12 @@ Result<BedState> prepare_tilt_bed(const TiltSettings& settings, const TiltObserv
 
   TiltProgress progress;
   progress.phase = TiltPhase::bed;
-  SettleProgress settle;
-  settle.every = observer.progress_every;
-  settle.should_stop = observer.should_stop;
-  if (observer.on_progress) {
-    settle.callback = [&](const StepReport& step, double energy) {
-      progress.step = step.step;
-      progress.sweeps = step.sweeps;
-      progress.mean_energy = energy;
-      // Settling takes a few fall times; the cap is far longer. Call the bed a tenth of the run.
-      const double elapsed = static_cast<double>(step.step) * settings.world.time_step;
-      progress.fraction = 0.1 * std::min(1.0, elapsed / (0.05 * settings.bed.max_settle_time));
-      observer.on_progress(progress);
-    };
-  }
+  // Settling takes a few fall times; the cap is far longer. Call the bed a tenth of the run.
+  const double expected_time = 0.05 * settings.bed.max_settle_time;
+  const SettleProgress settle = settle_progress(observer, progress, [&](const StepReport& step) {
+    const double elapsed = static_cast<double>(step.step) * settings.world.time_step;
+    return 0.1 * std::min(1.0, elapsed / expected_time);
+  });
   Result<BedReport> report = prepare_bed(world, settings.bed, settle);
   if (!report.ok()) return report.status();
   if (!report.value().settled) {
@@ -298,17 +311,8 @@ Result<TiltResult> run_tilt(const TiltSettings& settings, const BedState& bed,
   progress.phase = TiltPhase::relax;
   progress.theta = settings.theta_start;
   progress.fraction = 0.1;
-  SettleProgress relax_progress;
-  relax_progress.every = observer.progress_every;
-  relax_progress.should_stop = observer.should_stop;
-  if (observer.on_progress) {
-    relax_progress.callback = [&](const StepReport& step, double energy) {
-      progress.step = step.step;
-      progress.sweeps = step.sweeps;
-      progress.mean_energy = energy;
-      observer.on_progress(progress);
-    };
-  }
+  const SettleProgress relax_progress =
+      settle_progress(observer, progress, [](const StepReport&) { return 0.1; });
   const SettleOutcome relaxed = settle(world, free_grains, settings.bed, relax_progress);
   result.relax_steps = relaxed.steps;
   result.relax_seconds = seconds_since(relax_start);
