@@ -8,7 +8,6 @@
 // stdout unless --texture names a file. Beds are exchanged as the bed document of
 // api/include/nscd/api/bed_document.hpp, in JSON or in its HDF5 variant (root attribute
 // `width`, root datasets grain_position N x 2, grain_radius N, grain_fixed N uint8).
-#include <hdf5.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -27,6 +26,7 @@
 #include "jobs/experiment.hpp"
 #include "nscd/api/bed_document.hpp"
 #include "nscd/api/run_params.hpp"
+#include "storage/run_file.hpp"
 
 namespace {
 
@@ -87,142 +87,11 @@ bool is_hdf5_name(const std::string& path) {
   return extension == ".h5" || extension == ".hdf5";
 }
 
-// An HDF5 identifier closed on scope exit.
-class H5Handle {
- public:
-  H5Handle(hid_t id, herr_t (*close)(hid_t)) : id_(id), close_(close) {}
-  H5Handle(const H5Handle&) = delete;
-  H5Handle& operator=(const H5Handle&) = delete;
-  ~H5Handle() {
-    if (id_ >= 0) close_(id_);
-  }
-  hid_t get() const { return id_; }
-  bool ok() const { return id_ >= 0; }
-
- private:
-  hid_t id_;
-  herr_t (*close_)(hid_t);
-};
-
-// A root dataset of `file` read as `memory_type`, with its dimensions; false if it is not there.
-template <class T>
-bool read_dataset(hid_t file, const char* name, hid_t memory_type, std::vector<T>& values,
-                  std::vector<hsize_t>& dims) {
-  if (H5Lexists(file, name, H5P_DEFAULT) <= 0) return false;
-  H5Handle set(H5Dopen2(file, name, H5P_DEFAULT), H5Dclose);
-  if (!set.ok()) return false;
-  H5Handle space(H5Dget_space(set.get()), H5Sclose);
-  const int rank = H5Sget_simple_extent_ndims(space.get());
-  if (rank < 0 || rank > 2) return false;
-  dims.assign(static_cast<std::size_t>(rank), 0);
-  H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr);
-  const hssize_t count = H5Sget_simple_extent_npoints(space.get());
-  if (count < 0) return false;
-  values.resize(static_cast<std::size_t>(count));
-  return count == 0 ||
-         H5Dread(set.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()) >= 0;
-}
-
-// The HDF5 variant of the bed document, as the JSON document, so that one parser checks both.
-// A dataset of the wrong shape is reported by its name; other objects in the file are ignored.
-nscd::Result<nlohmann::json> read_bed_hdf5(const std::string& path) {
-  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
-  H5Handle file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
-  if (!file.ok()) return nscd::Status::failure("", "cannot open " + path + " as an HDF5 file");
-  nlohmann::json document = nlohmann::json::object();
-  nscd::Status status;
-  if (H5Aexists(file.get(), "width") > 0) {
-    H5Handle attribute(H5Aopen(file.get(), "width", H5P_DEFAULT), H5Aclose);
-    double width = 0.0;
-    if (attribute.ok() && H5Aread(attribute.get(), H5T_NATIVE_DOUBLE, &width) >= 0) {
-      document["width"] = width;
-    } else {
-      status.add("width", "must be a numeric attribute of the root");
-    }
-  }
-  std::vector<double> numbers;
-  std::vector<std::int64_t> integers;
-  std::vector<hsize_t> dims;
-  if (read_dataset(file.get(), "grain_position", H5T_NATIVE_DOUBLE, numbers, dims)) {
-    if (dims.size() != 2 || dims[1] != 2) {
-      status.add("grain_position", "must be an N x 2 dataset of numbers");
-    } else {
-      nlohmann::json positions = nlohmann::json::array();
-      for (std::size_t i = 0; i + 1 < numbers.size(); i += 2) {
-        positions.push_back({numbers[i], numbers[i + 1]});
-      }
-      document["grain_position"] = std::move(positions);
-    }
-  }
-  if (read_dataset(file.get(), "grain_radius", H5T_NATIVE_DOUBLE, numbers, dims)) {
-    if (dims.size() != 1) {
-      status.add("grain_radius", "must be a 1-D dataset of numbers");
-    } else {
-      document["grain_radius"] = numbers;
-    }
-  }
-  if (read_dataset(file.get(), "grain_fixed", H5T_NATIVE_INT64, integers, dims)) {
-    if (dims.size() != 1) {
-      status.add("grain_fixed", "must be a 1-D dataset of 0 and 1");
-    } else {
-      document["grain_fixed"] = integers;
-    }
-  }
-  if (!status.ok()) return status;
-  return document;
-}
-
-// Writes the HDF5 variant under a temporary name, then renames it into place.
-bool write_bed_hdf5(const std::string& path, const nscd::BedState& bed, double width) {
-  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
-  const std::string temporary = path + ".partial";
-  bool ok = false;
-  {
-    H5Handle file(H5Fcreate(temporary.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
-    ok = file.ok();
-    const auto write = [&](const char* name, hid_t type, const void* data, int rank,
-                           const hsize_t* dims) {
-      H5Handle space(H5Screate_simple(rank, dims, nullptr), H5Sclose);
-      H5Handle set(
-          H5Dcreate2(file.get(), name, type, space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
-          H5Dclose);
-      ok = ok && space.ok() && set.ok() &&
-           (dims[0] == 0 || H5Dwrite(set.get(), type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data) >= 0);
-    };
-    if (ok) {
-      H5Handle scalar(H5Screate(H5S_SCALAR), H5Sclose);
-      H5Handle attribute(H5Acreate2(file.get(), "width", H5T_NATIVE_DOUBLE, scalar.get(),
-                                    H5P_DEFAULT, H5P_DEFAULT),
-                         H5Aclose);
-      ok = attribute.ok() && H5Awrite(attribute.get(), H5T_NATIVE_DOUBLE, &width) >= 0;
-      std::vector<double> positions, radii;
-      std::vector<std::uint8_t> fixed;
-      for (const nscd::DiskDef& disk : bed.disks) {
-        positions.insert(positions.end(), {disk.position.x(), disk.position.y()});
-        radii.push_back(disk.radius);
-        fixed.push_back(disk.fixed ? 1 : 0);
-      }
-      const hsize_t n = bed.disks.size();
-      const hsize_t pairs[2] = {n, 2};
-      write("grain_position", H5T_NATIVE_DOUBLE, positions.data(), 2, pairs);
-      write("grain_radius", H5T_NATIVE_DOUBLE, radii.data(), 1, &n);
-      write("grain_fixed", H5T_NATIVE_UINT8, fixed.data(), 1, &n);
-    }
-  }
-  std::error_code error;
-  if (ok) std::filesystem::rename(temporary, path, error);
-  if (!ok || error) {
-    std::filesystem::remove(temporary, error);
-    return false;
-  }
-  return true;
-}
-
 // A bed document from a file (.h5/.hdf5: the HDF5 variant, else JSON), imported.
 nscd::Result<nscd::api::ImportedBed> read_bed_document(const std::string& path) {
   nlohmann::json document;
   if (is_hdf5_name(path)) {
-    nscd::Result<nlohmann::json> read = read_bed_hdf5(path);
+    nscd::Result<nlohmann::json> read = nscd::storage::read_bed_hdf5(path);
     if (!read.ok()) return read.status();
     document = std::move(read).value();
   } else {
@@ -315,7 +184,7 @@ int write_bed(const nscd::api::RunParams& params, const Options& options, bool u
     return 1;
   }
   if (is_hdf5_name(options.out)) {
-    if (!write_bed_hdf5(options.out, imported.value().bed, params.width)) {
+    if (!nscd::storage::write_bed_hdf5(options.out, imported.value().bed, params.width)) {
       return fail("cannot write " + options.out, 1);
     }
   } else {

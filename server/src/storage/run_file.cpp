@@ -666,6 +666,123 @@ Result<BedState> read_bed_file(const std::filesystem::path& path, const std::str
   return bed;
 }
 
+namespace {
+
+// A root dataset of `file` read as `memory_type`, with its dimensions; false if it is not there.
+template <class T>
+bool read_root_dataset(hid_t file, const char* name, hid_t memory_type, std::vector<T>& values,
+                       std::vector<hsize_t>& dims) {
+  if (H5Lexists(file, name, H5P_DEFAULT) <= 0) return false;
+  Id set(H5Dopen2(file, name, H5P_DEFAULT), H5Dclose);
+  if (!set.ok()) return false;
+  Id space(H5Dget_space(set.get()), H5Sclose);
+  const int rank = H5Sget_simple_extent_ndims(space.get());
+  if (rank < 0 || rank > 2) return false;
+  dims.assign(static_cast<std::size_t>(rank), 0);
+  H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr);
+  const hssize_t count = H5Sget_simple_extent_npoints(space.get());
+  if (count < 0) return false;
+  values.resize(static_cast<std::size_t>(count));
+  return count == 0 ||
+         H5Dread(set.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()) >= 0;
+}
+
+}  // namespace
+
+// Other objects in the file are ignored.
+Result<nlohmann::json> read_bed_hdf5(const std::filesystem::path& path) {
+  std::lock_guard lock(hdf5_mutex());
+  silence_hdf5_errors();
+  Id file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
+  if (!file.ok()) return Status::failure("", "cannot open " + path.string() + " as an HDF5 file");
+  nlohmann::json document = nlohmann::json::object();
+  Status status;
+  if (H5Aexists(file.get(), "width") > 0) {
+    Id attribute(H5Aopen(file.get(), "width", H5P_DEFAULT), H5Aclose);
+    double width = 0.0;
+    if (attribute.ok() && H5Aread(attribute.get(), H5T_NATIVE_DOUBLE, &width) >= 0) {
+      document["width"] = width;
+    } else {
+      status.add("width", "must be a numeric attribute of the root");
+    }
+  }
+  std::vector<double> numbers;
+  std::vector<std::int64_t> integers;
+  std::vector<hsize_t> dims;
+  if (read_root_dataset(file.get(), "grain_position", H5T_NATIVE_DOUBLE, numbers, dims)) {
+    if (dims.size() != 2 || dims[1] != 2) {
+      status.add("grain_position", "must be an N x 2 dataset of numbers");
+    } else {
+      nlohmann::json positions = nlohmann::json::array();
+      for (std::size_t i = 0; i + 1 < numbers.size(); i += 2) {
+        positions.push_back({numbers[i], numbers[i + 1]});
+      }
+      document["grain_position"] = std::move(positions);
+    }
+  }
+  if (read_root_dataset(file.get(), "grain_radius", H5T_NATIVE_DOUBLE, numbers, dims)) {
+    if (dims.size() != 1) {
+      status.add("grain_radius", "must be a 1-D dataset of numbers");
+    } else {
+      document["grain_radius"] = numbers;
+    }
+  }
+  if (read_root_dataset(file.get(), "grain_fixed", H5T_NATIVE_INT64, integers, dims)) {
+    if (dims.size() != 1) {
+      status.add("grain_fixed", "must be a 1-D dataset of 0 and 1");
+    } else {
+      document["grain_fixed"] = integers;
+    }
+  }
+  if (!status.ok()) return status;
+  return document;
+}
+
+bool write_bed_hdf5(const std::filesystem::path& path, const BedState& bed, double width) {
+  std::lock_guard lock(hdf5_mutex());
+  silence_hdf5_errors();
+  const std::string temporary = path.string() + ".partial";
+  bool ok = false;
+  {
+    Id file(H5Fcreate(temporary.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
+    ok = file.ok();
+    const auto write = [&](const char* name, hid_t type, const void* data, int rank,
+                           const hsize_t* dims) {
+      Id space(H5Screate_simple(rank, dims, nullptr), H5Sclose);
+      Id set(H5Dcreate2(file.get(), name, type, space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+             H5Dclose);
+      ok = ok && space.ok() && set.ok() &&
+           (dims[0] == 0 || H5Dwrite(set.get(), type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data) >= 0);
+    };
+    if (ok) {
+      Id scalar(H5Screate(H5S_SCALAR), H5Sclose);
+      Id attribute(H5Acreate2(file.get(), "width", H5T_NATIVE_DOUBLE, scalar.get(), H5P_DEFAULT,
+                              H5P_DEFAULT),
+                   H5Aclose);
+      ok = attribute.ok() && H5Awrite(attribute.get(), H5T_NATIVE_DOUBLE, &width) >= 0;
+      std::vector<double> positions, radii;
+      std::vector<std::uint8_t> fixed;
+      for (const DiskDef& disk : bed.disks) {
+        positions.insert(positions.end(), {disk.position.x(), disk.position.y()});
+        radii.push_back(disk.radius);
+        fixed.push_back(disk.fixed ? 1 : 0);
+      }
+      const hsize_t n = bed.disks.size();
+      const hsize_t pairs[2] = {n, 2};
+      write("grain_position", H5T_NATIVE_DOUBLE, positions.data(), 2, pairs);
+      write("grain_radius", H5T_NATIVE_DOUBLE, radii.data(), 1, &n);
+      write("grain_fixed", H5T_NATIVE_UINT8, fixed.data(), 1, &n);
+    }
+  }
+  std::error_code error;
+  if (ok) std::filesystem::rename(temporary, path, error);
+  if (!ok || error) {
+    std::filesystem::remove(temporary, error);
+    return false;
+  }
+  return true;
+}
+
 int remove_abandoned_partials(const std::filesystem::path& directory) {
   std::error_code error;
   int removed = 0;

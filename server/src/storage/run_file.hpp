@@ -13,6 +13,7 @@
 #pragma once
 
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <span>
 #include <string>
 #include <vector>
@@ -56,6 +57,13 @@ Result<std::string> read_texture_json(const std::filesystem::path& path);
 /// and a server can share a bed cache. Call it before this process writes any. Returns how
 /// many were removed.
 int remove_abandoned_partials(const std::filesystem::path& directory);
+
+/// The HDF5 variant of the bed document (api/include/nscd/api/bed_document.hpp): root attribute
+/// `width`, root datasets grain_position (N x 2), grain_radius (N), grain_fixed (N, uint8).
+/// Read as the JSON document, so that the one parser of api/ checks both; a dataset of the
+/// wrong shape is named. Written under a temporary name and renamed into place.
+Result<nlohmann::json> read_bed_hdf5(const std::filesystem::path& path);
+bool write_bed_hdf5(const std::filesystem::path& path, const BedState& bed, double width);
 
 /// A prepared bed, cached so that runs differing only in the tilt or the friction skip the
 /// rain. Written atomically like run files.
