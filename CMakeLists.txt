@@ -24,6 +24,7 @@ if(GRANULAR_SANITIZE)
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(Threads REQUIRED)
 
 add_subdirectory(core)
 add_subdirectory(api)

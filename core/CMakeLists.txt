@@ -4,6 +4,7 @@ add_library(nscd_core
   src/collision/cell_list.cpp
   src/contact/contact_set.cpp
   src/solver/gauss_seidel.cpp
+  src/solver/worker_team.cpp
   src/experiment/bed.cpp
   src/experiment/onset.cpp
   src/experiment/tilt.cpp
@@ -15,5 +16,6 @@ target_include_directories(nscd_core
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(nscd_core
   PUBLIC Eigen3::Eigen
+  PRIVATE Threads::Threads
   PRIVATE granular_warnings granular_sanitizers)
 target_compile_features(nscd_core PUBLIC cxx_std_20)

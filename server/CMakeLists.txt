@@ -30,7 +30,6 @@ target_link_libraries(granular-demo PRIVATE nscd::core granular_warnings granula
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CPPHTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
 find_package(SQLite3 REQUIRED)
-find_package(Threads REQUIRED)
 
 add_library(nscd_server_lib
   src/app/api_routes.cpp

@@ -391,8 +391,9 @@ Status validate_except(const RunParams& params, const std::set<std::string>& ski
   return status;
 }
 
-/// Bumped whenever the preparation protocol changes, so that old cached beds are not reused.
-constexpr int kBedProtocolVersion = 2;
+/// Bumped whenever the preparation protocol changes, so that old cached beds are not reused
+/// (3: the sweep visits the bed's strips in turn, solver/gauss_seidel.hpp).
+constexpr int kBedProtocolVersion = 3;
 
 }  // namespace
 

@@ -28,6 +28,10 @@ Status validate(const WorldSettings& settings) {
   check_range(status, "solver.maximum_factor", solver.maximum_factor, 1.0, 1e3, false);
   check_range(status, "solver.max_sweeps", solver.max_sweeps, 1, 1000000);
   check_range(status, "solver.check_every", solver.check_every, 1, std::max(1, solver.max_sweeps));
+  check_range(status, "solver.strip_width", solver.strip_width, 1.0, 1e6, false);
+  check_range(status, "solver.min_contacts_per_thread", solver.min_contacts_per_thread, 0,
+              1000000000);
+  check_range(status, "threads", settings.threads, 1, 64);
   return status;
 }
 

@@ -20,7 +20,7 @@ using detail::WallGeometry;
 
 struct World::Impl {
   explicit Impl(const WorldSettings& world_settings)
-      : settings(world_settings), solver(world_settings.solver) {}
+      : settings(world_settings), solver(world_settings.solver, world_settings.threads) {}
 
   WorldSettings settings;
   BodySet bodies;
@@ -29,6 +29,7 @@ struct World::Impl {
   detail::CellList cell_list;
   detail::GaussSeidelSolver solver;
   std::vector<detail::DiskPair> pair_scratch;
+  std::vector<std::int32_t> strip_of_body;
   std::vector<Vec2> positions_at_rebuild;
   int steps_since_rebuild = 0;
   bool candidates_stale = true;
@@ -68,6 +69,34 @@ struct World::Impl {
     return false;
   }
 
+  // The vertical strips of the parallel sweep (solver/gauss_seidel.hpp), by the predicted x:
+  // the period when x is periodic, the bodies' extent otherwise. Returns the strip count.
+  int assign_strips() {
+    constexpr int kMaxStrips = 64;
+    const int count = bodies.count();
+    strip_of_body.assign(static_cast<std::size_t>(count), 0);
+    if (count == 0) return 1;
+    double low = 0.0;
+    double extent = settings.periodic_width;
+    if (extent <= 0.0) {
+      const auto [lowest, highest] = std::minmax_element(
+          bodies.predicted.begin(), bodies.predicted.end(),
+          [](const Vec2& left, const Vec2& right) { return left.x() < right.x(); });
+      low = lowest->x();
+      extent = highest->x() - low;
+    }
+    const double strips = std::floor(extent / settings.solver.strip_width);
+    const int strip_count = static_cast<int>(std::clamp(strips, 1.0, double{kMaxStrips}));
+    if (strip_count == 1) return 1;
+    const double per_length = strip_count / extent;
+    for (int i = 0; i < count; ++i) {
+      const double x = settings.periodic_width > 0.0 ? wrap_x(bodies.predicted[i].x())
+                                                     : bodies.predicted[i].x() - low;
+      strip_of_body[i] = std::clamp(static_cast<int>(x * per_length), 0, strip_count - 1);
+    }
+    return strip_count;
+  }
+
   void rebuild_candidates() {
     detail::PairQuery query;
     query.positions = bodies.predicted;
@@ -88,7 +117,8 @@ struct World::Impl {
         if (gap < settings.alert_distance) keys.push_back({i, w, true});
       }
     }
-    contacts.rebuild(std::move(keys));
+    const int strip_count = assign_strips();
+    contacts.rebuild(std::move(keys), strip_of_body, strip_count);
     positions_at_rebuild = bodies.predicted;
     steps_since_rebuild = 0;
     candidates_stale = false;
@@ -117,7 +147,8 @@ struct World::Impl {
   // Stage 4: the contact problem, warm-started from the previous impulses.
   detail::SolveReport solve_contacts() {
     detail::GaussSeidelSolver::apply_impulses(contacts.constraints(), bodies.states);
-    return solver.solve(contacts.constraints(), bodies.states, settings.friction);
+    return solver.solve(contacts.constraints(), contacts.group_start(), bodies.states,
+                        settings.friction);
   }
 
   // Stage 5: X_{k+1} = X_mid + theta h V_{k+1}, x wrapped into the period.
@@ -260,11 +291,10 @@ std::vector<ContactView> World::active_contacts() const {
   const BodySet& bodies = impl_->bodies;
   const double inv_h = 1.0 / impl_->settings.time_step;
   std::vector<ContactView> views;
-  const auto constraints = impl_->contacts.constraints();
   const auto keys = impl_->contacts.keys();
   const auto gaps = impl_->contacts.gaps();
-  for (std::size_t k = 0; k < constraints.size(); ++k) {
-    const detail::ContactConstraint& c = constraints[k];
+  for (std::size_t k = 0; k < keys.size(); ++k) {
+    const detail::ContactConstraint& c = impl_->contacts.constraint_of(k);
     if (!(c.rn > 0.0)) continue;
     ContactView view;
     view.a = BodyId{keys[k].a};

@@ -645,8 +645,8 @@ TEST(RunParams, BedCacheKeyIsStableAcrossBuilds) {
   // {"check_every":5,"convergence_norm":"qm16","grains":8000,"max_iterations":2000,
   //  "preparation_friction":0.1,"seed":1,"settle_energy":1e-07,"settle_time":1.0,
   //  "size_ratio":1.5,"sweep_order":"ordered","time_step":0.0031,"tolerance":0.0001,
-  //  "version":2,"width":200.0} (no spaces), which any language can recompute.
-  EXPECT_EQ(bed_cache_key(RunParams{}), "1ca3d4046ca51e7a");
+  //  "version":3,"width":200.0} (no spaces), which any language can recompute.
+  EXPECT_EQ(bed_cache_key(RunParams{}), "bdabd031a9d4e25f");
 }
 
 TEST(RunParams, SchemaListsEveryFieldWithItsBounds) {

@@ -1,11 +1,19 @@
-// Cost of the engine on a dense deposit of about 8000 polydisperse disks (the paper's bed):
-//   BM_GaussSeidelSweep  one plain sweep over the deposit's contacts; ns per contact update
-//   BM_Step              one full step of the settled bed, split into detection and solve
-//   BM_Detection         one rebuild of the candidate list by the cell list
-// The deposit is rained and settled once per process (a minute or so), then shared.
+// Cost of the engine on dense deposits of polydisperse disks, printed in one run so that the
+// ratios are measured on the same machine state:
+//   BM_SweepScalar        one sweep in key order on one thread (the solver before strips)
+//   BM_SweepStrips/T      the strip sweep of the solver on T threads (50 sweeps per solve)
+//   BM_Detection          one rebuild of the candidate list by the cell list, 8000 disks
+//   BM_Step/T             one full step of the settled 8000-grain bed on T threads
+//   BM_StepScale/N/T      one step of beds of N grains, the same depth, wider, on T threads
+// ns per contact update and per grain are printed as inverted rates ("9.3n" = 9.3 ns), over
+// wall time (the threads' work is not the main thread's CPU time).
+// The 8000-grain deposit (W = 200 D) and a 2000-grain one (W = 50 D) are rained once per
+// process (a minute or two); 32k and 128k grains are the 8000-grain bed repeated in x.
 #include <benchmark/benchmark.h>
 
+#include <unistd.h>
 #include <cstdio>
+#include <fstream>
 #include <memory>
 
 #include "bodies.hpp"
@@ -17,92 +25,193 @@
 
 namespace {
 
-constexpr int kGrains = 8000;
-constexpr double kWidth = 200.0;
+// The tilt's time step and solver settings (the run defaults), for the stepped worlds.
+constexpr double kTimeStep = 0.0031;
 
-nscd::World& deposit() {
-  static std::unique_ptr<nscd::World> world = [] {
-    nscd::WorldSettings settings;
-    settings.periodic_width = kWidth;
-    auto created = std::make_unique<nscd::World>(nscd::World::create(settings).value());
-    nscd::BedSettings bed;
-    bed.grains = kGrains;
-    bed.width = kWidth;
-    const nscd::BedReport report = nscd::prepare_bed(*created, bed).value();
-    std::fprintf(stderr,
-                 "deposit: %d grains, %d base, height %.1f, solid fraction %.3f, %lld "
-                 "settling steps\n",
-                 report.free_grains, report.base_grains, report.height, report.solid_fraction,
-                 static_cast<long long>(report.settle_steps));
-    return created;
-  }();
-  return *world;
+struct Deposit {
+  double width = 0.0;
+  std::vector<nscd::DiskDef> disks;
+};
+
+Deposit rain(int grains, double width) {
+  nscd::WorldSettings settings;
+  settings.periodic_width = width;
+  nscd::World world = nscd::World::create(settings).value();
+  nscd::BedSettings bed;
+  bed.grains = grains;
+  bed.width = width;
+  const nscd::BedReport report = nscd::prepare_bed(world, bed).value();
+  std::fprintf(stderr, "deposit: %d grains, %d base, W %.0f, height %.1f, solid fraction %.3f\n",
+               report.free_grains, report.base_grains, width, report.height, report.solid_fraction);
+  Deposit deposit{width, {}};
+  for (int i = 0; i < world.body_count(); ++i) {
+    const nscd::BodyId id{i};
+    deposit.disks.push_back({world.position(id), world.radius(id), world.velocity(id),
+                             world.angular_velocity(id), world.is_fixed(id)});
+  }
+  return deposit;
+}
+
+const Deposit& paper_deposit() {
+  static const Deposit deposit = rain(8000, 200.0);
+  return deposit;
+}
+
+const Deposit& small_deposit() {
+  static const Deposit deposit = rain(2000, 50.0);
+  return deposit;
+}
+
+// A settled bed of about `grains` free grains: the 2000- or the 8000-grain deposit, repeated
+// side by side; the copies fit because the deposit is periodic.
+Deposit bed_of(int grains) {
+  if (grains <= 2000) return small_deposit();
+  const Deposit& unit = paper_deposit();
+  const int copies = std::max(1, grains / 8000);
+  Deposit wide{unit.width * copies, {}};
+  for (int copy = 0; copy < copies; ++copy) {
+    for (nscd::DiskDef disk : unit.disks) {
+      disk.position.x() += copy * unit.width;
+      wide.disks.push_back(disk);
+    }
+  }
+  return wide;
+}
+
+// A world of the bed at the run defaults, its contact network built by a few steps.
+std::unique_ptr<nscd::World> settled_world(const Deposit& deposit, int threads) {
+  nscd::WorldSettings settings;
+  settings.periodic_width = deposit.width;
+  settings.time_step = kTimeStep;
+  settings.threads = threads;
+  auto world = std::make_unique<nscd::World>(nscd::World::create(settings).value());
+  for (const nscd::DiskDef& disk : deposit.disks) world->add_disk(disk).value();
+  for (int step = 0; step < 20; ++step) world->step();
+  return world;
+}
+
+double resident_megabytes() {
+  std::ifstream statm("/proc/self/statm");
+  double pages_total = 0.0;
+  double pages_resident = 0.0;
+  statm >> pages_total >> pages_resident;
+  return pages_resident * static_cast<double>(sysconf(_SC_PAGESIZE)) / (1024.0 * 1024.0);
 }
 
 // The deposit's bodies in the engine's own storage, to drive its stages one by one.
-nscd::detail::BodySet body_set(const nscd::World& world) {
+nscd::detail::BodySet body_set(const Deposit& deposit) {
   nscd::detail::BodySet bodies;
-  for (int i = 0; i < world.body_count(); ++i) {
-    const nscd::BodyId id{i};
-    bodies.add(world.position(id), world.radius(id), world.velocity(id), world.angular_velocity(id),
-               world.is_fixed(id));
+  for (const nscd::DiskDef& disk : deposit.disks) {
+    bodies.add(disk.position, disk.radius, disk.velocity, disk.angular_velocity, disk.fixed);
   }
   return bodies;
 }
 
 std::vector<nscd::detail::DiskPair> candidate_pairs(const nscd::detail::BodySet& bodies,
-                                                    nscd::detail::CellList& cells) {
-  nscd::detail::PairQuery query{bodies.predicted, bodies.radius, bodies.fixed, kWidth, 0.05};
+                                                    double width, nscd::detail::CellList& cells) {
+  nscd::detail::PairQuery query{bodies.predicted, bodies.radius, bodies.fixed, width, 0.05};
   std::vector<nscd::detail::DiskPair> pairs;
   cells.find_pairs(query, pairs);
   return pairs;
 }
 
-void BM_GaussSeidelSweep(benchmark::State& state) {
-  nscd::detail::BodySet bodies = body_set(deposit());
+// The 8000-grain deposit's contacts, loaded by 200 sweeps, in `strip_count` strips of equal
+// width (1: the key order of the solver before strips).
+struct LoadedContacts {
+  nscd::detail::BodySet bodies;
+  nscd::detail::ContactSet contacts;
+};
+
+LoadedContacts loaded_contacts(int strip_count) {
+  const Deposit& deposit = paper_deposit();
+  LoadedContacts loaded{body_set(deposit), {}};
   nscd::detail::CellList cells;
   std::vector<nscd::detail::PairKey> keys;
-  for (const auto& pair : candidate_pairs(bodies, cells)) keys.push_back({pair.a, pair.b, false});
-  nscd::detail::ContactSet contacts;
-  contacts.rebuild(std::move(keys));
-  contacts.update_geometry(bodies, {}, kWidth, 0.02);
-  for (int i = 0; i < bodies.count(); ++i) {
-    if (bodies.fixed[i] == 0) bodies.states[i].vy -= 0.02;  // gravity's free velocity
+  for (const auto& pair : candidate_pairs(loaded.bodies, deposit.width, cells)) {
+    keys.push_back({pair.a, pair.b, false});
   }
-  // Converge first so the timed sweeps see the network of a loaded bed.
+  std::vector<std::int32_t> strips(loaded.bodies.count());
+  for (int i = 0; i < loaded.bodies.count(); ++i) {
+    const double x = loaded.bodies.position[i].x() / deposit.width;
+    strips[i] = std::min(strip_count - 1, static_cast<int>(x * strip_count));
+  }
+  loaded.contacts.rebuild(std::move(keys), strips, strip_count);
+  loaded.contacts.update_geometry(loaded.bodies, {}, deposit.width, kTimeStep);
+  for (int i = 0; i < loaded.bodies.count(); ++i) {
+    if (loaded.bodies.fixed[i] == 0) loaded.bodies.states[i].vy -= kTimeStep;
+  }
   for (int k = 0; k < 200; ++k) {
-    nscd::detail::GaussSeidelSolver::sweep_once(contacts.constraints(), bodies.states, 0.5);
+    nscd::detail::GaussSeidelSolver::sweep_once(loaded.contacts.constraints(), loaded.bodies.states,
+                                                0.5);
   }
-  for (auto _ : state) {
-    nscd::detail::GaussSeidelSolver::sweep_once(contacts.constraints(), bodies.states, 0.5);
-    benchmark::ClobberMemory();
-  }
-  const double updates = static_cast<double>(contacts.size());
-  state.counters["contacts"] = updates;
-  // Inverted rate: seconds per contact update, printed with an SI prefix ("9.3n" = 9.3 ns).
+  return loaded;
+}
+
+void per_contact_counter(benchmark::State& state, double updates_per_iteration) {
+  state.counters["contacts"] = updates_per_iteration;
   state.counters["per_contact"] =
-      benchmark::Counter(updates * static_cast<double>(state.iterations()),
+      benchmark::Counter(updates_per_iteration * static_cast<double>(state.iterations()),
                          benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
-BENCHMARK(BM_GaussSeidelSweep)
+
+void BM_SweepScalar(benchmark::State& state) {
+  LoadedContacts loaded = loaded_contacts(1);
+  for (auto _ : state) {
+    nscd::detail::GaussSeidelSolver::sweep_once(loaded.contacts.constraints(), loaded.bodies.states,
+                                                0.5);
+    benchmark::ClobberMemory();
+  }
+  per_contact_counter(state, loaded.contacts.size());
+}
+BENCHMARK(BM_SweepScalar)
+    ->UseRealTime()
+    ->Unit(benchmark::kMicrosecond)
+    ->Repetitions(5)
+    ->ReportAggregatesOnly(true);
+
+void BM_SweepStrips(benchmark::State& state) {
+  constexpr int kSweeps = 50;
+  LoadedContacts loaded = loaded_contacts(8);  // 200 D in strips of the default 25 D
+  nscd::SolverSettings settings;
+  settings.tolerance = 1e-30;  // never met: exactly kSweeps sweeps and one check
+  settings.max_sweeps = kSweeps;
+  settings.check_every = kSweeps;
+  nscd::detail::GaussSeidelSolver solver(settings, static_cast<int>(state.range(0)));
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(solver.solve(
+        loaded.contacts.constraints(), loaded.contacts.group_start(), loaded.bodies.states, 0.5));
+  }
+  per_contact_counter(state, static_cast<double>(loaded.contacts.size()) * kSweeps);
+  const auto groups = loaded.contacts.group_start();
+  state.counters["between_strips"] =
+      static_cast<double>(groups[groups.size() - 1] - groups[groups.size() - 2]) /
+      loaded.contacts.size();
+}
+BENCHMARK(BM_SweepStrips)
+    ->Arg(1)
+    ->Arg(2)
+    ->UseRealTime()
     ->Unit(benchmark::kMicrosecond)
     ->Repetitions(5)
     ->ReportAggregatesOnly(true);
 
 void BM_Detection(benchmark::State& state) {
-  const nscd::detail::BodySet bodies = body_set(deposit());
+  const nscd::detail::BodySet bodies = body_set(paper_deposit());
   nscd::detail::CellList cells;
   std::size_t pairs = 0;
   for (auto _ : state) {
-    pairs = candidate_pairs(bodies, cells).size();
+    pairs = candidate_pairs(bodies, paper_deposit().width, cells).size();
     benchmark::DoNotOptimize(pairs);
   }
   state.counters["pairs"] = static_cast<double>(pairs);
 }
-BENCHMARK(BM_Detection)->Unit(benchmark::kMicrosecond)->Repetitions(5)->ReportAggregatesOnly(true);
+BENCHMARK(BM_Detection)
+    ->UseRealTime()
+    ->Unit(benchmark::kMicrosecond)
+    ->Repetitions(5)
+    ->ReportAggregatesOnly(true);
 
-void BM_Step(benchmark::State& state) {
-  nscd::World& world = deposit();
+void step_counters(benchmark::State& state, nscd::World& world) {
   double detection = 0.0;
   double solve = 0.0;
   double sweeps = 0.0;
@@ -117,11 +226,38 @@ void BM_Step(benchmark::State& state) {
   state.counters["solve_ms"] = solve / steps * 1e-6;
   state.counters["sweeps"] = sweeps / steps;
 }
+
+void BM_Step(benchmark::State& state) {
+  static std::unique_ptr<nscd::World> worlds[3];
+  const int threads = static_cast<int>(state.range(0));
+  if (!worlds[threads]) worlds[threads] = settled_world(paper_deposit(), threads);
+  step_counters(state, *worlds[threads]);
+}
 BENCHMARK(BM_Step)
+    ->Arg(1)
+    ->Arg(2)
+    ->UseRealTime()
     ->Unit(benchmark::kMillisecond)
     ->Iterations(200)
     ->Repetitions(5)
     ->ReportAggregatesOnly(true);
+
+void BM_StepScale(benchmark::State& state) {
+  const int grains = static_cast<int>(state.range(0));
+  const Deposit deposit = bed_of(grains);
+  const double resident_before = resident_megabytes();
+  std::unique_ptr<nscd::World> world = settled_world(deposit, static_cast<int>(state.range(1)));
+  state.counters["resident_mb"] = resident_megabytes() - resident_before;
+  step_counters(state, *world);
+  state.counters["per_grain"] = benchmark::Counter(
+      static_cast<double>(world->body_count()) * static_cast<double>(state.iterations()),
+      benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_StepScale)
+    ->ArgsProduct({{2000, 8000, 32000, 128000}, {1, 2}})
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(50);
 
 }  // namespace
 

@@ -1,7 +1,9 @@
-// The same parameters and seed give bit-identical states; another seed gives another state.
+// The same parameters and seed give bit-identical states; another seed gives another state;
+// the number of threads sweeping the strips changes nothing.
 #include <gtest/gtest.h>
 
 #include "nscd/experiment/bed.hpp"
+#include "nscd/random.hpp"
 #include "nscd/world.hpp"
 
 namespace nscd {
@@ -22,6 +24,28 @@ std::uint64_t rain_hash(std::uint64_t seed, SweepOrder order) {
   return world.state_hash();
 }
 
+// 160 disks (diameters in [0.8, 1.2]) dropped from a loose lattice onto a floor, 20 D wide,
+// for 150 steps of at most 200 sweeps: the pile forms and grains still move at the end.
+std::uint64_t drop_hash(int threads, double strip_width, bool symmetric) {
+  WorldSettings settings;
+  settings.periodic_width = 20.0;
+  settings.solver.strip_width = strip_width;
+  settings.solver.symmetric = symmetric;
+  settings.solver.max_sweeps = 200;
+  settings.solver.min_contacts_per_thread = 0;  // so small a bed is shared all the same
+  settings.threads = threads;
+  World world = World::create(settings).value();
+  world.add_wall({}).value();
+  Random random(9);
+  for (int k = 0; k < 160; ++k) {
+    const Vec2 at(1.25 * (k % 16) + 0.6, 0.6 + 1.25 * (k / 16));
+    world.add_disk({at, random.uniform(0.4, 0.6), Vec2(random.uniform(-0.5, 0.5), 0.0)}).value();
+  }
+  for (int step = 0; step < 150; ++step) world.step();
+  EXPECT_GT(world.kinetic_energy(), 0.0);
+  return world.state_hash();
+}
+
 TEST(Determinism, SameSeedGivesIdenticalStates) {
   EXPECT_EQ(rain_hash(5, SweepOrder::ordered), rain_hash(5, SweepOrder::ordered));
   EXPECT_EQ(rain_hash(5, SweepOrder::shuffled), rain_hash(5, SweepOrder::shuffled));
@@ -30,6 +54,18 @@ TEST(Determinism, SameSeedGivesIdenticalStates) {
 TEST(Determinism, OtherSeedOrOrderGivesOtherStates) {
   EXPECT_NE(rain_hash(5, SweepOrder::ordered), rain_hash(6, SweepOrder::ordered));
   EXPECT_NE(rain_hash(5, SweepOrder::ordered), rain_hash(5, SweepOrder::shuffled));
+}
+
+// Solved in 5 strips of 4 D, which really change the sweep order (another hash than one
+// strip); one, two or three threads give the same bits, forward and with backward sweeps.
+TEST(Determinism, ThreadCountDoesNotChangeTheBits) {
+  const std::uint64_t one_thread = drop_hash(1, 4.0, false);
+  EXPECT_NE(drop_hash(1, 1e6, false), one_thread);
+  EXPECT_EQ(drop_hash(2, 4.0, false), one_thread);
+  EXPECT_EQ(drop_hash(3, 4.0, false), one_thread);
+  const std::uint64_t symmetric = drop_hash(1, 4.0, true);
+  EXPECT_NE(symmetric, one_thread);
+  EXPECT_EQ(drop_hash(2, 4.0, true), symmetric);
 }
 
 }  // namespace

@@ -29,12 +29,18 @@ TEST(Settings, EveryBadFieldIsNamed) {
   settings.friction = std::numeric_limits<double>::quiet_NaN();
   settings.solver.tolerance = 0.0;
   settings.solver.max_sweeps = 0;
+  settings.solver.strip_width = 0.5;
+  settings.solver.min_contacts_per_thread = -1;
+  settings.threads = 0;
   const Status status = validate(settings);
   EXPECT_TRUE(names_field(status, "time_step"));
   EXPECT_TRUE(names_field(status, "theta"));
   EXPECT_TRUE(names_field(status, "friction"));
   EXPECT_TRUE(names_field(status, "solver.tolerance"));
   EXPECT_TRUE(names_field(status, "solver.max_sweeps"));
+  EXPECT_TRUE(names_field(status, "solver.strip_width"));
+  EXPECT_TRUE(names_field(status, "solver.min_contacts_per_thread"));
+  EXPECT_TRUE(names_field(status, "threads"));
   const Result<World> world = World::create(settings);
   ASSERT_FALSE(world.ok());
   EXPECT_EQ(world.status().errors().size(), status.errors().size());

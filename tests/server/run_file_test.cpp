@@ -203,7 +203,7 @@ TEST(BedCache, RunDifferingOnlyInFrictionReusesTheBed) {
   api::RunParams slippery = tiny_run();
   slippery.friction = 0.1;
   TemporaryFolder out;
-  jobs::ExperimentPaths paths{run.folder.path() / "beds", out.path() / "slippery.h5"};
+  jobs::ExperimentSetup paths{run.folder.path() / "beds", out.path() / "slippery.h5"};
   const jobs::ExperimentOutcome outcome = jobs::run_experiment(slippery, paths).value();
   EXPECT_TRUE(outcome.bed_from_cache);
   EXPECT_EQ(outcome.result.bed.height, run.outcome.result.bed.height);

@@ -41,6 +41,14 @@ struct SolverSettings {
   bool symmetric = false;
   /// Seed of the permutations when order is shuffled.
   std::uint64_t order_seed = 1;
+  /// Width of the vertical strips the bed is cut into for the parallel sweep, in D: the strip
+  /// count is the bed's width over this (at least 1, at most 64), whatever the thread count, so
+  /// it is part of the sweep order and of the result. Contacts between strips (about 4 % at
+  /// 25 D in a 40 D deep bed) are solved on one thread. Range [1, 1e6]. Default 25.
+  double strip_width = 25.0;
+  /// Below this many contacts per thread a solve runs on one thread: a sweep of a small bed is
+  /// shorter than the two meetings of the threads it needs. Speed only. Range [0, 1e9].
+  int min_contacts_per_thread = 2000;
 };
 
 struct WorldSettings {
@@ -65,6 +73,9 @@ struct WorldSettings {
   /// Coulomb friction coefficient mu, the same for every contact. Range [0, 10].
   double friction = 0.5;
   SolverSettings solver;
+  /// Threads that sweep one world's contacts together. It changes the speed, never the result
+  /// (solver/gauss_seidel.hpp). Range [1, 64]. Default 1.
+  int threads = 1;
 };
 
 /// Every out-of-range field, named by its dotted path ("solver.tolerance").

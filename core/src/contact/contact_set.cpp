@@ -20,18 +20,37 @@ bool precedes(const PairKey& left, const PairKey& right) {
 
 }  // namespace
 
-void ContactSet::rebuild(std::vector<PairKey> keys) {
+void ContactSet::rebuild(std::vector<PairKey> keys, std::span<const std::int32_t> strip_of_body,
+                         int strip_count) {
+  // Each key's group, then a stable counting sort of the keys into their slots.
+  const int group_count = strip_count + 1;
+  std::vector<std::int32_t> slot_of_key(keys.size());
+  group_start_.assign(static_cast<std::size_t>(group_count) + 1, 0);
+  for (std::size_t k = 0; k < keys.size(); ++k) {
+    const std::int32_t strip_a = strip_of_body[keys[k].a];
+    const bool inside = keys[k].wall || strip_of_body[keys[k].other] == strip_a;
+    slot_of_key[k] = inside ? strip_a : strip_count;
+    ++group_start_[slot_of_key[k] + 1];
+  }
+  for (int g = 0; g < group_count; ++g) group_start_[g + 1] += group_start_[g];
+  {
+    std::vector<std::int32_t> fill(group_start_.begin(), group_start_.end() - 1);
+    for (std::int32_t& slot : slot_of_key) slot = fill[slot]++;
+  }
+
   std::vector<ContactConstraint> constraints(keys.size(), ContactConstraint{});
-  // Both lists are sorted the same way: one linear merge carries the impulses over.
+  // Both key lists are sorted the same way: one linear merge carries the impulses over.
   std::size_t old_index = 0;
   for (std::size_t k = 0; k < keys.size(); ++k) {
     while (old_index < keys_.size() && precedes(keys_[old_index], keys[k])) ++old_index;
     if (old_index < keys_.size() && keys_[old_index] == keys[k]) {
-      constraints[k].rn = constraints_[old_index].rn;
-      constraints[k].rt = constraints_[old_index].rt;
+      const ContactConstraint& old = constraints_[slot_of_key_[old_index]];
+      constraints[slot_of_key[k]].rn = old.rn;
+      constraints[slot_of_key[k]].rt = old.rt;
     }
   }
   keys_ = std::move(keys);
+  slot_of_key_ = std::move(slot_of_key);
   constraints_ = std::move(constraints);
   gaps_.assign(keys_.size(), 0.0);
 }
@@ -41,7 +60,7 @@ void ContactSet::update_geometry(const BodySet& bodies, std::span<const WallGeom
   const double inv_h = 1.0 / time_step;
   for (std::size_t k = 0; k < keys_.size(); ++k) {
     const PairKey& key = keys_[k];
-    ContactConstraint& c = constraints_[k];
+    ContactConstraint& c = constraints_[slot_of_key_[k]];
     const int a = key.a;
     const Vec2& xa = bodies.predicted[a];
     double gap = 0.0;

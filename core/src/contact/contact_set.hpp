@@ -2,6 +2,10 @@
 // rebuild, each with its solver constraint. Impulses live in the constraints and survive from
 // step to step, and across rebuilds for the pairs that persist (matched by pair): that warm
 // start is what makes a quasi-static step cost one or two sweeps.
+//
+// The keys stay sorted by pair (the order of the merge and of every output); the constraints
+// are stored in solve order: grouped by the strip of the bed their two bodies lie in, the
+// contacts of bodies in two strips last (solver/gauss_seidel.hpp), each group in key order.
 #pragma once
 
 #include <cstdint>
@@ -30,23 +34,35 @@ struct WallGeometry {
 class ContactSet {
  public:
   /// Replaces the candidates by `keys` (sorted disk pairs first, then wall pairs by wall and
-  /// disk), carrying the impulses of every pair already present.
-  void rebuild(std::vector<PairKey> keys);
+  /// disk), carrying the impulses of every pair already present. `strip_of_body` gives each
+  /// body's strip in [0, strip_count); a wall contact belongs to its disk's strip.
+  void rebuild(std::vector<PairKey> keys, std::span<const std::int32_t> strip_of_body,
+               int strip_count);
 
   /// Recomputes every candidate's normal, gap, lever arms and masses at the predicted
   /// configuration; the impulses are kept.
   void update_geometry(const BodySet& bodies, std::span<const WallGeometry> walls,
                        double periodic_width, double time_step);
 
+  /// In solve order.
   std::span<ContactConstraint> constraints() { return constraints_; }
   std::span<const ContactConstraint> constraints() const { return constraints_; }
+  /// Offsets into constraints(): group g is [group_start[g], group_start[g + 1]); the groups
+  /// are the strips, then the contacts between strips.
+  std::span<const std::int32_t> group_start() const { return group_start_; }
+  /// In key order, with the constraint and the gap of key k at constraint_of(k) and gaps()[k].
   std::span<const PairKey> keys() const { return keys_; }
+  const ContactConstraint& constraint_of(std::size_t key) const {
+    return constraints_[slot_of_key_[key]];
+  }
   std::span<const double> gaps() const { return gaps_; }
   int size() const { return static_cast<int>(keys_.size()); }
 
  private:
   std::vector<PairKey> keys_;
+  std::vector<std::int32_t> slot_of_key_;
   std::vector<ContactConstraint> constraints_;
+  std::vector<std::int32_t> group_start_{0, 0};
   std::vector<double> gaps_;
 };
 

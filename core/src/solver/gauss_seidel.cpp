@@ -6,13 +6,6 @@
 namespace nscd::detail {
 namespace {
 
-struct CheckSums {
-  double change_squared = 0.0;  // sum |W dr|^2
-  double max_change_squared = 0.0;
-  double impulse_squared = 0.0;  // sum |W r|^2
-  int loaded = 0;                // contacts with r != 0
-};
-
 inline void apply(const ContactConstraint& c, BodyState& a, BodyState& b, double dn, double dt) {
   const double px = dn * c.nx - dt * c.ny;  // P = dn n + dt t, with t = (-n_y, n_x)
   const double py = dn * c.ny + dt * c.nx;
@@ -56,10 +49,10 @@ inline void solve_one(ContactConstraint& c, std::span<BodyState> states, double 
   c.rt = rt;
   apply(c, a, b, dn, dt);
 
-  // Write back; a and b are distinct except for two wall contacts sharing the identity state,
-  // whose inverse masses are zero so neither write changes it.
+  // Write back. A body that does not move is not written: the wall contacts of every strip
+  // share the identity state, and two threads must not write it at once.
   states[c.a] = a;
-  states[c.b] = b;
+  if (c.inv_mass_b != 0.0) states[c.b] = b;
 
   if constexpr (kCheck) {
     const double change_n = dn / c.normal_mass;
@@ -77,16 +70,24 @@ inline void solve_one(ContactConstraint& c, std::span<BodyState> states, double 
 }
 
 template <bool kCheck>
-CheckSums sweep(std::span<ContactConstraint> contacts, std::span<BodyState> states,
-                std::span<const std::int32_t> order, bool backward, double friction) {
+CheckSums sweep_range(std::span<ContactConstraint> contacts, std::span<BodyState> states,
+                      bool backward, double friction) {
   CheckSums sums;
-  if (order.empty() && !backward) {
+  if (!backward) {
     for (ContactConstraint& c : contacts) solve_one<kCheck>(c, states, friction, sums);
-  } else if (order.empty()) {
+  } else {
     for (auto c = contacts.rbegin(); c != contacts.rend(); ++c) {
       solve_one<kCheck>(*c, states, friction, sums);
     }
-  } else if (!backward) {
+  }
+  return sums;
+}
+
+template <bool kCheck>
+CheckSums sweep_order(std::span<ContactConstraint> contacts, std::span<BodyState> states,
+                      std::span<const std::int32_t> order, bool backward, double friction) {
+  CheckSums sums;
+  if (!backward) {
     for (const std::int32_t k : order) solve_one<kCheck>(contacts[k], states, friction, sums);
   } else {
     for (auto k = order.rbegin(); k != order.rend(); ++k) {
@@ -96,7 +97,38 @@ CheckSums sweep(std::span<ContactConstraint> contacts, std::span<BodyState> stat
   return sums;
 }
 
+CheckSums& operator+=(CheckSums& total, const CheckSums& part) {
+  total.change_squared += part.change_squared;
+  total.max_change_squared = std::max(total.max_change_squared, part.max_change_squared);
+  total.impulse_squared += part.impulse_squared;
+  total.loaded += part.loaded;
+  return total;
+}
+
+// The convergence test on one check's sums: true when the solve may stop.
+bool converged(const CheckSums& sums, const SolverSettings& settings, SolveReport& report) {
+  if (sums.loaded == 0 || sums.impulse_squared <= 0.0) {
+    // Nothing carries load: converged once every contact is open and stays open.
+    report.residual = 0.0;
+    return sums.change_squared == 0.0;
+  }
+  const double max_bound = settings.norm == ConvergenceNorm::quad_and_maximum
+                               ? settings.maximum_factor * settings.tolerance
+                               : HUGE_VAL;
+  const double mean_impulse = std::sqrt(sums.impulse_squared / sums.loaded);
+  report.residual = std::sqrt(sums.change_squared / sums.loaded) / mean_impulse;
+  const double max_residual = std::sqrt(sums.max_change_squared) / mean_impulse;
+  return report.residual < settings.tolerance && max_residual < max_bound;
+}
+
 }  // namespace
+
+GaussSeidelSolver::GaussSeidelSolver(const SolverSettings& settings, int threads)
+    : settings_(settings), random_(settings.order_seed) {
+  if (threads > 1) team_ = std::make_unique<WorkerTeam>(threads);
+}
+
+GaussSeidelSolver::~GaussSeidelSolver() = default;
 
 void GaussSeidelSolver::apply_impulses(std::span<const ContactConstraint> contacts,
                                        std::span<BodyState> states) {
@@ -112,60 +144,117 @@ void GaussSeidelSolver::apply_impulses(std::span<const ContactConstraint> contac
 
 void GaussSeidelSolver::sweep_once(std::span<ContactConstraint> contacts,
                                    std::span<BodyState> states, double friction) {
-  sweep<false>(contacts, states, {}, false, friction);
+  sweep_range<false>(contacts, states, false, friction);
 }
 
 SolveReport GaussSeidelSolver::solve(std::span<ContactConstraint> contacts,
+                                     std::span<const std::int32_t> group_start,
                                      std::span<BodyState> states, double friction) {
-  SolveReport report;
   if (contacts.empty()) {
+    SolveReport report;
     report.converged = true;
     return report;
   }
+  if (settings_.order == SweepOrder::shuffled) return solve_shuffled(contacts, states, friction);
+  return solve_in_groups(contacts, group_start, states, friction);
+}
 
-  order_.clear();
-  if (settings_.order == SweepOrder::shuffled) {
-    // Fisher–Yates with the project's own generator: the same permutation on every platform.
-    order_.resize(contacts.size());
-    for (std::size_t k = 0; k < order_.size(); ++k) order_[k] = static_cast<std::int32_t>(k);
-    for (std::size_t k = order_.size() - 1; k > 0; --k) {
-      const std::uint32_t j = random_.below(static_cast<std::uint32_t>(k + 1));
-      std::swap(order_[k], order_[j]);
-    }
+// Symmetric Gauss–Seidel, in both solves: every other sweep runs backward, so that force
+// information crosses the packing as fast downward as upward whatever the list order is.
+
+SolveReport GaussSeidelSolver::solve_shuffled(std::span<ContactConstraint> contacts,
+                                              std::span<BodyState> states, double friction) {
+  // Fisher–Yates with the project's own generator: the same permutation on every platform.
+  order_.resize(contacts.size());
+  for (std::size_t k = 0; k < order_.size(); ++k) order_[k] = static_cast<std::int32_t>(k);
+  for (std::size_t k = order_.size() - 1; k > 0; --k) {
+    const std::uint32_t j = random_.below(static_cast<std::uint32_t>(k + 1));
+    std::swap(order_[k], order_[j]);
   }
-
-  const double tolerance = settings_.tolerance;
-  const double max_bound = settings_.norm == ConvergenceNorm::quad_and_maximum
-                               ? settings_.maximum_factor * tolerance
-                               : HUGE_VAL;
+  SolveReport report;
   while (report.sweeps < settings_.max_sweeps) {
     ++report.sweeps;
     const bool check =
         report.sweeps % settings_.check_every == 0 || report.sweeps == settings_.max_sweeps;
-    // Symmetric Gauss–Seidel: every other sweep runs backward, so that force information
-    // crosses the packing as fast downward as upward whatever the list order is.
     const bool backward = settings_.symmetric && report.sweeps % 2 == 0;
     if (!check) {
-      sweep<false>(contacts, states, order_, backward, friction);
-      continue;
-    }
-    const CheckSums sums = sweep<true>(contacts, states, order_, backward, friction);
-    if (sums.loaded == 0 || sums.impulse_squared <= 0.0) {
-      // Nothing carries load: every contact is open and stays open under this sweep.
-      report.residual = 0.0;
-      if (sums.change_squared == 0.0) {
-        report.converged = true;
-        break;
-      }
-      continue;
-    }
-    const double mean_impulse = std::sqrt(sums.impulse_squared / sums.loaded);
-    report.residual = std::sqrt(sums.change_squared / sums.loaded) / mean_impulse;
-    const double max_residual = std::sqrt(sums.max_change_squared) / mean_impulse;
-    if (report.residual < tolerance && max_residual < max_bound) {
+      sweep_order<false>(contacts, states, order_, backward, friction);
+    } else if (converged(sweep_order<true>(contacts, states, order_, backward, friction), settings_,
+                         report)) {
       report.converged = true;
       break;
     }
+  }
+  return report;
+}
+
+SolveReport GaussSeidelSolver::solve_in_groups(std::span<ContactConstraint> contacts,
+                                               std::span<const std::int32_t> group_start,
+                                               std::span<BodyState> states, double friction) {
+  const int group_count = static_cast<int>(group_start.size()) - 1;
+  const int strip_count = group_count - 1;
+  for (std::vector<CheckSums>& sums : group_sums_) sums.assign(group_count, CheckSums{});
+  auto group = [&](int g) {
+    return contacts.subspan(group_start[g], group_start[g + 1] - group_start[g]);
+  };
+  // A team is worth its two barriers per sweep only with strips to share and work enough.
+  const bool shared =
+      team_ != nullptr && strip_count > 1 &&
+      contacts.size() >= static_cast<std::size_t>(settings_.min_contacts_per_thread) *
+                             static_cast<std::size_t>(team_->size());
+  const int members = shared ? team_->size() : 1;
+
+  SolveReport report;
+  auto solve_as = [&](int member) {
+    auto sync = [&] {
+      if (shared) team_->barrier();
+    };
+    SolveReport mine;
+    while (true) {
+      ++mine.sweeps;
+      const bool check =
+          mine.sweeps % settings_.check_every == 0 || mine.sweeps == settings_.max_sweeps;
+      const bool backward = settings_.symmetric && mine.sweeps % 2 == 0;
+      std::vector<CheckSums>& sums = group_sums_[mine.sweeps % 2];
+      auto sweep_group = [&](int g) {
+        sums[g] = check ? sweep_range<true>(group(g), states, backward, friction)
+                        : sweep_range<false>(group(g), states, backward, friction);
+      };
+      auto strips = [&] {
+        for (int g = member; g < strip_count; g += members) sweep_group(g);
+      };
+      auto between_strips = [&] {
+        if (member == 0) sweep_group(strip_count);
+      };
+      // Backward, the reverse of the forward order: the contacts between strips come first.
+      if (!backward) {
+        strips();
+        sync();
+        between_strips();
+      } else {
+        between_strips();
+        sync();
+        strips();
+      }
+      sync();
+      // Every member reads the same sums in the same order and takes the same decision.
+      bool stop = mine.sweeps >= settings_.max_sweeps;
+      if (check) {
+        CheckSums total;
+        for (const CheckSums& part : sums) total += part;
+        if (converged(total, settings_, mine)) {
+          mine.converged = true;
+          stop = true;
+        }
+      }
+      if (stop) break;
+    }
+    if (member == 0) report = mine;
+  };
+  if (shared) {
+    team_->run(solve_as);
+  } else {
+    solve_as(0);
   }
   return report;
 }

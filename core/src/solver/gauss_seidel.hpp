@@ -20,15 +20,25 @@
 // where W dr is the change of the contact's local velocity that its update makes in the
 // checked sweep; with "QM/16" also max |W dr| / sqrt(mean |W r|^2) < maximum_factor *
 // tolerance, so that one new contact cannot stay under-resolved inside a good mean.
+//
+// Two threads on one solve, with the same bits as one (Gauss–Seidel in a fixed order): the bed
+// is cut into vertical strips at each rebuild, a fixed number of them set by the bed's width
+// (SolverSettings::strip_width), never by the thread count. A strip's contacts touch only its
+// own bodies, so the strips are independent and may be swept at once; the few contacts
+// between strips follow, on one thread. The order of a sweep, the sums of its convergence
+// check (per group, added in group order) and so every bit of the result are those of the
+// same sweep on one thread.
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <vector>
 
 #include "bodies.hpp"
 #include "nscd/random.hpp"
 #include "nscd/settings.hpp"
+#include "solver/worker_team.hpp"
 
 namespace nscd::detail {
 
@@ -54,27 +64,51 @@ struct SolveReport {
   bool converged = false;
 };
 
+/// The sums of one convergence check over a group of contacts.
+struct CheckSums {
+  double change_squared = 0.0;  // sum |W dr|^2
+  double max_change_squared = 0.0;
+  double impulse_squared = 0.0;  // sum |W r|^2
+  int loaded = 0;                // contacts with r != 0
+};
+
 class GaussSeidelSolver {
  public:
-  explicit GaussSeidelSolver(const SolverSettings& settings)
-      : settings_(settings), random_(settings.order_seed) {}
+  /// `threads` members sweep the strips of a solve together (1: the calling thread alone).
+  GaussSeidelSolver(const SolverSettings& settings, int threads);
+  ~GaussSeidelSolver();
+  GaussSeidelSolver(const GaussSeidelSolver&) = delete;
+  GaussSeidelSolver& operator=(const GaussSeidelSolver&) = delete;
 
   /// Applies the contacts' current impulses (warm start) to the states.
   static void apply_impulses(std::span<const ContactConstraint> contacts,
                              std::span<BodyState> states);
 
   /// Sweeps until converged or max_sweeps; states must already include the warm start.
-  SolveReport solve(std::span<ContactConstraint> contacts, std::span<BodyState> states,
+  /// `group_start` splits the contacts into groups (ContactSet::group_start): the strips, whose
+  /// contacts share no moving body with another strip's, then the contacts between strips.
+  /// Each sweep solves the strips side by side, then the last group; the result is the same
+  /// whatever the number of threads.
+  SolveReport solve(std::span<ContactConstraint> contacts,
+                    std::span<const std::int32_t> group_start, std::span<BodyState> states,
                     double friction);
 
-  /// One plain sweep in list order: exposed for the benchmark of the per-contact cost.
+  /// One plain sweep in list order on the calling thread: the benchmark's scalar reference.
   static void sweep_once(std::span<ContactConstraint> contacts, std::span<BodyState> states,
                          double friction);
 
  private:
+  SolveReport solve_shuffled(std::span<ContactConstraint> contacts, std::span<BodyState> states,
+                             double friction);
+  SolveReport solve_in_groups(std::span<ContactConstraint> contacts,
+                              std::span<const std::int32_t> group_start,
+                              std::span<BodyState> states, double friction);
+
   SolverSettings settings_;
   Random random_;
   std::vector<std::int32_t> order_;
+  std::unique_ptr<WorkerTeam> team_;      // null with one thread
+  std::vector<CheckSums> group_sums_[2];  // per group, double-buffered by sweep parity
 };
 
 }  // namespace nscd::detail

@@ -1,7 +1,9 @@
 #include "app/application.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <system_error>
+#include <thread>
 #include <utility>
 
 #include "jobs/experiment.hpp"
@@ -12,6 +14,7 @@ namespace {
 
 constexpr const char* kUsage =
     "usage: granular-server [--host H] [--port P] [--data DIR] [--web DIR] [--workers N]\n"
+    "                       [--threads-per-run N]\n"
     "                       [--queue-limit N] [--token T] [--reads open|token]\n"
     "       granular-server --help\n"
     "\n"
@@ -25,7 +28,10 @@ constexpr const char* kUsage =
     "  --port P          GRANULAR_PORT         TCP port (default 8080; 0: a free port)\n"
     "  --data DIR        GRANULAR_DATA         runs.sqlite3, runs/<id>.h5, beds/ (default ./data)\n"
     "  --web DIR         GRANULAR_WEB          the static page (default ./web)\n"
-    "  --workers N       GRANULAR_WORKERS      experiment threads (default 1; 0: run none)\n"
+    "  --workers N       GRANULAR_WORKERS      runs at a time (default 1; 0: run none)\n"
+    "  --threads-per-run N  GRANULAR_THREADS_PER_RUN  threads stepping one run, 1 to 64\n"
+    "                                          (default: the cores over the workers); the\n"
+    "                                          results are the same bits on any number\n"
     "  --queue-limit N   GRANULAR_QUEUE_LIMIT  queued runs before POST /runs answers 429\n"
     "                                          (default 64)\n"
     "  --token T         GRANULAR_TOKEN        if set, POST and DELETE need\n"
@@ -39,10 +45,15 @@ struct Flag {
   const char* env;
 };
 constexpr Flag kFlags[] = {
-    {"host", "GRANULAR_HOST"},       {"port", "GRANULAR_PORT"},
-    {"data", "GRANULAR_DATA"},       {"web", "GRANULAR_WEB"},
-    {"workers", "GRANULAR_WORKERS"}, {"queue-limit", "GRANULAR_QUEUE_LIMIT"},
-    {"token", "GRANULAR_TOKEN"},     {"reads", "GRANULAR_READS"},
+    {"host", "GRANULAR_HOST"},
+    {"port", "GRANULAR_PORT"},
+    {"data", "GRANULAR_DATA"},
+    {"web", "GRANULAR_WEB"},
+    {"workers", "GRANULAR_WORKERS"},
+    {"queue-limit", "GRANULAR_QUEUE_LIMIT"},
+    {"token", "GRANULAR_TOKEN"},
+    {"reads", "GRANULAR_READS"},
+    {"threads-per-run", "GRANULAR_THREADS_PER_RUN"},
 };
 
 std::optional<int> parse_int(const std::string& text) {
@@ -74,6 +85,8 @@ Status apply(ServerConfig& config, const std::string& name, const std::string& v
     config.web_dir = value;
   } else if (name == "workers") {
     return integer(config.workers, 0, 256);
+  } else if (name == "threads-per-run") {
+    return integer(config.threads_per_run, 1, 64);
   } else if (name == "queue-limit") {
     return integer(config.queue_limit, 1, 1000000);
   } else if (name == "token") {
@@ -85,6 +98,12 @@ Status apply(ServerConfig& config, const std::string& name, const std::string& v
     config.private_reads = value == "token";
   }
   return Status();
+}
+
+// The cores of the machine shared by the workers: each run gets its share, at least one.
+int shared_cores(int workers) {
+  const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  return std::clamp(cores / std::max(1, workers), 1, 64);
 }
 
 }  // namespace
@@ -189,6 +208,8 @@ Status Application::start() {
 
   jobs::WorkerOptions options;
   options.workers = config_.workers;
+  options.threads_per_run =
+      config_.threads_per_run > 0 ? config_.threads_per_run : shared_cores(config_.workers);
   options.runs_dir = config_.data_dir / "runs";
   options.beds_dir = config_.data_dir / "beds";
   options.progress_interval = config_.progress_interval;

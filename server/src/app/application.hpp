@@ -33,6 +33,9 @@ struct ServerConfig {
   std::filesystem::path web_dir = "web";
   /// Experiment threads. Range [0, 256]; 0 accepts runs without running them (maintenance).
   int workers = 1;
+  /// Threads that step one run together. Range [1, 64]; 0: the cores shared by the workers,
+  /// max(1, cores / workers). Speed only: a run gives the same bits on any number.
+  int threads_per_run = 0;
   /// Queued runs beyond which POST /runs answers 429. Range [1, 1000000].
   int queue_limit = 64;
   /// Bearer token of the mutating endpoints; empty: none.

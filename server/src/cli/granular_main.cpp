@@ -10,9 +10,11 @@
 // `width`, root datasets grain_position N x 2, grain_radius N, grain_fixed N uint8).
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -21,6 +23,7 @@
 #include <sstream>
 #include <string>
 #include <string_view>
+#include <thread>
 
 #include "cli/analyse_command.hpp"
 #include "jobs/experiment.hpp"
@@ -55,7 +58,13 @@ constexpr const char* kUsage =
     "                    becomes the parameter bed (grains and width are the bed's). A params\n"
     "                    bed without --bed is looked for in DIR/uploaded (the server's uploads)\n"
     "  --bed-cache DIR   cache of prepared beds (default: data/beds, shared with the server)\n"
-    "  --no-bed-cache    always rain a new bed\n";
+    "  --no-bed-cache    always rain a new bed\n"
+    "  --threads N       threads that step the run together, 1 to 64 (default: the machine's\n"
+    "                    cores); the result is the same bits on any number\n";
+
+int default_threads() {
+  return static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 64u));
+}
 
 struct Options {
   std::optional<std::string> params_file;
@@ -63,6 +72,7 @@ struct Options {
   std::optional<std::string> texture;
   std::optional<std::string> bed;
   std::string bed_cache = "data/beds";
+  int threads = default_threads();
 };
 
 int fail(const std::string& message, int code) {
@@ -171,8 +181,8 @@ int write_bed(const nscd::api::RunParams& params, const Options& options, bool u
   nscd::TiltObserver observer;
   observer.progress_every = 50;
   observer.on_progress = [&printer](const nscd::TiltProgress& p) { printer(p); };
-  nscd::Result<nscd::jobs::RainedBed> rained =
-      nscd::jobs::rained_bed(params, use_cache ? options.bed_cache : std::string(), observer);
+  nscd::Result<nscd::jobs::RainedBed> rained = nscd::jobs::rained_bed(
+      params, use_cache ? options.bed_cache : std::string(), options.threads, observer);
   if (!rained.ok()) return fail(rained.status().to_string(), 1);
 
   // Through the importer, as a reader of the file will: the document is checked, and its id
@@ -235,6 +245,13 @@ int main(int argc, char** argv) {
       options.bed = text;
     } else if (arg == "--bed-cache") {
       if (!value(options.bed_cache)) return fail("--bed-cache needs a folder", 2);
+    } else if (arg == "--threads") {
+      char* end = nullptr;
+      const long threads = value(text) ? std::strtol(text.c_str(), &end, 10) : 0;
+      if (text.empty() || *end != '\0' || threads < 1 || threads > 64) {
+        return fail("--threads needs an integer from 1 to 64", 2);
+      }
+      options.threads = static_cast<int>(threads);
     } else if (arg == "--no-bed-cache") {
       use_cache = false;
     } else if (arg == "--help" || arg == "-h") {
@@ -277,7 +294,8 @@ int main(int argc, char** argv) {
 
   // The bed: a document given with --bed (its id recorded as the parameter bed), a bed the
   // server received (params bed, looked for among its uploads), or the rain.
-  nscd::jobs::ExperimentPaths paths;
+  nscd::jobs::ExperimentSetup paths;
+  paths.threads = options.threads;
   if (use_cache) paths.bed_cache = options.bed_cache;
   paths.uploaded_beds = nscd::jobs::uploaded_beds_dir(options.bed_cache);
   paths.run_file = options.out;

@@ -28,9 +28,11 @@ double seconds_since(Clock::time_point start) {
 Result<ExperimentOutcome> tilt_and_record(const api::RunParams& params,
                                           const TiltSettings& settings, const BedState& bed,
                                           ExperimentOutcome outcome, double bed_seconds,
-                                          const ExperimentPaths& paths,
+                                          const ExperimentSetup& setup,
                                           const TiltObserver& observer) {
-  Result<TiltResult> tilted = run_tilt(settings, bed, observer);
+  TiltSettings threaded = settings;
+  threaded.world.threads = setup.threads;
+  Result<TiltResult> tilted = run_tilt(threaded, bed, observer);
   if (!tilted.ok()) return tilted.status();
   outcome.result = std::move(tilted).value();
   outcome.result.bed_seconds = bed_seconds;
@@ -52,7 +54,7 @@ Result<ExperimentOutcome> tilt_and_record(const api::RunParams& params,
   content.result = &outcome.result;
   content.texture = &outcome.texture;
   content.texture_json = outcome.texture_json;
-  const Status status = storage::write_run_file(paths.run_file, content);
+  const Status status = storage::write_run_file(setup.run_file, content);
   if (!status.ok()) return status;
   outcome.write_seconds = seconds_since(write_start);
   return outcome;
@@ -98,12 +100,13 @@ std::string program_version() {
 }
 
 Result<RainedBed> rained_bed(const api::RunParams& params, const std::filesystem::path& bed_cache,
-                             const TiltObserver& observer) {
+                             int threads, const TiltObserver& observer) {
   api::RunParams rain = params;
   rain.bed.clear();
   Status status = api::validate(rain);
   if (!status.ok()) return status;
-  const TiltSettings settings = api::to_tilt_settings(rain);
+  TiltSettings settings = api::to_tilt_settings(rain);
+  settings.world.threads = threads;
 
   RainedBed rained;
   const auto start = Clock::now();
@@ -131,7 +134,7 @@ Result<RainedBed> rained_bed(const api::RunParams& params, const std::filesystem
   return rained;
 }
 
-Result<ExperimentOutcome> run_experiment(const api::RunParams& params, const ExperimentPaths& paths,
+Result<ExperimentOutcome> run_experiment(const api::RunParams& params, const ExperimentSetup& setup,
                                          const TiltObserver& observer) {
   Status status = api::validate(params);
   if (!status.ok()) return status;
@@ -139,21 +142,21 @@ Result<ExperimentOutcome> run_experiment(const api::RunParams& params, const Exp
   if (!params.bed.empty()) {
     // An uploaded bed: no rain, no cache.
     const auto start = Clock::now();
-    Result<api::ImportedBed> uploaded = load_uploaded_bed(paths.uploaded_beds, params.bed);
+    Result<api::ImportedBed> uploaded = load_uploaded_bed(setup.uploaded_beds, params.bed);
     if (!uploaded.ok()) return uploaded.status();
     return tilt_and_record(params, tilt_settings_for(params, uploaded.value()),
-                           uploaded.value().bed, std::move(outcome), seconds_since(start), paths,
+                           uploaded.value().bed, std::move(outcome), seconds_since(start), setup,
                            observer);
   }
-  Result<RainedBed> rained = rained_bed(params, paths.bed_cache, observer);
+  Result<RainedBed> rained = rained_bed(params, setup.bed_cache, setup.threads, observer);
   if (!rained.ok()) return rained.status();
   outcome.bed_from_cache = rained.value().from_cache;
   return tilt_and_record(params, api::to_tilt_settings(params), rained.value().bed,
-                         std::move(outcome), rained.value().seconds, paths, observer);
+                         std::move(outcome), rained.value().seconds, setup, observer);
 }
 
 Result<ExperimentOutcome> run_experiment(const api::RunParams& params, const api::ImportedBed& bed,
-                                         const ExperimentPaths& paths,
+                                         const ExperimentSetup& setup,
                                          const TiltObserver& observer) {
   Status status = api::validate(params);
   if (!status.ok()) return status;
@@ -161,7 +164,7 @@ Result<ExperimentOutcome> run_experiment(const api::RunParams& params, const api
     return Status::failure("bed", "must be the id of the bed given, " + bed.id);
   }
   return tilt_and_record(params, tilt_settings_for(params, bed), bed.bed, ExperimentOutcome{}, 0.0,
-                         paths, observer);
+                         setup, observer);
 }
 
 TiltSettings tilt_settings_for(const api::RunParams& params, const api::ImportedBed& bed) {

@@ -22,12 +22,15 @@
 
 namespace nscd::jobs {
 
-struct ExperimentPaths {
+struct ExperimentSetup {
   std::filesystem::path bed_cache;  ///< folder of cached beds; empty: no cache
   std::filesystem::path run_file;   ///< where the run's HDF5 file goes
   /// Folder of uploaded beds: a run whose params.bed is set tilts <uploaded_beds>/<id>.h5
   /// (no rain, no cache). Last, so that {bed_cache, run_file} still reads as it did.
   std::filesystem::path uploaded_beds = {};
+  /// Threads that step the run's world together (WorldSettings::threads): speed only, the
+  /// result is the same bits on any number.
+  int threads = 1;
 };
 
 struct ExperimentOutcome {
@@ -52,17 +55,18 @@ struct RainedBed {
 
 /// The rain of `params` (params.bed is ignored), read from the cache folder `bed_cache` when
 /// it holds it, else rained and written there; an empty `bed_cache`: no cache.
+/// `threads` as in ExperimentSetup.
 Result<RainedBed> rained_bed(const api::RunParams& params, const std::filesystem::path& bed_cache,
-                             const TiltObserver& observer = {});
+                             int threads, const TiltObserver& observer = {});
 
 /// Runs the experiment of `params`: on the uploaded bed params.bed if it is set, else on the
 /// rain of the parameters (from paths.bed_cache when it holds it).
-Result<ExperimentOutcome> run_experiment(const api::RunParams& params, const ExperimentPaths& paths,
+Result<ExperimentOutcome> run_experiment(const api::RunParams& params, const ExperimentSetup& paths,
                                          const TiltObserver& observer = {});
 
 /// Runs it on a bed already imported (granular run --bed FILE); params.bed must be its id.
 Result<ExperimentOutcome> run_experiment(const api::RunParams& params, const api::ImportedBed& bed,
-                                         const ExperimentPaths& paths,
+                                         const ExperimentSetup& paths,
                                          const TiltObserver& observer = {});
 
 /// The core's settings of a run on `bed`: those of `params`, with the bed's width

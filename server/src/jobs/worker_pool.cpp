@@ -258,7 +258,8 @@ void WorkerPool::execute(const storage::RunRecord& run, Active& active) {
     return;
   }
   const api::RunParams& params = parsed.value();
-  ExperimentPaths paths;
+  ExperimentSetup paths;
+  paths.threads = options_.threads_per_run;
   paths.bed_cache = options_.beds_dir;
   if (!options_.beds_dir.empty()) paths.uploaded_beds = uploaded_beds_dir(options_.beds_dir);
   paths.run_file = run_file_path(options_.runs_dir, run.id);

@@ -39,6 +39,7 @@ namespace nscd::jobs {
 
 struct WorkerOptions {
   int workers = 1;
+  int threads_per_run = 1;         ///< ExperimentSetup::threads of every run
   std::filesystem::path runs_dir;  ///< run files: <runs_dir>/<id>.h5
   std::filesystem::path beds_dir;  ///< shared bed cache; empty: none
   std::chrono::milliseconds progress_interval{1000};
