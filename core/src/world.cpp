@@ -30,6 +30,12 @@ struct World::Impl {
   detail::GaussSeidelSolver solver;
   std::vector<detail::DiskPair> pair_scratch;
   std::vector<std::int32_t> strip_of_body;
+  // With threads, the solver sweeps a copy of the states laid out strip by strip, so that two
+  // threads never write the same cache line (bodies are numbered in rain order, which mixes
+  // the strips; measured on the 2000-grain bed, two threads were slower than one without
+  // this). Empty on one thread: the solver works on bodies.states directly, with the same bits.
+  std::vector<std::int32_t> state_slot;  // body (and identity) -> index in solver_states
+  std::vector<BodyState> solver_states;
   std::vector<Vec2> positions_at_rebuild;
   int steps_since_rebuild = 0;
   bool candidates_stale = true;
@@ -87,12 +93,22 @@ struct World::Impl {
     }
     const double strips = std::floor(extent / settings.solver.strip_width);
     const int strip_count = static_cast<int>(std::clamp(strips, 1.0, double{kMaxStrips}));
+    state_slot.clear();
     if (strip_count == 1) return 1;
     const double per_length = strip_count / extent;
     for (int i = 0; i < count; ++i) {
       const double x = settings.periodic_width > 0.0 ? wrap_x(bodies.predicted[i].x())
                                                      : bodies.predicted[i].x() - low;
       strip_of_body[i] = std::clamp(static_cast<int>(x * per_length), 0, strip_count - 1);
+    }
+    if (settings.threads > 1) {
+      // A stable counting sort of the bodies by strip; the identity state goes last.
+      std::vector<std::int32_t> next(static_cast<std::size_t>(strip_count) + 1, 0);
+      for (int i = 0; i < count; ++i) ++next[strip_of_body[i] + 1];
+      for (int s = 0; s < strip_count; ++s) next[s + 1] += next[s];
+      state_slot.resize(static_cast<std::size_t>(count) + 1);
+      for (int i = 0; i < count; ++i) state_slot[i] = next[strip_of_body[i]]++;
+      state_slot[count] = count;
     }
     return strip_count;
   }
@@ -129,7 +145,8 @@ struct World::Impl {
     const bool rebuild = candidates_expired();
     if (rebuild) rebuild_candidates();
     ++steps_since_rebuild;
-    contacts.update_geometry(bodies, walls, settings.periodic_width, settings.time_step);
+    contacts.update_geometry(bodies, walls, settings.periodic_width, settings.time_step,
+                             state_slot);
     return rebuild;
   }
 
@@ -146,9 +163,23 @@ struct World::Impl {
 
   // Stage 4: the contact problem, warm-started from the previous impulses.
   detail::SolveReport solve_contacts() {
-    detail::GaussSeidelSolver::apply_impulses(contacts.constraints(), bodies.states);
-    return solver.solve(contacts.constraints(), contacts.group_start(), bodies.states,
-                        settings.friction);
+    std::span<BodyState> states = bodies.states;
+    if (!state_slot.empty()) {
+      solver_states.resize(bodies.states.size());
+      for (std::size_t i = 0; i < bodies.states.size(); ++i) {
+        solver_states[state_slot[i]] = bodies.states[i];
+      }
+      states = solver_states;
+    }
+    detail::GaussSeidelSolver::apply_impulses(contacts.constraints(), states);
+    const detail::SolveReport report =
+        solver.solve(contacts.constraints(), contacts.group_start(), states, settings.friction);
+    if (!state_slot.empty()) {
+      for (std::size_t i = 0; i < bodies.states.size(); ++i) {
+        bodies.states[i] = solver_states[state_slot[i]];
+      }
+    }
+    return report;
   }
 
   // Stage 5: X_{k+1} = X_mid + theta h V_{k+1}, x wrapped into the period.

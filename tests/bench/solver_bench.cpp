@@ -12,6 +12,7 @@
 #include <benchmark/benchmark.h>
 
 #include <unistd.h>
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <memory>
@@ -123,7 +124,16 @@ struct LoadedContacts {
 };
 
 LoadedContacts loaded_contacts(int strip_count) {
-  const Deposit& deposit = paper_deposit();
+  // The bodies strip by strip, as World lays out the solver's states for several threads.
+  Deposit deposit = paper_deposit();
+  auto strip_of = [&](const nscd::DiskDef& disk) {
+    return std::min(strip_count - 1,
+                    static_cast<int>(disk.position.x() / deposit.width * strip_count));
+  };
+  std::stable_sort(deposit.disks.begin(), deposit.disks.end(),
+                   [&](const nscd::DiskDef& left, const nscd::DiskDef& right) {
+                     return strip_of(left) < strip_of(right);
+                   });
   LoadedContacts loaded{body_set(deposit), {}};
   nscd::detail::CellList cells;
   std::vector<nscd::detail::PairKey> keys;

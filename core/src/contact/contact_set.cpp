@@ -56,15 +56,17 @@ void ContactSet::rebuild(std::vector<PairKey> keys, std::span<const std::int32_t
 }
 
 void ContactSet::update_geometry(const BodySet& bodies, std::span<const WallGeometry> walls,
-                                 double periodic_width, double time_step) {
+                                 double periodic_width, double time_step,
+                                 std::span<const std::int32_t> state_slot) {
   const double inv_h = 1.0 / time_step;
+  auto slot = [&](std::int32_t body) { return state_slot.empty() ? body : state_slot[body]; };
   for (std::size_t k = 0; k < keys_.size(); ++k) {
     const PairKey& key = keys_[k];
     ContactConstraint& c = constraints_[slot_of_key_[k]];
     const int a = key.a;
     const Vec2& xa = bodies.predicted[a];
     double gap = 0.0;
-    c.a = a;
+    c.a = slot(a);
     c.lever_a = bodies.radius[a];
     c.inv_mass_a = bodies.inv_mass[a];
     c.spin_a = bodies.inv_inertia[a] * bodies.radius[a];
@@ -73,7 +75,7 @@ void ContactSet::update_geometry(const BodySet& bodies, std::span<const WallGeom
       gap = (xa - wall.point).dot(wall.normal) - bodies.radius[a];
       c.nx = -wall.normal.x();
       c.ny = -wall.normal.y();
-      c.b = bodies.identity_index();
+      c.b = slot(bodies.identity_index());
       c.lever_b = 0.0;
       c.inv_mass_b = 0.0;
       c.spin_b = 0.0;
@@ -87,7 +89,7 @@ void ContactSet::update_geometry(const BodySet& bodies, std::span<const WallGeom
       c.nx = distance > 0.0 ? dx / distance : 0.0;
       c.ny = distance > 0.0 ? dy / distance : 1.0;
       gap = distance - bodies.radius[a] - bodies.radius[b];
-      c.b = b;
+      c.b = slot(b);
       c.lever_b = bodies.radius[b];
       c.inv_mass_b = bodies.inv_mass[b];
       c.spin_b = bodies.inv_inertia[b] * bodies.radius[b];

@@ -40,9 +40,12 @@ class ContactSet {
                int strip_count);
 
   /// Recomputes every candidate's normal, gap, lever arms and masses at the predicted
-  /// configuration; the impulses are kept.
+  /// configuration; the impulses are kept. The constraints name their bodies' states by
+  /// `state_slot[body]` (the identity state by state_slot[count]), or by the body's index
+  /// when state_slot is empty.
   void update_geometry(const BodySet& bodies, std::span<const WallGeometry> walls,
-                       double periodic_width, double time_step);
+                       double periodic_width, double time_step,
+                       std::span<const std::int32_t> state_slot = {});
 
   /// In solve order.
   std::span<ContactConstraint> constraints() { return constraints_; }

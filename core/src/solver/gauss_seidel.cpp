@@ -202,15 +202,14 @@ SolveReport GaussSeidelSolver::solve_in_groups(std::span<ContactConstraint> cont
       team_ != nullptr && strip_count > 1 &&
       contacts.size() >= static_cast<std::size_t>(settings_.min_contacts_per_thread) *
                              static_cast<std::size_t>(team_->size());
-  const int members = shared ? team_->size() : 1;
 
-  SolveReport report;
-  auto solve_as = [&](int member) {
+  // Sweeps from mine.sweeps on, up to `last`, as member `member` of `members`; returns true
+  // when the solve is over (converged, or at max_sweeps).
+  auto sweep_as = [&](int member, int members, SolveReport& mine, int last) {
     auto sync = [&] {
-      if (shared) team_->barrier();
+      if (members > 1) team_->barrier();
     };
-    SolveReport mine;
-    while (true) {
+    while (mine.sweeps < last) {
       ++mine.sweeps;
       const bool check =
           mine.sweeps % settings_.check_every == 0 || mine.sweeps == settings_.max_sweeps;
@@ -238,24 +237,31 @@ SolveReport GaussSeidelSolver::solve_in_groups(std::span<ContactConstraint> cont
       }
       sync();
       // Every member reads the same sums in the same order and takes the same decision.
-      bool stop = mine.sweeps >= settings_.max_sweeps;
       if (check) {
         CheckSums total;
         for (const CheckSums& part : sums) total += part;
         if (converged(total, settings_, mine)) {
           mine.converged = true;
-          stop = true;
+          return true;
         }
       }
-      if (stop) break;
     }
-    if (member == 0) report = mine;
+    return mine.sweeps >= settings_.max_sweeps;
   };
-  if (shared) {
-    team_->run(solve_as);
-  } else {
-    solve_as(0);
-  }
+
+  // The first sweeps on the calling thread alone: a quiet step converges within them, and
+  // waking the team would cost more than it saves. The order is the same either way.
+  constexpr int kSweepsBeforeTheTeam = 16;
+  SolveReport report;
+  const int first_part =
+      shared ? std::min(kSweepsBeforeTheTeam, settings_.max_sweeps) : settings_.max_sweeps;
+  if (sweep_as(0, 1, report, first_part)) return report;
+  const SolveReport so_far = report;
+  team_->run([&](int member) {
+    SolveReport mine = so_far;
+    sweep_as(member, team_->size(), mine, settings_.max_sweeps);
+    if (member == 0) report = mine;
+  });
   return report;
 }
 

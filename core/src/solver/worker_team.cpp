@@ -1,5 +1,7 @@
 #include "solver/worker_team.hpp"
 
+#include <chrono>
+
 namespace nscd::detail {
 namespace {
 
@@ -11,14 +13,18 @@ inline void cpu_relax() {
 #endif
 }
 
-// Polls for about a microsecond or two (a phase of a sweep lasts tens of microseconds, so a
-// partner is usually that close), then sleeps until the value changes.
+// Polls for up to a quarter of a millisecond (a phase of a sweep lasts tens of microseconds,
+// so a partner is usually that close: measured, sleeping sooner costs a wake-up per phase and
+// loses the second thread's gain), then sleeps until the value changes.
 template <typename T>
 void wait_while_equal(const std::atomic<T>& value, T old) {
-  constexpr int kSpins = 512;
-  for (int spin = 0; spin < kSpins; ++spin) {
+  using Clock = std::chrono::steady_clock;
+  constexpr auto kSpinTime = std::chrono::microseconds(250);
+  const auto deadline = Clock::now() + kSpinTime;
+  for (int spin = 1;; ++spin) {
     if (value.load(std::memory_order_acquire) != old) return;
     cpu_relax();
+    if (spin % 64 == 0 && Clock::now() > deadline) break;
   }
   while (value.load(std::memory_order_acquire) == old) value.wait(old, std::memory_order_acquire);
 }
