@@ -294,11 +294,11 @@ int main(int argc, char** argv) {
 
   // The bed: a document given with --bed (its id recorded as the parameter bed), a bed the
   // server received (params bed, looked for among its uploads), or the rain.
-  nscd::jobs::ExperimentSetup paths;
-  paths.threads = options.threads;
-  if (use_cache) paths.bed_cache = options.bed_cache;
-  paths.uploaded_beds = nscd::jobs::uploaded_beds_dir(options.bed_cache);
-  paths.run_file = options.out;
+  nscd::jobs::ExperimentSetup setup;
+  setup.threads = options.threads;
+  if (use_cache) setup.bed_cache = options.bed_cache;
+  setup.uploaded_beds = nscd::jobs::uploaded_beds_dir(options.bed_cache);
+  setup.run_file = options.out;
   std::optional<nscd::api::ImportedBed> bed;
   if (options.bed) {
     nscd::Result<nscd::api::ImportedBed> imported = read_bed_document(*options.bed);
@@ -310,7 +310,7 @@ int main(int argc, char** argv) {
     params.value().bed = bed->id;
   } else if (!params.value().bed.empty()) {
     nscd::Result<nscd::api::ImportedBed> uploaded =
-        nscd::jobs::load_uploaded_bed(paths.uploaded_beds, params.value().bed);
+        nscd::jobs::load_uploaded_bed(setup.uploaded_beds, params.value().bed);
     if (!uploaded.ok()) {
       print_errors("parameter", uploaded.status());
       return 2;
@@ -325,8 +325,8 @@ int main(int argc, char** argv) {
   observer.on_progress = [&printer](const nscd::TiltProgress& p) { printer(p); };
 
   nscd::Result<nscd::jobs::ExperimentOutcome> outcome =
-      bed ? nscd::jobs::run_experiment(params.value(), *bed, paths, observer)
-          : nscd::jobs::run_experiment(params.value(), paths, observer);
+      bed ? nscd::jobs::run_experiment(params.value(), *bed, setup, observer)
+          : nscd::jobs::run_experiment(params.value(), setup, observer);
   if (!outcome.ok()) return fail(outcome.status().to_string(), 1);
 
   const nscd::jobs::ExperimentOutcome& o = outcome.value();

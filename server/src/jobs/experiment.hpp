@@ -60,13 +60,13 @@ Result<RainedBed> rained_bed(const api::RunParams& params, const std::filesystem
                              int threads, const TiltObserver& observer = {});
 
 /// Runs the experiment of `params`: on the uploaded bed params.bed if it is set, else on the
-/// rain of the parameters (from paths.bed_cache when it holds it).
-Result<ExperimentOutcome> run_experiment(const api::RunParams& params, const ExperimentSetup& paths,
+/// rain of the parameters (from setup.bed_cache when it holds it).
+Result<ExperimentOutcome> run_experiment(const api::RunParams& params, const ExperimentSetup& setup,
                                          const TiltObserver& observer = {});
 
 /// Runs it on a bed already imported (granular run --bed FILE); params.bed must be its id.
 Result<ExperimentOutcome> run_experiment(const api::RunParams& params, const api::ImportedBed& bed,
-                                         const ExperimentSetup& paths,
+                                         const ExperimentSetup& setup,
                                          const TiltObserver& observer = {});
 
 /// The core's settings of a run on `bed`: those of `params`, with the bed's width

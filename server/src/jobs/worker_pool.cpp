@@ -258,11 +258,11 @@ void WorkerPool::execute(const storage::RunRecord& run, Active& active) {
     return;
   }
   const api::RunParams& params = parsed.value();
-  ExperimentSetup paths;
-  paths.threads = options_.threads_per_run;
-  paths.bed_cache = options_.beds_dir;
-  if (!options_.beds_dir.empty()) paths.uploaded_beds = uploaded_beds_dir(options_.beds_dir);
-  paths.run_file = run_file_path(options_.runs_dir, run.id);
+  ExperimentSetup setup;
+  setup.threads = options_.threads_per_run;
+  setup.bed_cache = options_.beds_dir;
+  if (!options_.beds_dir.empty()) setup.uploaded_beds = uploaded_beds_dir(options_.beds_dir);
+  setup.run_file = run_file_path(options_.runs_dir, run.id);
   log("run " + run.id + " started (attempt " + std::to_string(run.attempts) + ")");
 
   auto should_stop = [&] {
@@ -274,7 +274,7 @@ void WorkerPool::execute(const storage::RunRecord& run, Active& active) {
   // An uploaded bed is not rained.
   std::shared_ptr<std::timed_mutex> bed_lock;
   std::unique_lock<std::timed_mutex> bed_guard;
-  if (!paths.bed_cache.empty() && params.bed.empty()) {
+  if (!setup.bed_cache.empty() && params.bed.empty()) {
     const std::string key = api::bed_cache_key(params);
     {
       std::lock_guard lock(beds_mutex_);
@@ -307,7 +307,7 @@ void WorkerPool::execute(const storage::RunRecord& run, Active& active) {
 
   const auto start = Clock::now();
   std::optional<Result<ExperimentOutcome>> outcome;
-  if (!should_stop()) outcome.emplace(run_experiment(params, paths, observer));
+  if (!should_stop()) outcome.emplace(run_experiment(params, setup, observer));
   if (bed_guard.owns_lock()) bed_guard.unlock();
   const double wall = std::chrono::duration<double>(Clock::now() - start).count();
   {
@@ -321,7 +321,7 @@ void WorkerPool::execute(const storage::RunRecord& run, Active& active) {
     if (active.cancelled) {
       // Already cancelled by the caller; idempotent.
       commit(run.id, "the cancellation", [&] { return store_.cancel(run.id); });
-      remove_run_file(paths.run_file);
+      remove_run_file(setup.run_file);
       log("run " + run.id + " cancelled");
     } else if (stopping_) {
       (void)store_.requeue(run.id);
@@ -329,7 +329,7 @@ void WorkerPool::execute(const storage::RunRecord& run, Active& active) {
     } else {
       const std::string error = outcome->status().to_string();
       commit(run.id, "the failure", [&] { return store_.mark_failed(run.id, error); });
-      remove_run_file(paths.run_file);
+      remove_run_file(setup.run_file);
       log("run " + run.id + " failed: " + error);
     }
     return;
@@ -343,7 +343,7 @@ void WorkerPool::execute(const storage::RunRecord& run, Active& active) {
       commit(run.id, "the success", [&] { return store_.mark_succeeded(run.id, result, etag); });
   if (marked == storage::Transition::error) return;  // stopping: the next start runs it again
   if (marked != storage::Transition::done) {
-    remove_run_file(paths.run_file);
+    remove_run_file(setup.run_file);
     log("run " + run.id + " finished but was cancelled meanwhile; its file is removed");
     return;
   }
