@@ -384,10 +384,15 @@ components:
         width: {type: number, minimum: 4, maximum: 400, default: 200, description: In D.}
         friction: {type: number, minimum: 0, maximum: 2, default: 0.5}
         preparation_friction: {type: number, minimum: 0, maximum: 2, default: 0.1}
+        preparation_tolerance: {type: number, minimum: 1.0e-8, maximum: 0.1, default: 0.001,
+                                description: Gauss-Seidel tolerance of the rain.}
         tilt_rate: {type: number, exclusiveMinimum: 0, maximum: 0.05, default: 0.001,
                     description: Degrees per step.}
-        time_step: {type: number, exclusiveMinimum: 0, maximum: 0.1, default: 0.02}
+        time_step: {type: number, exclusiveMinimum: 0, maximum: 0.1, default: 0.0031}
         tolerance: {type: number, minimum: 1.0e-8, maximum: 0.1, default: 0.0001}
+        episode_tolerance: {type: number, minimum: 1.0e-8, maximum: 0.1, default: 0.001,
+                            description: "Tolerance while the energy is above onset_energy; an
+                              episode that dies is rerun at tolerance. Not above tolerance: off."}
         max_iterations: {type: integer, minimum: 1, maximum: 100000, default: 2000}
         check_every: {type: integer, minimum: 1, default: 5}
         theta_start: {type: number, minimum: 0, exclusiveMaximum: 60, default: 0}
@@ -477,6 +482,8 @@ components:
         tilt_steps: {type: integer}
         unconverged_steps: {type: integer, description: Tilt steps that reached max_iterations
             without passing the convergence test.}
+        episodes_rerun: {type: integer, description: Episodes of motion that died at
+            episode_tolerance and were run again at tolerance.}
         max_penetration: {type: number, description: Deepest overlap of two grains over the
             tilt, in D.}
         tilt_rate_per_time: {type: number, description: tilt_rate / time_step, degrees per
@@ -485,6 +492,8 @@ components:
         bed_seconds: {type: number}
         relax_seconds: {type: number}
         tilt_seconds: {type: number}
+        avalanche_seconds: {type: number, description: The part of tilt_seconds from theta_c
+            on; 0 without avalanche.}
         analysis_seconds: {type: number}
         write_seconds: {type: number}
         program_version: {type: string}

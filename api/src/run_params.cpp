@@ -76,7 +76,7 @@ struct Field {
 constexpr double kMaxSeedAsDouble = 9007199254740992.0;  // 2^53
 
 // clang-format off
-const std::array<Field, 26> kFields{{
+const std::array<Field, 28> kFields{{
   {"name", &RunParams::name, 0, 0, false, false, "",
    "Free label, at most 200 characters, no control characters."},
   {"seed", &RunParams::seed, 0, kMaxSeedAsDouble, false, false, "",
@@ -91,6 +91,9 @@ const std::array<Field, 26> kFields{{
    "Coulomb friction coefficient mu during the tilt. Paper: 0.5."},
   {"preparation_friction", &RunParams::preparation_friction, 0, 2, false, false, "",
    "Friction of the rain that prepares the bed (runs differing only in mu share a bed)."},
+  {"preparation_tolerance", &RunParams::preparation_tolerance, 1e-8, 1e-1, false, false, "",
+   "Relative tolerance of the Gauss-Seidel solver during the rain (the relaxation and the "
+   "tilt use tolerance)."},
   {"tilt_rate", &RunParams::tilt_rate, 0, 0.05, true, false, "degrees per step",
    "Tilt per step. (theta_max - theta_start) / tilt_rate must not exceed 2e6 steps. "
    "Paper: 1e-3."},
@@ -98,6 +101,10 @@ const std::array<Field, 26> kFields{{
    "Time step h of the Moreau-Jean scheme."},
   {"tolerance", &RunParams::tolerance, 1e-8, 1e-1, false, false, "",
    "Relative tolerance of the Gauss-Seidel solver."},
+  {"episode_tolerance", &RunParams::episode_tolerance, 1e-8, 1e-1, false, false, "",
+   "Relative tolerance during an episode of motion (energy above onset_energy); an episode "
+   "that dies is rerun at tolerance, so only the avalanche past theta_c uses it. Not above "
+   "tolerance: off."},
   {"max_iterations", &RunParams::max_iterations, 1, 100000, false, false, "sweeps",
    "Cap on Gauss-Seidel sweeps per step."},
   {"check_every", &RunParams::check_every, 1, 100000, false, false, "sweeps",
@@ -393,7 +400,7 @@ Status validate_except(const RunParams& params, const std::set<std::string>& ski
 
 /// Bumped whenever the preparation protocol changes, so that old cached beds are not reused
 /// (3: the sweep visits the bed's strips in turn, solver/gauss_seidel.hpp).
-constexpr int kBedProtocolVersion = 3;
+constexpr int kBedProtocolVersion = 4;
 
 }  // namespace
 
@@ -521,6 +528,7 @@ TiltSettings to_tilt_settings(const RunParams& params) {
   settings.world.time_step = params.time_step;
   settings.world.periodic_width = params.width;
   settings.world.solver.tolerance = params.tolerance;
+  settings.episode_tolerance = params.episode_tolerance;
   settings.world.solver.max_sweeps = params.max_iterations;
   settings.world.solver.check_every = params.check_every;
   settings.world.solver.order = params.sweep_order;
@@ -530,6 +538,7 @@ TiltSettings to_tilt_settings(const RunParams& params) {
   settings.world.solver.order_seed = params.seed;
 
   settings.preparation_friction = params.preparation_friction;
+  settings.preparation_tolerance = params.preparation_tolerance;
   settings.tilt_rate = params.tilt_rate;
   settings.theta_start = params.theta_start;
   settings.theta_max = params.theta_max;
@@ -550,8 +559,8 @@ std::string bed_cache_key(const RunParams& params) {
                           {"width", params.width},
                           {"seed", params.seed},
                           {"preparation_friction", params.preparation_friction},
+                          {"preparation_tolerance", params.preparation_tolerance},
                           {"time_step", params.time_step},
-                          {"tolerance", params.tolerance},
                           {"max_iterations", params.max_iterations},
                           {"check_every", params.check_every},
                           {"sweep_order", std::string(to_string(params.sweep_order))},

@@ -224,6 +224,9 @@ struct World::Impl {
 
 World::World(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 World::World(World&&) noexcept = default;
+World World::clone() const {
+  return World(std::make_unique<Impl>(*impl_));
+}
 World& World::operator=(World&&) noexcept = default;
 World::~World() = default;
 
@@ -282,6 +285,17 @@ Status World::set_friction(double friction) {
   changed.friction = friction;
   Status status = validate(changed);
   if (status.ok()) impl_->settings.friction = friction;
+  return status;
+}
+
+Status World::set_solver_tolerance(double tolerance) {
+  WorldSettings changed = impl_->settings;
+  changed.solver.tolerance = tolerance;
+  Status status = validate(changed);
+  if (status.ok()) {
+    impl_->settings.solver.tolerance = tolerance;
+    impl_->solver.set_tolerance(tolerance);
+  }
   return status;
 }
 

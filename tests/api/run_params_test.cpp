@@ -51,9 +51,11 @@ RunParams changed_params() {
   p.width = 64.5;
   p.friction = 0.3;
   p.preparation_friction = 0.7;
+  p.preparation_tolerance = 2e-3;
   p.tilt_rate = 2.5e-3;
   p.time_step = 0.0125;
   p.tolerance = 3e-6;
+  p.episode_tolerance = 5e-4;
   p.max_iterations = 777;
   p.check_every = 7;
   p.theta_start = 12.5;
@@ -82,9 +84,11 @@ TEST(RunParams, DefaultsAreThePapersValues) {
   EXPECT_EQ(p.width, 200.0);
   EXPECT_EQ(p.friction, 0.5);
   EXPECT_EQ(p.preparation_friction, 0.1);
+  EXPECT_EQ(p.preparation_tolerance, 1e-3);
   EXPECT_EQ(p.tilt_rate, 1e-3);
   EXPECT_EQ(p.time_step, 0.0031);
   EXPECT_EQ(p.tolerance, 1e-4);
+  EXPECT_EQ(p.episode_tolerance, 1e-3);
   EXPECT_EQ(p.max_iterations, 2000);
   EXPECT_EQ(p.check_every, 5);
   EXPECT_EQ(p.theta_start, 0.0);
@@ -119,7 +123,7 @@ TEST(RunParams, NullTakesTheDefault) {
 TEST(RunParams, DefaultParamsJsonHasEveryFieldWithItsDefault) {
   const json defaults = default_params_json();
   EXPECT_EQ(defaults, to_json(RunParams{}));
-  EXPECT_EQ(defaults.size(), 26u);
+  EXPECT_EQ(defaults.size(), 28u);
   EXPECT_EQ(defaults["grains"], 8000);
   EXPECT_EQ(defaults["tilt_rate"], 1e-3);
   EXPECT_EQ(defaults["sweep_order"], "ordered");
@@ -150,9 +154,11 @@ TEST(RunParams, ToJsonShowsEveryField) {
                                        "width",
                                        "friction",
                                        "preparation_friction",
+                                       "preparation_tolerance",
                                        "tilt_rate",
                                        "time_step",
                                        "tolerance",
+                                       "episode_tolerance",
                                        "max_iterations",
                                        "check_every",
                                        "theta_start",
@@ -303,6 +309,10 @@ TEST(RunParams, OutOfRangeValuesAreNamedForEveryField) {
       {"tolerance", 9e-9},
       {"tolerance", 0},
       {"tolerance", 0.11},
+      {"episode_tolerance", 0},
+      {"episode_tolerance", 0.2},
+      {"preparation_tolerance", 9e-9},
+      {"preparation_tolerance", 0.11},
       {"max_iterations", 0},
       {"max_iterations", 100001},
       {"check_every", 0},
@@ -512,11 +522,13 @@ TEST(RunParams, ToTiltSettingsMapsEveryField) {
   EXPECT_EQ(s.world.time_step, p.time_step);
   EXPECT_EQ(s.world.periodic_width, p.width);
   EXPECT_EQ(s.world.solver.tolerance, p.tolerance);
+  EXPECT_EQ(s.episode_tolerance, p.episode_tolerance);
   EXPECT_EQ(s.world.solver.max_sweeps, p.max_iterations);
   EXPECT_EQ(s.world.solver.check_every, p.check_every);
   EXPECT_EQ(s.world.solver.order, SweepOrder::shuffled);
   EXPECT_EQ(s.world.solver.order_seed, p.seed);
   EXPECT_EQ(s.preparation_friction, p.preparation_friction);
+  EXPECT_EQ(s.preparation_tolerance, p.preparation_tolerance);
   EXPECT_EQ(s.tilt_rate, p.tilt_rate);
   EXPECT_EQ(s.theta_start, p.theta_start);
   EXPECT_EQ(s.theta_max, p.theta_max);
@@ -536,6 +548,8 @@ TEST(RunParams, ToTiltSettingsMapsEveryField) {
   EXPECT_EQ(d.bed.grains, core.bed.grains);
   EXPECT_EQ(d.tilt_rate, core.tilt_rate);
   EXPECT_EQ(d.window, core.window);
+  EXPECT_EQ(d.preparation_tolerance, core.preparation_tolerance);
+  EXPECT_EQ(d.episode_tolerance, core.episode_tolerance);
   EXPECT_EQ(d.world.solver.max_sweeps, core.world.solver.max_sweeps);
   EXPECT_EQ(d.world.periodic_width, 200.0);
 }
@@ -551,6 +565,8 @@ TEST(RunParams, EveryAcceptedCornerPassesTheCoresValidation) {
   low.tilt_rate = 1e-5;
   low.time_step = 1e-6;
   low.tolerance = 1e-8;
+  low.episode_tolerance = 1e-8;
+  low.preparation_tolerance = 1e-8;
   low.max_iterations = 1;
   low.check_every = 1;
   low.theta_start = 0;
@@ -574,6 +590,8 @@ TEST(RunParams, EveryAcceptedCornerPassesTheCoresValidation) {
   high.tilt_rate = 0.05;
   high.time_step = 0.1;
   high.tolerance = 0.1;
+  high.episode_tolerance = 0.1;
+  high.preparation_tolerance = 0.1;
   high.max_iterations = 100000;
   high.check_every = 100000;
   high.theta_start = 59.999;
@@ -604,7 +622,7 @@ TEST(RunParams, BedCacheKeyIgnoresTheTilt) {
   EXPECT_EQ(key.find_first_not_of("0123456789abcdef"), std::string::npos);
   EXPECT_EQ(bed_cache_key(base), key);  // deterministic
 
-  std::vector<RunParams> same(9, base);
+  std::vector<RunParams> same(11, base);
   same[0].friction = 0.2;
   same[1].tilt_rate = 2e-3;
   same[2].theta_max = 30;
@@ -614,6 +632,8 @@ TEST(RunParams, BedCacheKeyIgnoresTheTilt) {
   same[6].onset_energy = 1e-4;
   same[7].snapshot_every = 0.5;
   same[8].series_every = 10;
+  same[9].tolerance = 1e-5;  // the rain has its own, preparation_tolerance
+  same[10].episode_tolerance = 1e-2;
   for (const RunParams& p : same) EXPECT_EQ(bed_cache_key(p), key) << to_json(p).dump();
 }
 
@@ -627,7 +647,7 @@ TEST(RunParams, BedCacheKeyFollowsThePreparation) {
   other[3].size_ratio = 1.2;
   other[4].preparation_friction = 0.3;
   other[5].time_step = 0.01;
-  other[6].tolerance = 1e-5;
+  other[6].preparation_tolerance = 1e-4;
   other[7].max_iterations = 1000;
   other[8].check_every = 10;
   other[9].sweep_order = SweepOrder::shuffled;
@@ -643,10 +663,10 @@ TEST(RunParams, BedCacheKeyIsStableAcrossBuilds) {
   // Pinned: a change of this value invalidates every cached bed, so it must be deliberate
   // (bump the protocol version in run_params.cpp and update it here). It is the FNV-1a 64 of
   // {"check_every":5,"convergence_norm":"qm16","grains":8000,"max_iterations":2000,
-  //  "preparation_friction":0.1,"seed":1,"settle_energy":1e-07,"settle_time":1.0,
-  //  "size_ratio":1.5,"sweep_order":"ordered","time_step":0.0031,"tolerance":0.0001,
-  //  "version":3,"width":200.0} (no spaces), which any language can recompute.
-  EXPECT_EQ(bed_cache_key(RunParams{}), "bdabd031a9d4e25f");
+  //  "preparation_friction":0.1,"preparation_tolerance":0.001,"seed":1,"settle_energy":1e-07,
+  //  "settle_time":1.0,"size_ratio":1.5,"sweep_order":"ordered","time_step":0.0031,
+  //  "version":4,"width":200.0} (no spaces), which any language can recompute.
+  EXPECT_EQ(bed_cache_key(RunParams{}), "13fe23565d317c2e");
 }
 
 TEST(RunParams, SchemaListsEveryFieldWithItsBounds) {

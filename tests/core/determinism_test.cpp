@@ -68,5 +68,34 @@ TEST(Determinism, ThreadCountDoesNotChangeTheBits) {
   EXPECT_EQ(drop_hash(2, 4.0, true), symmetric);
 }
 
+// A clone taken mid-pile steps on with the bits of the original, shuffled order (the clone
+// carries the order's generator) and two threads (it brings a team of its own) included.
+TEST(Determinism, ACloneStepsOnWithTheSameBits) {
+  for (const int threads : {1, 2}) {
+    WorldSettings settings;
+    settings.periodic_width = 20.0;
+    settings.solver.order = SweepOrder::shuffled;
+    settings.solver.max_sweeps = 200;
+    settings.threads = threads;
+    World world = World::create(settings).value();
+    world.add_wall({}).value();
+    Random random(4);
+    for (int k = 0; k < 160; ++k) {
+      const Vec2 at(1.25 * (k % 16) + 0.6, 0.6 + 1.25 * (k / 16));
+      world.add_disk({at, random.uniform(0.4, 0.6), Vec2(random.uniform(-0.5, 0.5), 0.0)}).value();
+    }
+    for (int step = 0; step < 60; ++step) world.step();
+    World copy = world.clone();
+    EXPECT_EQ(copy.state_hash(), world.state_hash());
+    EXPECT_EQ(copy.step_count(), world.step_count());
+    for (int step = 0; step < 90; ++step) {
+      world.step();
+      copy.step();
+    }
+    EXPECT_EQ(copy.state_hash(), world.state_hash()) << threads << " threads";
+    EXPECT_GT(world.kinetic_energy(), 0.0);
+  }
+}
+
 }  // namespace
 }  // namespace nscd

@@ -83,6 +83,10 @@ TiltSettings small_tilt(double time_step) {
   settings.bed.seed = 4;
   settings.world.time_step = time_step;
   settings.world.solver.check_every = 50;  // converged at the coarser step too
+  // The rain at the tilt's tolerance: at the loose default (1e-3) the spurious energy of the
+  // last settling steps hovers about settle_energy, and the end of the rain no longer scales
+  // with h (a ratio of 1.44 between these two steps).
+  settings.preparation_tolerance = settings.world.solver.tolerance;
   settings.tilt_rate = 1.0 * time_step;
   settings.theta_max = 40.0;
   settings.snapshot_every = 0.5;

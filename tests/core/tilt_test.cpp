@@ -97,6 +97,58 @@ TEST(TiltExperiment, SameSettingsGiveTheSameRun) {
   EXPECT_EQ(first.series.back().kinetic_energy, second.series.back().kinetic_energy);
 }
 
+// Episodes of motion at a loose tolerance: with a low onset energy the bed has an episode that
+// dies before the avalanche's. It is rerun at the tolerance, so theta_c, the precursors and
+// the window's snapshots are exactly those of the run at the tolerance throughout; only the
+// avalanche past theta_c, solved loosely, differs, and costs fewer sweeps.
+TEST(TiltExperiment, LooseEpisodesLeaveEverythingBeforeThetaCExact) {
+  TiltSettings exact = small_tilt();
+  exact.onset.energy = 1e-6;  // so low that an episode dies before the avalanche's
+  exact.episode_tolerance = exact.world.solver.tolerance;  // off
+  TiltSettings loose = exact;
+  loose.episode_tolerance = 1e-3;
+  const TiltResult reference = run_tilt(exact, small_bed()).value();
+  const TiltResult fast = run_tilt(loose, small_bed()).value();
+  ASSERT_TRUE(reference.avalanched);
+  ASSERT_FALSE(reference.precursors.empty());
+  EXPECT_EQ(reference.episodes_rerun, 0);
+  EXPECT_EQ(fast.episodes_rerun, static_cast<int>(reference.precursors.size()));
+
+  ASSERT_TRUE(fast.avalanched);
+  EXPECT_EQ(fast.theta_c, reference.theta_c);
+  EXPECT_EQ(fast.onset_step, reference.onset_step);
+  ASSERT_EQ(fast.precursors.size(), reference.precursors.size());
+  for (std::size_t k = 0; k < fast.precursors.size(); ++k) {
+    EXPECT_EQ(fast.precursors[k].theta_start, reference.precursors[k].theta_start);
+    EXPECT_EQ(fast.precursors[k].peak_energy, reference.precursors[k].peak_energy);
+  }
+  ASSERT_EQ(fast.snapshots.size(), reference.snapshots.size());
+  for (std::size_t k = 0; k < fast.snapshots.size(); ++k) {
+    const Snapshot& a = fast.snapshots[k];
+    const Snapshot& b = reference.snapshots[k];
+    EXPECT_EQ(a.theta_degrees, b.theta_degrees);
+    ASSERT_EQ(a.contacts.size(), b.contacts.size());
+    for (std::size_t c = 0; c < a.contacts.size(); ++c) {
+      EXPECT_EQ(a.contacts[c].normal_force, b.contacts[c].normal_force);
+      EXPECT_EQ(a.contacts[c].tangential_force, b.contacts[c].tangential_force);
+    }
+  }
+  // The series is the same step for step up to theta_c, and the loose part is cheaper.
+  const auto sweeps_after = [](const TiltResult& result) {
+    std::int64_t sweeps = 0;
+    for (const SeriesPoint& point : result.series) {
+      if (point.step > result.onset_step) sweeps += point.sweeps;
+    }
+    return sweeps;
+  };
+  for (std::size_t k = 0; k < reference.series.size(); ++k) {
+    if (reference.series[k].step > reference.onset_step) break;
+    ASSERT_LT(k, fast.series.size());
+    EXPECT_EQ(fast.series[k].kinetic_energy, reference.series[k].kinetic_energy) << k;
+  }
+  EXPECT_LT(sweeps_after(fast), sweeps_after(reference));
+}
+
 TEST(TiltExperiment, NoAvalancheBeforeThetaMaxIsReported) {
   TiltSettings settings = small_tilt();
   settings.theta_max = 4.0;

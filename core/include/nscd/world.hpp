@@ -75,6 +75,9 @@ class World {
   static Result<World> create(const WorldSettings& settings);
 
   World(World&&) noexcept;
+  /// An independent copy that steps on with exactly the bits this world would have (the
+  /// tilt's checkpoint at the start of an episode of motion); with threads, it has its own.
+  World clone() const;
   World& operator=(World&&) noexcept;
   ~World();
 
@@ -90,6 +93,9 @@ class World {
   void set_gravity(const Vec2& gravity);
   /// Fails for a value out of the range of WorldSettings::friction.
   Status set_friction(double friction);
+  /// The Gauss–Seidel tolerance of the next steps; fails out of the range of
+  /// SolverSettings::tolerance.
+  Status set_solver_tolerance(double tolerance);
 
   const WorldSettings& settings() const;
   int body_count() const;

@@ -170,6 +170,8 @@ Status validate(const TiltSettings& settings) {
   status.merge(validate(world));
   check(status, settings.preparation_friction >= 0.0 && settings.preparation_friction <= 10.0,
         "preparation_friction", "must be a number in [0, 10]");
+  check(status, settings.preparation_tolerance > 0.0 && settings.preparation_tolerance <= 0.1,
+        "preparation_tolerance", "must be a number in (0, 0.1]");
   check(status, settings.tilt_rate > 0.0 && settings.tilt_rate <= 0.1, "tilt_rate",
         "must be a number in (0, 0.1] degrees per step");
   check(status, settings.theta_start >= 0.0 && settings.theta_start < 80.0, "theta_start",
@@ -192,14 +194,17 @@ Status validate(const TiltSettings& settings) {
         "onset.persistence_time", "must be a number in [0, 100] sqrt(D/g)");
   check(status, onset.run_past_time >= 0.0 && onset.run_past_time <= 100.0, "onset.run_past_time",
         "must be a number in [0, 100] sqrt(D/g)");
+  check(status, settings.episode_tolerance > 0.0 && settings.episode_tolerance <= 0.1,
+        "episode_tolerance", "must be a number in (0, 0.1]");
   return status;
 }
 
 Result<BedState> prepare_tilt_bed(const TiltSettings& settings, const TiltObserver& observer) {
   Status status = validate(settings);
   if (!status.ok()) return status;
-  Result<World> created =
-      World::create(experiment_world(settings, settings.preparation_friction, 0.0));
+  WorldSettings rain_world = experiment_world(settings, settings.preparation_friction, 0.0);
+  rain_world.solver.tolerance = settings.preparation_tolerance;
+  Result<World> created = World::create(rain_world);
   if (!created.ok()) return created.status();
   World& world = created.value();
 
@@ -333,8 +338,26 @@ Result<TiltResult> run_tilt(const TiltSettings& settings, const BedState& bed,
   const auto snapshot_interval =
       std::max<std::int64_t>(1, std::llround(settings.snapshot_every / settings.tilt_rate));
 
+  // The episodes of motion at the episode tolerance (TiltSettings::episode_tolerance): the
+  // state at an episode's start, to go back to if the episode dies.
+  struct Checkpoint {
+    World world;
+    OnsetDetector onset;
+    std::int64_t step;
+    std::size_t series_size;
+    std::size_t recent_size;
+    std::int64_t unconverged_steps;
+    double max_penetration;
+  };
+  const double tolerance = settings.world.solver.tolerance;
+  const bool loosen_episodes = settings.episode_tolerance > tolerance;
+  std::optional<Checkpoint> checkpoint;  // set while an episode runs loosely
+  bool rerunning = false;                // the episode after a return runs at the tolerance
+
   double theta = settings.theta_start;
   bool stopped = false;
+  bool was_in_episode = false;
+  auto episode_start = Clock::now();
   for (std::int64_t step = 1; step <= total_steps; ++step) {
     theta = std::min(settings.theta_max,
                      settings.theta_start + static_cast<double>(step) * settings.tilt_rate);
@@ -342,6 +365,26 @@ Result<TiltResult> run_tilt(const TiltSettings& settings, const BedState& bed,
     const StepReport report = world.step();
     const double energy = world.kinetic_energy() / free_grains;
     onset.observe(theta, step, energy);
+    if (onset.in_episode() && !was_in_episode) episode_start = Clock::now();
+    was_in_episode = onset.in_episode();
+    if (checkpoint && !onset.confirmed() && (!onset.in_episode() || step == total_steps)) {
+      // A precursor that died, or an episode still unresolved at theta_max (its steps are then
+      // in the window): its steps are part of the bed's history before theta_c, so they are
+      // run again at the tolerance. Nothing of this step was recorded yet.
+      world = std::move(checkpoint->world);
+      onset = checkpoint->onset;
+      step = checkpoint->step;
+      result.series.resize(checkpoint->series_size);
+      recent.resize(checkpoint->recent_size);
+      result.unconverged_steps = checkpoint->unconverged_steps;
+      result.max_penetration = checkpoint->max_penetration;
+      result.tilt_steps = step;
+      checkpoint.reset();
+      was_in_episode = true;  // the episode goes on, from its start again
+      rerunning = true;
+      ++result.episodes_rerun;
+      continue;
+    }
     if (!report.converged) ++result.unconverged_steps;
     result.max_penetration = std::max(result.max_penetration, report.max_penetration);
 
@@ -351,11 +394,9 @@ Result<TiltResult> run_tilt(const TiltSettings& settings, const BedState& bed,
                                report.sweeps, report.residual, report.converged,
                                report.max_penetration});
     }
-    if (step % snapshot_interval == 0) {
-      recent.push_back(world.snapshot(theta));
-      const double oldest = onset.earliest_theta_c(theta) - settings.window - 1e-9;
-      while (!recent.empty() && recent.front().theta_degrees < oldest) recent.pop_front();
-    }
+    if (step % snapshot_interval == 0) recent.push_back(world.snapshot(theta));
+    const double oldest = onset.earliest_theta_c(theta) - settings.window - 1e-9;
+    while (!recent.empty() && recent.front().theta_degrees < oldest) recent.pop_front();
     if (observer.should_stop && observer.should_stop()) {
       stopped = true;
       break;
@@ -370,8 +411,20 @@ Result<TiltResult> run_tilt(const TiltSettings& settings, const BedState& bed,
     }
     result.tilt_steps = step;
     if (onset.finished(step)) break;
+
+    if (!loosen_episodes) continue;
+    if (rerunning) {
+      rerunning = onset.in_episode();
+    } else if (!checkpoint && onset.in_episode()) {
+      // While the episode lasts no snapshot is dropped (the oldest kept is set by its start),
+      // so going back truncates the snapshots, like the series.
+      checkpoint.emplace(Checkpoint{world.clone(), onset, step, result.series.size(), recent.size(),
+                                    result.unconverged_steps, result.max_penetration});
+      (void)world.set_solver_tolerance(settings.episode_tolerance);
+    }
   }
   result.tilt_seconds = seconds_since(tilt_start);
+  if (onset.confirmed()) result.avalanche_seconds = seconds_since(episode_start);
   if (stopped) return Status::failure("run", "cancelled");
 
   result.avalanched = onset.confirmed();

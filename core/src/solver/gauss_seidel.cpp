@@ -128,6 +128,11 @@ GaussSeidelSolver::GaussSeidelSolver(const SolverSettings& settings, int threads
   if (threads > 1) team_ = std::make_unique<WorkerTeam>(threads);
 }
 
+GaussSeidelSolver::GaussSeidelSolver(const GaussSeidelSolver& other)
+    : settings_(other.settings_), random_(other.random_), order_(other.order_) {
+  if (other.team_ != nullptr) team_ = std::make_unique<WorkerTeam>(other.team_->size());
+}
+
 GaussSeidelSolver::~GaussSeidelSolver() = default;
 
 void GaussSeidelSolver::apply_impulses(std::span<const ContactConstraint> contacts,

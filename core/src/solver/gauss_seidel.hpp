@@ -77,8 +77,12 @@ class GaussSeidelSolver {
   /// `threads` members sweep the strips of a solve together (1: the calling thread alone).
   GaussSeidelSolver(const SolverSettings& settings, int threads);
   ~GaussSeidelSolver();
-  GaussSeidelSolver(const GaussSeidelSolver&) = delete;
+  /// A copy continues with the same bits (settings, the generator of the shuffled order) on a
+  /// team of its own of the same size.
+  GaussSeidelSolver(const GaussSeidelSolver& other);
   GaussSeidelSolver& operator=(const GaussSeidelSolver&) = delete;
+
+  void set_tolerance(double tolerance) { settings_.tolerance = tolerance; }
 
   /// Applies the contacts' current impulses (warm start) to the states.
   static void apply_impulses(std::span<const ContactConstraint> contacts,

@@ -343,10 +343,11 @@ int main(int argc, char** argv) {
                r.window_low, r.window_high);
   std::fprintf(stderr,
                "granular: wall time bed %.1fs, relax %.1fs (%lld steps), tilt %.1fs (%lld "
-               "steps), analysis %.2fs, write %.2fs\n",
+               "steps; %.1fs of them from theta_c on, %d episodes rerun), analysis %.2fs, write "
+               "%.2fs\n",
                r.bed_seconds, r.relax_seconds, static_cast<long long>(r.relax_steps),
-               r.tilt_seconds, static_cast<long long>(r.tilt_steps), o.analysis_seconds,
-               o.write_seconds);
+               r.tilt_seconds, static_cast<long long>(r.tilt_steps), r.avalanche_seconds,
+               r.episodes_rerun, o.analysis_seconds, o.write_seconds);
 
   if (options.texture) {
     std::ofstream file(*options.texture, std::ios::binary | std::ios::trunc);

@@ -43,6 +43,9 @@ struct RunParams {
   /// Friction of the rain that prepares the bed. Range [0, 2]. Default 0.1 (gives the
   /// paper's solid fraction 0.82; see TiltSettings::preparation_friction).
   double preparation_friction = 0.1;
+  /// Gauss–Seidel tolerance of the rain. Range [1e-8, 1e-1]. Default 1e-3 (the packing of
+  /// 1e-4 at a fifth of the cost; see TiltSettings::preparation_tolerance).
+  double preparation_tolerance = 1e-3;
   /// Degrees of tilt per step. Range (0, 0.05]; also (theta_max - theta_start) / tilt_rate
   /// must not exceed 2e6 steps. Paper: 1e-3.
   double tilt_rate = 1e-3;
@@ -52,6 +55,11 @@ struct RunParams {
   double time_step = 0.0031;
   /// Relative tolerance of the Gauss–Seidel solver. Range [1e-8, 1e-1]. Default 1e-4.
   double tolerance = 1e-4;
+  /// Gauss–Seidel tolerance of an episode of motion, where the energy is above onset_energy;
+  /// an episode that dies is run again at `tolerance`, so that only the avalanche after
+  /// theta_c is solved at this one (TiltSettings::episode_tolerance). Not above `tolerance`:
+  /// off. Range [1e-8, 1e-1]. Default 1e-3.
+  double episode_tolerance = 1e-3;
   /// Cap on Gauss–Seidel sweeps per step (solver.max_sweeps). Range [1, 100000]. Default 2000.
   int max_iterations = 2000;
   /// Sweeps between two convergence checks. Range [1, max_iterations]. Default 5.
@@ -138,7 +146,7 @@ TiltSettings to_tilt_settings(const RunParams& params);
 
 /// Key of the prepared bed: 16 lower-case hex digits of the 64-bit FNV-1a of the canonical
 /// JSON (sorted keys, shortest round-trip numbers) of exactly the fields that determine it:
-/// grains, size_ratio, width, seed, preparation_friction, time_step, tolerance,
+/// grains, size_ratio, width, seed, preparation_friction, preparation_tolerance, time_step,
 /// max_iterations, check_every, sweep_order, plus a protocol version. Runs that differ only
 /// in friction, the tilt, the window, the onset or the name share it. Stable across runs and
 /// platforms.

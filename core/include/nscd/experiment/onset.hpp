@@ -48,6 +48,8 @@ class OnsetDetector {
   void observe(double theta, std::int64_t step, double energy);
 
   bool confirmed() const { return confirmed_; }
+  /// The energy is above OnsetSettings::energy: an episode of motion is under way.
+  bool in_episode() const { return in_episode_; }
   /// The run may stop: confirmed run_past_time ago.
   bool finished(std::int64_t step) const;
   /// The start of the avalanche's episode (meaningful once confirmed).

@@ -33,6 +33,11 @@ struct TiltSettings {
   /// at mu = 0.5 settles at 0.80 and fails far below the paper's 20 degrees: docs/reproduction.md).
   /// Range [0, 10]. Default 0.1.
   double preparation_friction = 0.1;
+  /// Gauss–Seidel tolerance of the rain. Its cost is in the impacts of the falling grains on
+  /// the growing pile; 1e-3 there gives the packing of 1e-4 (solid fraction and theta_c,
+  /// docs/performance.md) at a fifth of the sweeps. The relaxation and the tilt use
+  /// world.solver.tolerance. Range (0, 0.1]. Default 1e-3.
+  double preparation_tolerance = 1e-3;
   /// Degrees per step. Range (0, 0.1]. Paper: 1e-3.
   double tilt_rate = 1e-3;
   /// Slope at the start, degrees. Range [0, 80).
@@ -46,6 +51,13 @@ struct TiltSettings {
   /// Steps between two points of the series. Range [1, 10000].
   int series_every = 1;
   OnsetSettings onset;
+  /// Gauss–Seidel tolerance of the steps of an episode of motion (the energy above
+  /// onset.energy). The run keeps a copy of the world at each episode's start; an episode that
+  /// dies is rerun from there at world.solver.tolerance, so every step up to theta_c, the
+  /// window's snapshots and the precursors are those of a run at that tolerance throughout,
+  /// and only the avalanche after theta_c is solved loosely. A value not above the tolerance
+  /// turns this off. Range (0, 0.1]. Default 1e-3.
+  double episode_tolerance = 1e-3;
 };
 
 Status validate(const TiltSettings& settings);
@@ -101,10 +113,13 @@ struct TiltResult {
   std::int64_t relax_steps = 0;
   std::int64_t tilt_steps = 0;
   std::int64_t unconverged_steps = 0;  ///< tilt steps that reached the sweep cap
-  double max_penetration = 0.0;        ///< deepest overlap over the tilt, in D
-  double bed_seconds = 0.0;            ///< 0 when the bed came from a cache
+  int episodes_rerun = 0;  ///< episodes that died at episode_tolerance, rerun at the tolerance
+  double max_penetration = 0.0;  ///< deepest overlap over the tilt, in D
+  double bed_seconds = 0.0;      ///< 0 when the bed came from a cache
   double relax_seconds = 0.0;
   double tilt_seconds = 0.0;
+  /// The part of tilt_seconds from theta_c on (the avalanche's episode); 0 without avalanche.
+  double avalanche_seconds = 0.0;
 };
 
 /// Tilt per unit of physical time, degrees per sqrt(D/g): tilt_rate / h.
