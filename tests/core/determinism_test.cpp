@@ -24,16 +24,11 @@ std::uint64_t rain_hash(std::uint64_t seed, SweepOrder order) {
   return world.state_hash();
 }
 
-// 160 disks (diameters in [0.8, 1.2]) dropped from a loose lattice onto a floor, 20 D wide,
-// for 150 steps of at most 200 sweeps: the pile forms and grains still move at the end.
-std::uint64_t drop_hash(int threads, double strip_width, bool symmetric) {
-  WorldSettings settings;
+// 160 disks (diameters in [0.8, 1.2]) over a floor, 20 D wide, in a loose lattice with
+// sideways velocities, solved with at most 200 sweeps per step: dropped, they form a pile.
+World dropping_pile(WorldSettings settings) {
   settings.periodic_width = 20.0;
-  settings.solver.strip_width = strip_width;
-  settings.solver.symmetric = symmetric;
   settings.solver.max_sweeps = 200;
-  settings.solver.min_contacts_per_thread = 0;  // so small a bed is shared all the same
-  settings.threads = threads;
   World world = World::create(settings).value();
   world.add_wall({}).value();
   Random random(9);
@@ -41,6 +36,17 @@ std::uint64_t drop_hash(int threads, double strip_width, bool symmetric) {
     const Vec2 at(1.25 * (k % 16) + 0.6, 0.6 + 1.25 * (k / 16));
     world.add_disk({at, random.uniform(0.4, 0.6), Vec2(random.uniform(-0.5, 0.5), 0.0)}).value();
   }
+  return world;
+}
+
+// The pile after 150 steps, while grains still move.
+std::uint64_t drop_hash(int threads, double strip_width, bool symmetric) {
+  WorldSettings settings;
+  settings.solver.strip_width = strip_width;
+  settings.solver.symmetric = symmetric;
+  settings.solver.min_contacts_per_thread = 0;  // so small a bed is shared all the same
+  settings.threads = threads;
+  World world = dropping_pile(settings);
   for (int step = 0; step < 150; ++step) world.step();
   EXPECT_GT(world.kinetic_energy(), 0.0);
   return world.state_hash();
@@ -73,17 +79,9 @@ TEST(Determinism, ThreadCountDoesNotChangeTheBits) {
 TEST(Determinism, ACloneStepsOnWithTheSameBits) {
   for (const int threads : {1, 2}) {
     WorldSettings settings;
-    settings.periodic_width = 20.0;
     settings.solver.order = SweepOrder::shuffled;
-    settings.solver.max_sweeps = 200;
     settings.threads = threads;
-    World world = World::create(settings).value();
-    world.add_wall({}).value();
-    Random random(4);
-    for (int k = 0; k < 160; ++k) {
-      const Vec2 at(1.25 * (k % 16) + 0.6, 0.6 + 1.25 * (k / 16));
-      world.add_disk({at, random.uniform(0.4, 0.6), Vec2(random.uniform(-0.5, 0.5), 0.0)}).value();
-    }
+    World world = dropping_pile(settings);
     for (int step = 0; step < 60; ++step) world.step();
     World copy = world.clone();
     EXPECT_EQ(copy.state_hash(), world.state_hash());
