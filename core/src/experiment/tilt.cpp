@@ -349,8 +349,7 @@ Result<TiltResult> run_tilt(const TiltSettings& settings, const BedState& bed,
     std::int64_t unconverged_steps;
     double max_penetration;
   };
-  const double tolerance = settings.world.solver.tolerance;
-  const bool loosen_episodes = settings.episode_tolerance > tolerance;
+  const bool loosen_episodes = settings.episode_tolerance > settings.world.solver.tolerance;
   std::optional<Checkpoint> checkpoint;  // set while an episode runs loosely
   bool rerunning = false;                // the episode after a return runs at the tolerance
 
@@ -420,6 +419,7 @@ Result<TiltResult> run_tilt(const TiltSettings& settings, const BedState& bed,
       // so going back truncates the snapshots, like the series.
       checkpoint.emplace(Checkpoint{world.clone(), onset, step, result.series.size(), recent.size(),
                                     result.unconverged_steps, result.max_penetration});
+      // In range: validate() bounds episode_tolerance as the world bounds its tolerance.
       (void)world.set_solver_tolerance(settings.episode_tolerance);
     }
   }

@@ -35,7 +35,7 @@ struct TiltSettings {
   double preparation_friction = 0.1;
   /// Gauss–Seidel tolerance of the rain. Its cost is in the impacts of the falling grains on
   /// the growing pile; 1e-3 there gives the packing of 1e-4 (solid fraction and theta_c,
-  /// docs/performance.md) at a fifth of the sweeps. The relaxation and the tilt use
+  /// docs/performance.md) in a fifth of the time. The relaxation and the tilt use
   /// world.solver.tolerance. Range (0, 0.1]. Default 1e-3.
   double preparation_tolerance = 1e-3;
   /// Degrees per step. Range (0, 0.1]. Paper: 1e-3.
