@@ -3,6 +3,7 @@ add_library(nscd_core
   src/world.cpp
   src/collision/cell_list.cpp
   src/contact/contact_set.cpp
+  src/solver/batch_sweep.cpp
   src/solver/gauss_seidel.cpp
   src/solver/worker_team.cpp
   src/experiment/bed.cpp

@@ -8,6 +8,7 @@ if(GRANULAR_BUILD_TESTS)
     core/column_test.cpp
     core/collision_test.cpp
     core/detection_test.cpp
+    core/contact_order_test.cpp
     core/pile_test.cpp
     core/determinism_test.cpp
     core/settings_test.cpp

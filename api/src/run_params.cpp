@@ -399,8 +399,9 @@ Status validate_except(const RunParams& params, const std::set<std::string>& ski
 }
 
 /// Bumped whenever the preparation protocol changes, so that old cached beds are not reused
-/// (3: the sweep visits the bed's strips in turn, solver/gauss_seidel.hpp).
-constexpr int kBedProtocolVersion = 4;
+/// (3: the sweep visits the bed's strips in turn, solver/gauss_seidel.hpp; 4: the rain at
+/// preparation_tolerance; 5: each strip's contacts in batches of four, contact/contact_set.cpp).
+constexpr int kBedProtocolVersion = 5;
 
 }  // namespace
 

@@ -173,7 +173,8 @@ struct World::Impl {
     }
     detail::GaussSeidelSolver::apply_impulses(contacts.constraints(), states);
     const detail::SolveReport report =
-        solver.solve(contacts.constraints(), contacts.group_start(), states, settings.friction);
+        solver.solve(contacts.constraints(), {contacts.group_start(), contacts.batched_end()},
+                     states, settings.friction);
     if (!state_slot.empty()) {
       for (std::size_t i = 0; i < bodies.states.size(); ++i) {
         bodies.states[i] = solver_states[state_slot[i]];

@@ -665,8 +665,8 @@ TEST(RunParams, BedCacheKeyIsStableAcrossBuilds) {
   // {"check_every":5,"convergence_norm":"qm16","grains":8000,"max_iterations":2000,
   //  "preparation_friction":0.1,"preparation_tolerance":0.001,"seed":1,"settle_energy":1e-07,
   //  "settle_time":1.0,"size_ratio":1.5,"sweep_order":"ordered","time_step":0.0031,
-  //  "version":4,"width":200.0} (no spaces), which any language can recompute.
-  EXPECT_EQ(bed_cache_key(RunParams{}), "13fe23565d317c2e");
+  //  "version":5,"width":200.0} (no spaces), which any language can recompute.
+  EXPECT_EQ(bed_cache_key(RunParams{}), "2825bde9d1d41d83");
 }
 
 TEST(RunParams, SchemaListsEveryFieldWithItsBounds) {

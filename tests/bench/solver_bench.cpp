@@ -1,7 +1,8 @@
 // Cost of the engine on dense deposits of polydisperse disks, printed in one run so that the
 // ratios are measured on the same machine state:
-//   BM_SweepScalar        one sweep in key order on one thread (the solver before strips)
-//   BM_SweepStrips/T      the strip sweep of the solver on T threads (50 sweeps per solve)
+//   BM_SweepKeyOrder      one scalar sweep in key order on one thread (the solver of issue 10)
+//   BM_SweepStrips/T/V    the solver's sweep in strips and batches on T threads, scalar (V = 0)
+//                         or vector (V = 1), 50 sweeps per solve
 //   BM_Detection          one rebuild of the candidate list by the cell list, 8000 disks
 //   BM_Step/T             one full step of the settled 8000-grain bed on T threads
 //   BM_StepScale/N/T      one step of beds of N grains, the same depth, wider, on T threads
@@ -164,16 +165,19 @@ void per_contact_counter(benchmark::State& state, double updates_per_iteration) 
                          benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 
-void BM_SweepScalar(benchmark::State& state) {
+void BM_SweepKeyOrder(benchmark::State& state) {
   LoadedContacts loaded = loaded_contacts(1);
+  std::vector<nscd::detail::ContactConstraint> in_key_order;
+  for (int k = 0; k < loaded.contacts.size(); ++k) {
+    in_key_order.push_back(loaded.contacts.constraint_of(k));
+  }
   for (auto _ : state) {
-    nscd::detail::GaussSeidelSolver::sweep_once(loaded.contacts.constraints(), loaded.bodies.states,
-                                                0.5);
+    nscd::detail::GaussSeidelSolver::sweep_once(in_key_order, loaded.bodies.states, 0.5);
     benchmark::ClobberMemory();
   }
   per_contact_counter(state, loaded.contacts.size());
 }
-BENCHMARK(BM_SweepScalar)
+BENCHMARK(BM_SweepKeyOrder)
     ->UseRealTime()
     ->Unit(benchmark::kMicrosecond)
     ->Repetitions(5)
@@ -186,10 +190,12 @@ void BM_SweepStrips(benchmark::State& state) {
   settings.tolerance = 1e-30;  // never met: exactly kSweeps sweeps and one check
   settings.max_sweeps = kSweeps;
   settings.check_every = kSweeps;
+  settings.vector_sweep = state.range(1) != 0;
   nscd::detail::GaussSeidelSolver solver(settings, static_cast<int>(state.range(0)));
   for (auto _ : state) {
     benchmark::DoNotOptimize(solver.solve(
-        loaded.contacts.constraints(), loaded.contacts.group_start(), loaded.bodies.states, 0.5));
+        loaded.contacts.constraints(),
+        {loaded.contacts.group_start(), loaded.contacts.batched_end()}, loaded.bodies.states, 0.5));
   }
   per_contact_counter(state, static_cast<double>(loaded.contacts.size()) * kSweeps);
   const auto groups = loaded.contacts.group_start();
@@ -198,8 +204,8 @@ void BM_SweepStrips(benchmark::State& state) {
       loaded.contacts.size();
 }
 BENCHMARK(BM_SweepStrips)
-    ->Arg(1)
-    ->Arg(2)
+    ->ArgNames({"threads", "vector"})
+    ->ArgsProduct({{1, 2}, {0, 1}})
     ->UseRealTime()
     ->Unit(benchmark::kMicrosecond)
     ->Repetitions(5)

@@ -5,6 +5,7 @@
 #include "nscd/experiment/bed.hpp"
 #include "nscd/random.hpp"
 #include "nscd/world.hpp"
+#include "solver/batch_sweep.hpp"
 
 namespace nscd {
 namespace {
@@ -40,14 +41,18 @@ World dropping_pile(WorldSettings settings) {
 }
 
 // The pile after 150 steps, while grains still move.
-std::uint64_t drop_hash(int threads, double strip_width, bool symmetric) {
+std::uint64_t drop_hash(int threads, double strip_width, bool symmetric, bool vector = true) {
   WorldSettings settings;
   settings.solver.strip_width = strip_width;
   settings.solver.symmetric = symmetric;
   settings.solver.min_contacts_per_thread = 0;  // so small a bed is shared all the same
+  settings.solver.vector_sweep = vector;
   settings.threads = threads;
   World world = dropping_pile(settings);
-  for (int step = 0; step < 150; ++step) world.step();
+  int long_solves = 0;
+  for (int step = 0; step < 150; ++step) long_solves += world.step().sweeps > 16 ? 1 : 0;
+  // The vector update starts after 5 scalar sweeps, the team after 16: the pile needs more.
+  EXPECT_GT(long_solves, 20);
   EXPECT_GT(world.kinetic_energy(), 0.0);
   return world.state_hash();
 }
@@ -72,6 +77,17 @@ TEST(Determinism, ThreadCountDoesNotChangeTheBits) {
   const std::uint64_t symmetric = drop_hash(1, 4.0, true);
   EXPECT_NE(symmetric, one_thread);
   EXPECT_EQ(drop_hash(2, 4.0, true), symmetric);
+}
+
+// The AVX2 update of four contacts at once and the scalar one, one after the other, give the
+// same bits, on one and two threads, forward and symmetric.
+TEST(Determinism, VectorAndScalarUpdatesGiveTheSameBits) {
+  if (!detail::vector_sweep_available()) GTEST_SKIP() << "this processor has no AVX2";
+  for (const bool symmetric : {false, true}) {
+    const std::uint64_t scalar = drop_hash(1, 4.0, symmetric, false);
+    EXPECT_EQ(drop_hash(1, 4.0, symmetric, true), scalar) << "symmetric " << symmetric;
+    EXPECT_EQ(drop_hash(2, 4.0, symmetric, true), scalar) << "symmetric " << symmetric;
+  }
 }
 
 // A clone taken mid-pile steps on with the bits of the original, shuffled order (the clone

@@ -97,13 +97,17 @@ TEST(TiltExperiment, SameSettingsGiveTheSameRun) {
   EXPECT_EQ(first.series.back().kinetic_energy, second.series.back().kinetic_energy);
 }
 
-// Episodes of motion at a loose tolerance: with a low onset energy the bed has an episode that
-// dies before the avalanche's. It is rerun at the tolerance, so theta_c, the precursors and
-// the window's snapshots are exactly those of the run at the tolerance throughout; only the
-// avalanche past theta_c, solved loosely, differs, and costs fewer sweeps.
+// Episodes of motion at a loose tolerance: with a low onset energy the bed has episodes that
+// die before the avalanche's. Each is rerun at the tolerance, so theta_c, the precursors and
+// the window's snapshots are exactly those of the run at the tolerance throughout, as long as
+// the loose solve lets every dying episode die; only the avalanche past theta_c, solved
+// loosely, differs, and costs fewer sweeps.
 TEST(TiltExperiment, LooseEpisodesLeaveEverythingBeforeThetaCExact) {
   TiltSettings exact = small_tilt();
-  exact.onset.energy = 1e-6;  // so low that an episode dies before the avalanche's
+  // So low that episodes die before the avalanche's (two on this bed). At 1e-6 the loose solve
+  // turned one of them into the avalanche (theta_c 8.96 instead of 12.60): the hazard that
+  // docs/performance.md measures, and the reason the onset energy is far above a solve's noise.
+  exact.onset.energy = 1e-5;
   exact.episode_tolerance = exact.world.solver.tolerance;  // off
   TiltSettings loose = exact;
   loose.episode_tolerance = 1e-3;

@@ -49,6 +49,9 @@ struct SolverSettings {
   /// Below this many contacts per thread a solve runs on one thread: a sweep of a small bed is
   /// shorter than the two meetings of the threads it needs. Speed only. Range [0, 1e9].
   int min_contacts_per_thread = 2000;
+  /// Solve batches of four contacts at once with AVX2 where the processor has it. Speed only:
+  /// the vector and the scalar update give the same bits. Default true.
+  bool vector_sweep = true;
 };
 
 struct WorldSettings {

@@ -1,8 +1,10 @@
 #include "collision/cell_list.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cassert>
 #include <cmath>
+#include <utility>
 
 namespace nscd::detail {
 namespace {
@@ -64,7 +66,8 @@ void CellList::find_pairs(const PairQuery& query, std::vector<DiskPair>& pairs) 
   y_axis.count = static_cast<int>(std::clamp<std::int64_t>(
       wanted_rows, 1, std::max<std::int64_t>(1, max_cells / x_axis.count)));
 
-  // Counting sort of the bodies by cell.
+  // Counting sort of the bodies by cell, and their data in that order: the pair tests below
+  // then read neighbouring cells as contiguous runs.
   const int cell_count = x_axis.count * y_axis.count;
   cell_of_.resize(body_count);
   cell_start_.assign(cell_count + 1, 0);
@@ -78,6 +81,12 @@ void CellList::find_pairs(const PairQuery& query, std::vector<DiskPair>& pairs) 
   {
     std::vector<std::int32_t> fill(cell_start_.begin(), cell_start_.end() - 1);
     for (int i = 0; i < body_count; ++i) sorted_bodies_[fill[cell_of_[i]]++] = i;
+  }
+  sorted_.resize(body_count);
+  for (int s = 0; s < body_count; ++s) {
+    const int i = sorted_bodies_[s];
+    sorted_[s] = {query.positions[i].x(), query.positions[i].y(), query.radii[i],
+                  query.fixed[i] != 0};
   }
 
   // Neighbour columns of a column, each once even when there are fewer than three columns.
@@ -95,30 +104,63 @@ void CellList::find_pairs(const PairQuery& query, std::vector<DiskPair>& pairs) 
     return n;
   };
 
-  // Pairs come out grouped by their first body in increasing order; only each group's few
-  // second bodies need sorting, which is far cheaper than sorting the whole list.
+  // Each pair is found from both of its bodies' cells and kept from the one whose sorted slot
+  // comes first.
   const double width = query.periodic_width;
-  for (int i = 0; i < body_count; ++i) {
-    const std::size_t group_start = pairs.size();
-    const int row = cell_of_[i] / x_axis.count;
-    const int column = cell_of_[i] % x_axis.count;
-    int columns[3];
-    const int column_count = neighbour_columns(column, columns);
-    const Vec2& pi = query.positions[i];
-    for (int r = std::max(0, row - 1); r <= std::min(y_axis.count - 1, row + 1); ++r) {
-      for (int k = 0; k < column_count; ++k) {
-        const int c = r * x_axis.count + columns[k];
-        for (int s = cell_start_[c]; s < cell_start_[c + 1]; ++s) {
-          const int j = sorted_bodies_[s];
-          if (j <= i || (query.fixed[i] != 0 && query.fixed[j] != 0)) continue;
-          const double dx = minimum_image(query.positions[j].x() - pi.x(), width);
-          const double dy = query.positions[j].y() - pi.y();
-          const double reach = query.radii[i] + query.radii[j] + query.alert_distance;
-          if (dx * dx + dy * dy < reach * reach) pairs.push_back({i, j});
+  const double alert = query.alert_distance;
+  unsorted_.clear();
+  for (int row = 0; row < y_axis.count; ++row) {
+    for (int column = 0; column < x_axis.count; ++column) {
+      const int home = row * x_axis.count + column;
+      if (cell_start_[home] == cell_start_[home + 1]) continue;
+      int columns[3];
+      const int column_count = neighbour_columns(column, columns);
+      int range_count = 0;
+      std::array<std::pair<int, int>, 9> ranges;
+      for (int r = std::max(0, row - 1); r <= std::min(y_axis.count - 1, row + 1); ++r) {
+        for (int k = 0; k < column_count; ++k) {
+          const int c = r * x_axis.count + columns[k];
+          // Neighbouring columns of a row are neighbouring runs of slots: one range.
+          if (range_count > 0 && ranges[range_count - 1].second == cell_start_[c]) {
+            ranges[range_count - 1].second = cell_start_[c + 1];
+          } else {
+            ranges[range_count++] = {cell_start_[c], cell_start_[c + 1]};
+          }
+        }
+      }
+      for (int s = cell_start_[home]; s < cell_start_[home + 1]; ++s) {
+        const SortedDisk& disk = sorted_[s];
+        for (int k = 0; k < range_count; ++k) {
+          for (int t = std::max(ranges[k].first, s + 1); t < ranges[k].second; ++t) {
+            const SortedDisk& other = sorted_[t];
+            if (disk.fixed && other.fixed) continue;
+            const double dx = minimum_image(other.x - disk.x, width);
+            const double dy = other.y - disk.y;
+            const double reach = disk.radius + other.radius + alert;
+            if (dx * dx + dy * dy < reach * reach) {
+              const std::int32_t i = sorted_bodies_[s];
+              const std::int32_t j = sorted_bodies_[t];
+              unsorted_.push_back(i < j ? DiskPair{i, j} : DiskPair{j, i});
+            }
+          }
         }
       }
     }
-    std::sort(pairs.begin() + static_cast<std::ptrdiff_t>(group_start), pairs.end());
+  }
+
+  // Sorted by first body (a counting sort), then each first body's few partners.
+  first_start_.assign(static_cast<std::size_t>(body_count) + 1, 0);
+  for (const DiskPair& pair : unsorted_) ++first_start_[pair.a + 1];
+  for (int i = 0; i < body_count; ++i) first_start_[i + 1] += first_start_[i];
+  pairs.resize(unsorted_.size());
+  {
+    std::vector<std::int32_t> fill(first_start_.begin(), first_start_.end() - 1);
+    for (const DiskPair& pair : unsorted_) pairs[fill[pair.a]++] = pair;
+  }
+  for (int i = 0; i < body_count; ++i) {
+    if (first_start_[i + 1] - first_start_[i] > 1) {
+      std::sort(pairs.begin() + first_start_[i], pairs.begin() + first_start_[i + 1]);
+    }
   }
 }
 

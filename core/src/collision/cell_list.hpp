@@ -39,9 +39,16 @@ class CellList {
   void find_pairs(const PairQuery& query, std::vector<DiskPair>& pairs);
 
  private:
+  struct SortedDisk {
+    double x, y, radius;
+    bool fixed;
+  };
   std::vector<std::int32_t> cell_of_;
   std::vector<std::int32_t> cell_start_;
-  std::vector<std::int32_t> sorted_bodies_;
+  std::vector<std::int32_t> sorted_bodies_;  // body at each sorted slot
+  std::vector<SortedDisk> sorted_;           // the bodies' data, by slot
+  std::vector<DiskPair> unsorted_;
+  std::vector<std::int32_t> first_start_;
 };
 
 }  // namespace nscd::detail

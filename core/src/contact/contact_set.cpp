@@ -1,5 +1,7 @@
 #include "contact/contact_set.hpp"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 
 #include "collision/cell_list.hpp"
@@ -18,6 +20,45 @@ bool precedes(const PairKey& left, const PairKey& right) {
   return left.other < right.other;
 }
 
+// Appends one group's contacts (`members`, key indices in key order) to `order` as batches of
+// kBatchLanes contacts that share no body, then the rest in key order; returns how many are in
+// batches. The batches are picked greedily from the front, so each stays among neighbours.
+int lay_out_in_batches(std::span<const PairKey> keys, std::span<const std::int32_t> members,
+                       std::vector<std::int32_t>& order) {
+  const std::size_t count = members.size();
+  std::vector<std::uint8_t> placed(count, 0);
+  std::size_t first_open = 0;  // every member before it is placed
+  std::size_t placed_count = 0;
+  while (count - placed_count >= kBatchLanes) {
+    std::array<std::size_t, kBatchLanes> lanes{};
+    std::array<std::int32_t, 2 * kBatchLanes> bodies{};
+    int filled = 0;
+    int body_count = 0;
+    for (std::size_t i = first_open; i < count && filled < kBatchLanes; ++i) {
+      if (placed[i] != 0) continue;
+      const PairKey& key = keys[members[i]];
+      const auto taken = bodies.begin() + body_count;
+      // A wall's second body is the identity state, which no contact changes.
+      if (std::find(bodies.begin(), taken, key.a) != taken) continue;
+      if (!key.wall && std::find(bodies.begin(), taken, key.other) != taken) continue;
+      lanes[filled++] = i;
+      bodies[body_count++] = key.a;
+      if (!key.wall) bodies[body_count++] = key.other;
+    }
+    if (filled < kBatchLanes) break;
+    for (const std::size_t i : lanes) {
+      placed[i] = 1;
+      order.push_back(members[i]);
+    }
+    placed_count += kBatchLanes;
+    while (first_open < count && placed[first_open] != 0) ++first_open;
+  }
+  for (std::size_t i = first_open; i < count; ++i) {
+    if (placed[i] == 0) order.push_back(members[i]);
+  }
+  return static_cast<int>(placed_count);
+}
+
 }  // namespace
 
 void ContactSet::rebuild(std::vector<PairKey> keys, std::span<const std::int32_t> strip_of_body,
@@ -34,8 +75,22 @@ void ContactSet::rebuild(std::vector<PairKey> keys, std::span<const std::int32_t
   }
   for (int g = 0; g < group_count; ++g) group_start_[g + 1] += group_start_[g];
   {
+    // The keys of each group in key order, then each group laid out in batches.
     std::vector<std::int32_t> fill(group_start_.begin(), group_start_.end() - 1);
-    for (std::int32_t& slot : slot_of_key) slot = fill[slot]++;
+    std::vector<std::int32_t> keys_by_group(keys.size());
+    for (std::size_t k = 0; k < keys.size(); ++k)
+      keys_by_group[fill[slot_of_key[k]]++] = static_cast<std::int32_t>(k);
+    batched_end_.resize(static_cast<std::size_t>(group_count));
+    std::vector<std::int32_t> solve_order;
+    solve_order.reserve(keys.size());
+    for (int g = 0; g < group_count; ++g) {
+      const std::span<const std::int32_t> members(keys_by_group.data() + group_start_[g],
+                                                  group_start_[g + 1] - group_start_[g]);
+      batched_end_[g] = group_start_[g] + lay_out_in_batches(keys, members, solve_order);
+    }
+    for (std::size_t slot = 0; slot < solve_order.size(); ++slot) {
+      slot_of_key[solve_order[slot]] = static_cast<std::int32_t>(slot);
+    }
   }
 
   std::vector<ContactConstraint> constraints(keys.size(), ContactConstraint{});

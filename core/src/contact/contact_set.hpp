@@ -5,7 +5,10 @@
 //
 // The keys stay sorted by pair (the order of the merge and of every output); the constraints
 // are stored in solve order: grouped by the strip of the bed their two bodies lie in, the
-// contacts of bodies in two strips last (solver/gauss_seidel.hpp), each group in key order.
+// contacts of bodies in two strips last (solver/gauss_seidel.hpp); each group in batches of
+// four contacts that share no body, picked greedily in key order, then the few left over.
+// Consecutive contacts on different bodies let the processor overlap their updates, and the
+// vector update solves a batch at once (solver/batch_sweep.hpp).
 #pragma once
 
 #include <cstdint>
@@ -53,6 +56,9 @@ class ContactSet {
   /// Offsets into constraints(): group g is [group_start[g], group_start[g + 1]); the groups
   /// are the strips, then the contacts between strips.
   std::span<const std::int32_t> group_start() const { return group_start_; }
+  /// Group g's contacts in [group_start[g], batched_end[g]) come in batches of kBatchLanes
+  /// that share no moving body, the rest after them (solver/gauss_seidel.hpp).
+  std::span<const std::int32_t> batched_end() const { return batched_end_; }
   /// In key order, with the constraint and the gap of key k at constraint_of(k) and gaps()[k].
   std::span<const PairKey> keys() const { return keys_; }
   const ContactConstraint& constraint_of(std::size_t key) const {
@@ -66,6 +72,7 @@ class ContactSet {
   std::vector<std::int32_t> slot_of_key_;
   std::vector<ContactConstraint> constraints_;
   std::vector<std::int32_t> group_start_{0, 0};
+  std::vector<std::int32_t> batched_end_{0};
   std::vector<double> gaps_;
 };
 

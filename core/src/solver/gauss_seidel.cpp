@@ -1,5 +1,7 @@
 #include "solver/gauss_seidel.hpp"
 
+#include "solver/batch_sweep.hpp"
+
 #include <algorithm>
 #include <cmath>
 
@@ -69,10 +71,10 @@ inline void solve_one(ContactConstraint& c, std::span<BodyState> states, double 
   }
 }
 
+// Adds to `sums` in solve order.
 template <bool kCheck>
-CheckSums sweep_range(std::span<ContactConstraint> contacts, std::span<BodyState> states,
-                      bool backward, double friction) {
-  CheckSums sums;
+void sweep_range(std::span<ContactConstraint> contacts, std::span<BodyState> states, bool backward,
+                 double friction, CheckSums& sums) {
   if (!backward) {
     for (ContactConstraint& c : contacts) solve_one<kCheck>(c, states, friction, sums);
   } else {
@@ -80,7 +82,16 @@ CheckSums sweep_range(std::span<ContactConstraint> contacts, std::span<BodyState
       solve_one<kCheck>(*c, states, friction, sums);
     }
   }
-  return sums;
+}
+
+void sweep_range(std::span<ContactConstraint> contacts, std::span<BodyState> states, bool backward,
+                 double friction, CheckSums* sums) {
+  if (sums != nullptr) {
+    sweep_range<true>(contacts, states, backward, friction, *sums);
+  } else {
+    CheckSums unused;
+    sweep_range<false>(contacts, states, backward, friction, unused);
+  }
 }
 
 template <bool kCheck>
@@ -149,11 +160,10 @@ void GaussSeidelSolver::apply_impulses(std::span<const ContactConstraint> contac
 
 void GaussSeidelSolver::sweep_once(std::span<ContactConstraint> contacts,
                                    std::span<BodyState> states, double friction) {
-  sweep_range<false>(contacts, states, false, friction);
+  sweep_range(contacts, states, false, friction, nullptr);
 }
 
-SolveReport GaussSeidelSolver::solve(std::span<ContactConstraint> contacts,
-                                     std::span<const std::int32_t> group_start,
+SolveReport GaussSeidelSolver::solve(std::span<ContactConstraint> contacts, ContactLayout layout,
                                      std::span<BodyState> states, double friction) {
   if (contacts.empty()) {
     SolveReport report;
@@ -161,7 +171,7 @@ SolveReport GaussSeidelSolver::solve(std::span<ContactConstraint> contacts,
     return report;
   }
   if (settings_.order == SweepOrder::shuffled) return solve_shuffled(contacts, states, friction);
-  return solve_in_groups(contacts, group_start, states, friction);
+  return solve_in_groups(contacts, layout, states, friction);
 }
 
 // Symmetric Gauss–Seidel, in both solves: every other sweep runs backward, so that force
@@ -194,19 +204,19 @@ SolveReport GaussSeidelSolver::solve_shuffled(std::span<ContactConstraint> conta
 }
 
 SolveReport GaussSeidelSolver::solve_in_groups(std::span<ContactConstraint> contacts,
-                                               std::span<const std::int32_t> group_start,
-                                               std::span<BodyState> states, double friction) {
+                                               ContactLayout layout, std::span<BodyState> states,
+                                               double friction) {
+  const std::span<const std::int32_t> group_start = layout.group_start;
   const int group_count = static_cast<int>(group_start.size()) - 1;
   const int strip_count = group_count - 1;
   for (std::vector<CheckSums>& sums : group_sums_) sums.assign(group_count, CheckSums{});
-  auto group = [&](int g) {
-    return contacts.subspan(group_start[g], group_start[g + 1] - group_start[g]);
-  };
   // A team is worth its two barriers per sweep only with strips to share and work enough.
   const bool shared =
       team_ != nullptr && strip_count > 1 &&
       contacts.size() >= static_cast<std::size_t>(settings_.min_contacts_per_thread) *
                              static_cast<std::size_t>(team_->size());
+  const bool vector = settings_.vector_sweep && vector_sweep_available();
+  bool batches_packed = false;
 
   // Sweeps from mine.sweeps on, up to `last`, as member `member` of `members`; returns true
   // when the solve is over (converged, or at max_sweeps).
@@ -220,9 +230,26 @@ SolveReport GaussSeidelSolver::solve_in_groups(std::span<ContactConstraint> cont
           mine.sweeps % settings_.check_every == 0 || mine.sweeps == settings_.max_sweeps;
       const bool backward = settings_.symmetric && mine.sweeps % 2 == 0;
       std::vector<CheckSums>& sums = group_sums_[mine.sweeps % 2];
+      // A group is its batches, then the rest; backward, the reverse of that.
       auto sweep_group = [&](int g) {
-        sums[g] = check ? sweep_range<true>(group(g), states, backward, friction)
-                        : sweep_range<false>(group(g), states, backward, friction);
+        sums[g] = CheckSums{};
+        CheckSums* group_sums = check ? &sums[g] : nullptr;
+        const auto all = contacts.subspan(group_start[g], group_start[g + 1] - group_start[g]);
+        if (!batches_packed) {
+          sweep_range(all, states, backward, friction, group_sums);
+          return;
+        }
+        const auto batched_count = static_cast<std::size_t>(layout.batched_end[g] - group_start[g]);
+        const auto batches = std::span(batches_).subspan(
+            batch_start_[g], batched_count / static_cast<std::size_t>(kBatchLanes));
+        const auto rest = all.subspan(batched_count);
+        if (!backward) {
+          sweep_batches(batches, states, false, friction, group_sums);
+          sweep_range(rest, states, false, friction, group_sums);
+        } else {
+          sweep_range(rest, states, true, friction, group_sums);
+          sweep_batches(batches, states, true, friction, group_sums);
+        }
       };
       auto strips = [&] {
         for (int g = member; g < strip_count; g += members) sweep_group(g);
@@ -254,20 +281,61 @@ SolveReport GaussSeidelSolver::solve_in_groups(std::span<ContactConstraint> cont
     return mine.sweeps >= settings_.max_sweeps;
   };
 
-  // The first sweeps on the calling thread alone: a quiet step converges within them, and
-  // waking the team would cost more than it saves. The order is the same either way.
+  // The first sweeps scalar (packing the batches costs about half a sweep, which the vector
+  // update repays within two), and on the calling thread alone for longer: a quiet step
+  // converges within them, and waking the team costs more than it saves there. The paths
+  // give the same bits, so the switches do not show in the result.
+  constexpr int kSweepsBeforeTheVector = 5;
   constexpr int kSweepsBeforeTheTeam = 16;
   SolveReport report;
-  const int first_part =
+  const int scalar_part =
+      vector ? std::min(kSweepsBeforeTheVector, settings_.max_sweeps) : settings_.max_sweeps;
+  const int single_part =
       shared ? std::min(kSweepsBeforeTheTeam, settings_.max_sweeps) : settings_.max_sweeps;
-  if (sweep_as(0, 1, report, first_part)) return report;
-  const SolveReport so_far = report;
-  team_->run([&](int member) {
-    SolveReport mine = so_far;
-    sweep_as(member, team_->size(), mine, settings_.max_sweeps);
-    if (member == 0) report = mine;
-  });
+  bool over = sweep_as(0, 1, report, std::min(scalar_part, single_part));
+  if (!over && vector) {
+    pack_groups(contacts, layout);
+    batches_packed = true;
+    over = sweep_as(0, 1, report, single_part);
+  }
+  if (!over && shared) {
+    const SolveReport so_far = report;
+    team_->run([&](int member) {
+      SolveReport mine = so_far;
+      sweep_as(member, team_->size(), mine, settings_.max_sweeps);
+      if (member == 0) report = mine;
+    });
+  }
+  if (batches_packed) unpack_groups(contacts, layout);
   return report;
+}
+
+void GaussSeidelSolver::pack_groups(std::span<const ContactConstraint> contacts,
+                                    ContactLayout layout) {
+  const std::size_t group_count = layout.batched_end.size();
+  batch_start_.resize(group_count);
+  std::size_t batch_count = 0;
+  for (std::size_t g = 0; g < group_count; ++g) {
+    batch_start_[g] = batch_count;
+    batch_count += static_cast<std::size_t>(layout.batched_end[g] - layout.group_start[g]) /
+                   static_cast<std::size_t>(kBatchLanes);
+  }
+  batches_.resize(batch_count);
+  for (std::size_t g = 0; g < group_count; ++g) {
+    const auto begin = static_cast<std::size_t>(layout.group_start[g]);
+    pack_batches(contacts.subspan(begin, static_cast<std::size_t>(layout.batched_end[g]) - begin),
+                 std::span(batches_).subspan(batch_start_[g]));
+  }
+}
+
+void GaussSeidelSolver::unpack_groups(std::span<ContactConstraint> contacts,
+                                      ContactLayout layout) const {
+  for (std::size_t g = 0; g < batch_start_.size(); ++g) {
+    const auto begin = static_cast<std::size_t>(layout.group_start[g]);
+    unpack_impulses(
+        std::span(batches_).subspan(batch_start_[g]),
+        contacts.subspan(begin, static_cast<std::size_t>(layout.batched_end[g]) - begin));
+  }
 }
 
 }  // namespace nscd::detail

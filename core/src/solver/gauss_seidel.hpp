@@ -28,6 +28,10 @@
 // between strips follow, on one thread. The order of a sweep, the sums of its convergence
 // check (per group, added in group order) and so every bit of the result are those of the
 // same sweep on one thread.
+//
+// Within a group the contacts come in batches of four that share no body (ContactSet), so
+// that the four local solves of a batch may run at once: the AVX2 update does so
+// (solver/batch_sweep.hpp), with the bits of the scalar one, which is the portable path.
 #pragma once
 
 #include <cstdint>
@@ -41,6 +45,9 @@
 #include "solver/worker_team.hpp"
 
 namespace nscd::detail {
+
+/// Contacts per batch of the solve order: four that share no body are solved at once.
+inline constexpr int kBatchLanes = 4;
 
 /// One contact as the solver sees it: indices of its two states and everything its local
 /// solve needs, precomputed once per step at the predicted configuration.
@@ -57,6 +64,26 @@ struct ContactConstraint {
   double rn, rt;                  // accumulated impulses, warm-started across steps
 };
 static_assert(sizeof(ContactConstraint) == 112, "the solver streams these: keep them compact");
+
+/// kBatchLanes consecutive contacts of the solve order that share no moving body, field by
+/// field, for the vector update (solver/batch_sweep.hpp). Solving its lanes at once gives the
+/// bits of solving them one after the other: no lane reads what another writes.
+struct alignas(32) ConstraintBatch {
+  double nx[kBatchLanes], ny[kBatchLanes];
+  double lever_a[kBatchLanes], lever_b[kBatchLanes];
+  double inv_mass_a[kBatchLanes], inv_mass_b[kBatchLanes];
+  double spin_a[kBatchLanes], spin_b[kBatchLanes];
+  double normal_mass[kBatchLanes], tangent_mass[kBatchLanes];
+  double bias[kBatchLanes];
+  double rn[kBatchLanes], rt[kBatchLanes];
+  std::int32_t a[kBatchLanes], b[kBatchLanes];
+};
+
+/// Where the solve order's groups and batches are (ContactSet::group_start, batched_end).
+struct ContactLayout {
+  std::span<const std::int32_t> group_start;
+  std::span<const std::int32_t> batched_end;
+};
 
 struct SolveReport {
   int sweeps = 0;
@@ -93,9 +120,8 @@ class GaussSeidelSolver {
   /// contacts share no moving body with another strip's, then the contacts between strips.
   /// Each sweep solves the strips side by side, then the last group; the result is the same
   /// whatever the number of threads.
-  SolveReport solve(std::span<ContactConstraint> contacts,
-                    std::span<const std::int32_t> group_start, std::span<BodyState> states,
-                    double friction);
+  SolveReport solve(std::span<ContactConstraint> contacts, ContactLayout layout,
+                    std::span<BodyState> states, double friction);
 
   /// One plain sweep in list order on the calling thread: the benchmark's scalar reference.
   static void sweep_once(std::span<ContactConstraint> contacts, std::span<BodyState> states,
@@ -104,15 +130,19 @@ class GaussSeidelSolver {
  private:
   SolveReport solve_shuffled(std::span<ContactConstraint> contacts, std::span<BodyState> states,
                              double friction);
-  SolveReport solve_in_groups(std::span<ContactConstraint> contacts,
-                              std::span<const std::int32_t> group_start,
+  SolveReport solve_in_groups(std::span<ContactConstraint> contacts, ContactLayout layout,
                               std::span<BodyState> states, double friction);
+  // The batched contacts into batches_ for the vector update, and their impulses back.
+  void pack_groups(std::span<const ContactConstraint> contacts, ContactLayout layout);
+  void unpack_groups(std::span<ContactConstraint> contacts, ContactLayout layout) const;
 
   SolverSettings settings_;
   Random random_;
   std::vector<std::int32_t> order_;
   std::unique_ptr<WorkerTeam> team_;      // null with one thread
   std::vector<CheckSums> group_sums_[2];  // per group, double-buffered by sweep parity
+  std::vector<ConstraintBatch> batches_;  // the batched contacts while the vector update runs
+  std::vector<std::size_t> batch_start_;  // group g's first batch
 };
 
 }  // namespace nscd::detail
