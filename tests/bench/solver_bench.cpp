@@ -202,6 +202,11 @@ void BM_SweepStrips(benchmark::State& state) {
   state.counters["between_strips"] =
       static_cast<double>(groups[groups.size() - 1] - groups[groups.size() - 2]) /
       loaded.contacts.size();
+  double batched = 0.0;
+  for (std::size_t g = 0; g + 1 < groups.size(); ++g) {
+    batched += loaded.contacts.batched_end()[g] - groups[g];
+  }
+  state.counters["in_batches"] = batched / loaded.contacts.size();
 }
 BENCHMARK(BM_SweepStrips)
     ->ArgNames({"threads", "vector"})
