@@ -3,6 +3,7 @@
 //   BM_SweepKeyOrder      one scalar sweep in key order on one thread (the solver of issue 10)
 //   BM_SweepStrips/T/V    the solver's sweep in strips and batches on T threads, scalar (V = 0)
 //                         or vector (V = 1), 50 sweeps per solve
+//   BM_PackBatches        the vector update's set-up: batches packed and unpacked, once
 //   BM_Detection          one rebuild of the candidate list by the cell list, 8000 disks
 //   BM_Step/T             one full step of the settled 8000-grain bed on T threads
 //   BM_StepScale/N/T      one step of beds of N grains, the same depth, wider, on T threads
@@ -23,6 +24,7 @@
 #include "contact/contact_set.hpp"
 #include "nscd/experiment/bed.hpp"
 #include "nscd/world.hpp"
+#include "solver/batch_sweep.hpp"
 #include "solver/gauss_seidel.hpp"
 
 namespace {
@@ -211,6 +213,34 @@ void BM_SweepStrips(benchmark::State& state) {
 BENCHMARK(BM_SweepStrips)
     ->ArgNames({"threads", "vector"})
     ->ArgsProduct({{1, 2}, {0, 1}})
+    ->UseRealTime()
+    ->Unit(benchmark::kMicrosecond)
+    ->Repetitions(5)
+    ->ReportAggregatesOnly(true);
+
+// What the vector update costs before it starts: the batched contacts copied into batches and
+// their impulses copied back, once per solve.
+void BM_PackBatches(benchmark::State& state) {
+  LoadedContacts loaded = loaded_contacts(8);
+  const auto constraints = loaded.contacts.constraints();
+  const auto groups = loaded.contacts.group_start();
+  std::vector<nscd::detail::ConstraintBatch> batches(constraints.size() /
+                                                     nscd::detail::kBatchLanes);
+  for (auto _ : state) {
+    std::size_t first_batch = 0;
+    for (std::size_t g = 0; g + 1 < groups.size(); ++g) {
+      const auto batched = constraints.subspan(
+          groups[g], static_cast<std::size_t>(loaded.contacts.batched_end()[g] - groups[g]));
+      const auto span = std::span(batches).subspan(first_batch);
+      nscd::detail::pack_batches(batched, span);
+      nscd::detail::unpack_impulses(span, batched);
+      first_batch += batched.size() / nscd::detail::kBatchLanes;
+    }
+    benchmark::ClobberMemory();
+  }
+  per_contact_counter(state, loaded.contacts.size());
+}
+BENCHMARK(BM_PackBatches)
     ->UseRealTime()
     ->Unit(benchmark::kMicrosecond)
     ->Repetitions(5)

@@ -281,10 +281,11 @@ SolveReport GaussSeidelSolver::solve_in_groups(std::span<ContactConstraint> cont
     return mine.sweeps >= settings_.max_sweeps;
   };
 
-  // The first sweeps scalar (packing the batches costs about half a sweep, which the vector
-  // update repays within two), and on the calling thread alone for longer: a quiet step
-  // converges within them, and waking the team costs more than it saves there. The paths
-  // give the same bits, so the switches do not show in the result.
+  // The first sweeps scalar, up to the first check of the default check_every: packing and
+  // unpacking the batches costs about one sweep (BM_PackBatches), which the vector update
+  // repays within four, and a quiet step converges at that check. On the calling thread alone
+  // for longer: waking the team costs more than it saves in a short solve. The paths give the
+  // same bits, so the switches do not show in the result.
   constexpr int kSweepsBeforeTheVector = 5;
   constexpr int kSweepsBeforeTheTeam = 16;
   SolveReport report;
