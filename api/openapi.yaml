@@ -14,10 +14,13 @@ info:
     and unknown query parameters are errors. Request bodies are at most 64 KiB (8 MiB for
     `POST /beds`) and must carry a Content-Length (chunked bodies are refused with 411).
 
+    A study (`POST /studies`) is a set of runs varied along axes, with the aggregates of their
+    texture documents (`GET /studies/{id}/summary`).
+
     When the server runs with `--token`, `POST /runs`, `POST /runs/{id}/cancel`,
-    `DELETE /runs/{id}` and `POST /beds` need `Authorization: Bearer <token>` (401 otherwise);
+    `DELETE /runs/{id}`, `POST /beds` and the POST and DELETE of studies need `Authorization: Bearer <token>` (401 otherwise);
     reads need none, unless the server also runs with `--reads token`: then every GET under
-    /runs and /beds needs it too (`/healthz`, `/params` and the page stay open).
+    /runs, /studies and /beds needs it too (`/healthz`, `/params` and the page stay open).
 
     Units: lengths in the mean grain diameter D, time in sqrt(D/g), energies in m g D, angles
     in degrees. Times are RFC 3339 in UTC with milliseconds.
@@ -226,6 +229,142 @@ paths:
           content:
             application/problem+json:
               schema: {$ref: "#/components/schemas/Problem"}
+  /studies:
+    post:
+      summary: Create a study (a base parameter set and the axes it varies) and queue its runs.
+      description: The runs are the product of the points and the axes, expanded points
+        first, then the axes in name order with seed last; each is validated like a POST /runs
+        body and named "<name> <field>=<value> ...". At most 200 runs; all of them enter the
+        queue at once or none does (429 when they do not fit under --queue-limit). They are
+        ordinary runs (GET /runs/{id}) that share cached beds, and are deleted with their
+        study only.
+      security: [{bearer: []}, {}]
+      requestBody:
+        content:
+          application/json:
+            schema: {$ref: "#/components/schemas/StudySpec"}
+            examples:
+              friction: {value: {name: "mu sweep", base: {grains: 2000, width: 50},
+                                 vary: {friction: [0.2, 0.3, 0.5, 0.8], seed: [1, 2, 3]}}}
+              points: {value: {name: "depth", vary: {seed: [1, 2]},
+                               points: [{grains: 2000, width: 50}, {grains: 4000, width: 50}]}}
+      responses:
+        "202":
+          description: Created; its runs are queued.
+          headers:
+            Location: {schema: {type: string, example: /studies/5b1c0e9f2a7d4c33}}
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Study"}
+        "400": {$ref: "#/components/responses/Problem"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "413": {$ref: "#/components/responses/Problem"}
+        "415": {$ref: "#/components/responses/Problem"}
+        "422":
+          description: Field errors named where the value came from (base.grains,
+            vary.friction[2], points[1].seed), or vary / points for the cap on runs.
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
+        "429":
+          description: The study's runs do not fit in the queue.
+          headers:
+            Retry-After: {schema: {type: integer}, description: Seconds.}
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
+    get:
+      summary: List studies, newest first (without their runs).
+      parameters:
+        - {name: limit, in: query, schema: {type: integer, minimum: 1, maximum: 100, default: 20}}
+        - name: page_token
+          in: query
+          description: The next_page_token of the previous page (opaque).
+          schema: {type: string}
+      responses:
+        "200":
+          description: One page.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [studies, next_page_token]
+                properties:
+                  studies: {type: array, items: {$ref: "#/components/schemas/Study"}}
+                  next_page_token: {type: [string, "null"]}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "422": {$ref: "#/components/responses/ValidationProblem"}
+  /studies/{id}:
+    parameters:
+      - {$ref: "#/components/parameters/StudyId"}
+    get:
+      summary: One study, its state, counts, progress and runs.
+      responses:
+        "200":
+          description: The study.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Study"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/Problem"}
+    delete:
+      summary: Remove a finished study with its runs and their files.
+      security: [{bearer: []}, {}]
+      responses:
+        "204": {description: Removed.}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/Problem"}
+        "409":
+          description: Some of its runs are queued or running (cancel it first).
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
+  /studies/{id}/summary:
+    parameters:
+      - {$ref: "#/components/parameters/StudyId"}
+    get:
+      summary: The aggregates of the study's succeeded runs, per point of its non-seed axes.
+      description: Stored with the study, recomputed when one of its runs finishes.
+      responses:
+        "200":
+          description: The summary.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/StudySummary"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/Problem"}
+  /studies/{id}/runs.csv:
+    parameters:
+      - {$ref: "#/components/parameters/StudyId"}
+    get:
+      summary: "The per-run table (RFC 4180 CSV: id, status, the varied fields, the quantities)."
+      responses:
+        "200":
+          description: The table; an unknown value is an empty cell.
+          content:
+            text/csv:
+              schema: {type: string}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/Problem"}
+  /studies/{id}/cancel:
+    parameters:
+      - {$ref: "#/components/parameters/StudyId"}
+    post:
+      summary: Cancel the study's queued and running runs.
+      security: [{bearer: []}, {}]
+      responses:
+        "200":
+          description: Cancelled.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Study"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/Problem"}
+        "409":
+          description: Every run of the study is finished already.
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
   /beds:
     post:
       summary: Upload a bed (a packing made elsewhere, or by `granular bed`) for runs to tilt.
@@ -324,6 +463,12 @@ components:
       in: path
       required: true
       description: An opaque run id (16 lower-case hex digits).
+      schema: {type: string}
+    StudyId:
+      name: id
+      in: path
+      required: true
+      description: An opaque study id (16 lower-case hex digits).
       schema: {type: string}
     BedId:
       name: id
@@ -582,6 +727,121 @@ components:
             b: {type: array, items: {type: integer}}
             force: {type: array, items: {type: number}, description: F / F_h.}
             eta: {type: array, items: {type: number}}
+    StudySpec:
+      type: object
+      additionalProperties: false
+      properties:
+        name: {type: string, maxLength: 200, default: ""}
+        base:
+          description: Run parameters (RunParams without name) shared by every run.
+          type: object
+        vary:
+          description: Axes, each a run parameter with its non-empty array of distinct values
+            (at most 200); their product is taken.
+          type: object
+          additionalProperties: {type: array, minItems: 1, maxItems: 200}
+        points:
+          description: Explicit sets of run parameters, each combined with every combination
+            of vary; a field is in vary or in the points, not both.
+          type: array
+          maxItems: 200
+          items: {type: object}
+    Study:
+      type: object
+      required: [id, name, status, spec, axes, created_at, runs_total, counts, progress, links]
+      properties:
+        id: {type: string}
+        name: {type: string}
+        status:
+          type: string
+          enum: [queued, running, succeeded, failed, cancelled]
+          description: queued while no run has started, running while any is queued or
+            running; then cancelled (if asked), failed (if any run failed) or succeeded.
+        spec: {$ref: "#/components/schemas/StudySpec"}
+        axes: {type: array, items: {type: string}, description: The varied fields in expansion
+            order, seed last.}
+        created_at: {type: string, format: date-time}
+        runs_total: {type: integer}
+        counts:
+          type: object
+          properties:
+            queued: {type: integer}
+            running: {type: integer}
+            succeeded: {type: integer}
+            failed: {type: integer}
+            cancelled: {type: integer}
+        progress: {type: number, minimum: 0, maximum: 1}
+        runs:
+          description: Absent from GET /studies.
+          type: array
+          items:
+            type: object
+            required: [id, status, point, progress, theta_c, links]
+            properties:
+              id: {type: string}
+              status: {type: string, enum: [queued, running, succeeded, failed, cancelled]}
+              point: {type: object, description: The run's values of the varied fields.}
+              progress: {type: number, minimum: 0, maximum: 1}
+              theta_c: {type: [number, "null"]}
+              links: {type: object, additionalProperties: {type: string}}
+        links:
+          type: object
+          additionalProperties: {type: string}
+    Statistics:
+      type: object
+      required: [n, mean, sd, ci95]
+      description: Over the point's succeeded runs that define the quantity; sd with n - 1,
+        ci95 the 95 % interval of the mean (Student's t); directions averaged as axes
+        (within 90 degrees of the first), the mean wrapped into (-90, 90].
+      properties:
+        n: {type: integer}
+        mean: {type: [number, "null"]}
+        sd: {type: [number, "null"]}
+        ci95:
+          oneOf:
+            - type: "null"
+            - {type: array, items: {type: number}, minItems: 2, maxItems: 2}
+    StudySummary:
+      type: object
+      required: [study, axes, xi, quantities, points, runs, updated_at]
+      properties:
+        study: {type: string}
+        axes: {type: array, items: {type: string}, description: The varied fields but seed.}
+        xi: {type: [array, "null"], items: {type: number}}
+        quantities:
+          type: array
+          items:
+            type: string
+            enum: [theta_c, p_xi_0, p_xi_005, a_0, a_all, fabric_direction, stress_direction,
+                   weak_fraction_c005, low_mobilisation]
+          description: "theta_c; p_xi at xi = 0 and 0.05; a_xi at 0; the whole packing's
+            anisotropy and direction; the major stress direction; the share of C_0.05 in the
+            weak network; the share of contacts with eta < 0.3."
+        points:
+          type: array
+          items:
+            type: object
+            required: [point, runs, succeeded, run_ids, stats, p_xi_mean, a_xi_mean]
+            properties:
+              point: {type: object}
+              runs: {type: integer}
+              succeeded: {type: integer}
+              run_ids: {type: array, items: {type: string}}
+              stats:
+                type: object
+                additionalProperties: {$ref: "#/components/schemas/Statistics"}
+              p_xi_mean: {type: array, items: {type: [number, "null"]}}
+              a_xi_mean: {type: array, items: {type: [number, "null"]}}
+        runs:
+          type: array
+          items:
+            type: object
+            required: [id, status, point]
+            properties:
+              id: {type: string}
+              status: {type: string}
+              point: {type: object}
+        updated_at: {type: string, format: date-time}
     BedDocument:
       type: object
       additionalProperties: false

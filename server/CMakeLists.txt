@@ -33,10 +33,13 @@ find_package(SQLite3 REQUIRED)
 
 add_library(nscd_server_lib
   src/app/api_routes.cpp
+  src/app/study_routes.cpp
   src/app/application.cpp
+  src/app/route_helpers.cpp
   src/http/http_server.cpp
   src/jobs/worker_pool.cpp
-  src/storage/run_store.cpp)
+  src/storage/run_store.cpp
+  src/storage/study_store.cpp)
 add_library(nscd::server ALIAS nscd_server_lib)
 # GCC 12 reports a false -Wmaybe-uninitialized inside <regex> (std::function in its NFA) when
 # optimising with the sanitizers; the route patterns are std::regex, like httplib's own.

@@ -27,6 +27,7 @@ if(GRANULAR_BUILD_TESTS)
     api/run_params_fuzz_test.cpp
     api/texture_json_test.cpp
     api/bed_document_test.cpp
+    api/study_test.cpp
     api/parallel_run_test.cpp
   )
   target_link_libraries(api_tests PRIVATE nscd::api GTest::gtest_main granular_warnings

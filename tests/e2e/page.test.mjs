@@ -12,9 +12,12 @@
 // through the API, then checks in the browser: no console errors, the runs table, the six
 // figures of a run drawn from that run's own texture/series/network JSON, the overlay of the
 // second run, launching from the form, the server's 422 message next to its field, cancel
-// and delete from the table, and, restarted with a token and --reads token, the page asking
-// for the token before it lists, opens and launches. Every wait is bounded; the server is
-// killed on exit.
+// and delete from the table; a study of four tiny runs (2 frictions x 2 seeds) made through the
+// API, its view at /?study=<id> drawn from its own summary JSON (means, 95 % intervals as error
+// bars, the mean curves of each point) with links to its runs, launching a study from the form,
+// and a bad axis answered by the server's message next to the axes; and, restarted with a
+// token and --reads token, the page asking for the token before it lists, opens and launches.
+// Every wait is bounded; the server is killed on exit.
 
 import { after, before, test } from 'node:test';
 import assert from 'node:assert/strict';
@@ -108,12 +111,19 @@ async function apiJson(method, path, body, headers = {}) {
     signal: AbortSignal.timeout(30_000),
   });
   const text = await response.text();
-  return { status: response.status, body: text ? JSON.parse(text) : null };
+  return { status: response.status, body: text ? JSON.parse(text) : null, headers: response.headers };
 }
 
 async function waitFinished(id, timeoutMs) {
   return until(`run ${id} to finish`, async () => {
     const { body } = await apiJson('GET', `/runs/${id}`);
+    return ['succeeded', 'failed', 'cancelled'].includes(body.status) ? body : null;
+  }, timeoutMs, 500);
+}
+
+async function waitStudyFinished(id, timeoutMs) {
+  return until(`study ${id} to finish`, async () => {
+    const { body } = await apiJson('GET', `/studies/${id}`);
     return ['succeeded', 'failed', 'cancelled'].includes(body.status) ? body : null;
   }, timeoutMs, 500);
 }
@@ -153,12 +163,19 @@ function figureData(id) {
 }
 const trace = (data, uid) => data.find((t) => t.uid === uid);
 
+// The tiny runs of before(), for the studies too.
+const small = { grains: 150, width: 10, tilt_rate: 0.02, time_step: 0.02 };
+
+/** Console errors but the HTTP answers the tests provoke (422 of the invalid forms, 401 without the token). */
+const unexpectedErrors = () => consoleErrors.filter((e) => !(
+  (['invalid', 'study-invalid'].includes(e.phase) && /status of 422/.test(e.text)) ||
+  (e.phase === 'token' && /status of 401/.test(e.text))));
+
 // ---------------------------------------------------------------------------------------------
 
 before(async () => {
   baseUrl = await startServer();
   // Two small runs that finish in seconds; the second has another friction, for the overlay.
-  const small = { grains: 150, width: 10, tilt_rate: 0.02, time_step: 0.02 };
   const first = await apiJson('POST', '/runs', { name: 'e2e mu 0.5', ...small });
   assert.equal(first.status, 202, JSON.stringify(first.body));
   const second = await apiJson('POST', '/runs', { name: 'e2e mu 0.3', friction: 0.3, ...small });
@@ -431,6 +448,182 @@ test('cancel and delete from the table', async () => {
   assert.deepEqual(consoleErrors.filter((e) => !(e.phase === 'invalid' && /status of 422/.test(e.text))), []);
 });
 
+/** A mean trace of a study figure against the summary: y = mean * scale, error bars = the ci95. */
+function checkMeanTrace(data, uid, summary, quantity, scale) {
+  const t = trace(data, uid);
+  assert.ok(t, `trace ${uid}`);
+  const field = summary.axes[0];
+  assert.deepEqual([...t.customdata].sort((a, b) => a - b), summary.points.map((_, i) => i), `${uid}: one marker a point`);
+  t.customdata.forEach((index, k) => {
+    const point = summary.points[index];
+    const stats = point.stats[quantity];
+    const what = `${uid} at ${JSON.stringify(point.point)}`;
+    assert.equal(t.x[k], point.point[field], `${what}: x`);
+    if (typeof stats.mean !== 'number') {
+      assert.ok(t.y[k] === null || t.y[k] === undefined, `${what}: no mean, no marker`);
+      return;
+    }
+    assertClose([t.y[k]], [stats.mean * scale], `${what}: mean`);
+    if (Array.isArray(stats.ci95)) {
+      assertClose([t.error_y.array[k]], [(stats.ci95[1] - stats.mean) * scale], `${what}: upper bar`);
+      assertClose([t.error_y.arrayminus[k]], [(stats.mean - stats.ci95[0]) * scale], `${what}: lower bar`);
+    } else {
+      // No interval (fewer than two succeeded seeds): no bar (NaN, serialised as null).
+      assert.equal(t.error_y.array[k], null, `${what}: no upper bar`);
+      assert.equal(t.error_y.arrayminus[k], null, `${what}: no lower bar`);
+    }
+  });
+  assert.equal(t.error_y.type, 'data');
+  assert.equal(t.error_y.symmetric, false);
+  for (let k = 1; k < t.x.length; k += 1) assert.ok(t.x[k] > t.x[k - 1], `${uid}: sorted by ${field}`);
+}
+
+test('a study of tiny runs: its view draws its summary and links its runs', async () => {
+  phase = 'study';
+  const created = await apiJson('POST', '/studies', {
+    name: 'e2e study', base: small, vary: { friction: [0.3, 0.5], seed: [1, 2] } });
+  assert.equal(created.status, 202, JSON.stringify(created.body));
+  const id = created.body.id;
+  assert.equal(created.headers.get('location'), `/studies/${id}`);
+  assert.equal(created.body.runs_total, 4);
+  const study = await waitStudyFinished(id, 240_000);
+  assert.equal(study.status, 'succeeded', JSON.stringify(study.counts));
+  runs.study = study;
+
+  await page.goto(`${baseUrl}/?study=${id}`, { waitUntil: 'load' });
+  await page.waitForFunction((studyId) => {
+    const view = document.getElementById('study-view');
+    return view.dataset.state === 'ready' && view.dataset.status === 'succeeded' && view.dataset.studyId === studyId;
+  }, id, { timeout: 30_000 });
+  assert.equal(await page.locator('#study-title').innerText(), 'e2e study');
+  assert.equal(await page.locator('#run-view').isVisible(), false, 'one view at a time');
+  const { body: summary } = await apiJson('GET', `/studies/${id}/summary`);
+  assert.equal(summary.study, id);
+  assert.deepEqual(summary.axes, ['friction']);
+  assert.equal(summary.points.length, 2);
+
+  // theta_c and p_xi(0) (in %) against friction: the means, the 95 % intervals as error bars,
+  // and every single run beside.
+  const thetaFig = await figureData('fig-study-theta-c');
+  checkMeanTrace(thetaFig, 'study-theta-c', summary, 'theta_c', 1);
+  const single = summary.runs.filter((r) => r.status === 'succeeded' && typeof r.theta_c === 'number');
+  const numeric = (a, b) => a - b;
+  assertClose([...trace(thetaFig, 'study-theta-c-runs').y].sort(numeric), single.map((r) => r.theta_c).sort(numeric),
+    'single runs theta_c');
+  const p0Fig = await figureData('fig-study-p-xi-0');
+  checkMeanTrace(p0Fig, 'study-p-xi-0', summary, 'p_xi_0', 100);
+  // The mean curves p_xi(xi) and a_xi(xi), one a point, named by the point.
+  const pxiFig = await figureData('fig-study-pxi');
+  const axiFig = await figureData('fig-study-axi');
+  summary.points.forEach((point, i) => {
+    for (const [fig, key, uid] of [[pxiFig, 'p_xi_mean', 'study-pxi'], [axiFig, 'a_xi_mean', 'study-axi']]) {
+      const curve = trace(fig, `${uid}-${i}`);
+      if (!Array.isArray(point[key])) { assert.equal(curve, undefined, `${uid}-${i}: no curve`); continue; }
+      assert.ok(curve, `${uid}-${i}`);
+      assertClose(curve.y, point[key], `${uid}-${i} y`);
+      assertClose(curve.x, summary.xi, `${uid}-${i} xi`);
+      assert.match(curve.name, new RegExp(`friction=${point.point.friction}`));
+    }
+  });
+  assert.ok(trace(pxiFig, 'study-pxi-uniform'), 'uniform p_xi');
+
+  // The points table: mean ± sd of each point, and its runs one click away.
+  const pointRows = page.locator('#study-points-body tr[data-point-index]');
+  assert.equal(await pointRows.count(), 2);
+  for (let i = 0; i < 2; i += 1) {
+    const row = page.locator(`#study-points-body tr[data-point-index="${i}"]`);
+    const mean = await row.locator('td[data-quantity="theta_c"]').getAttribute('data-mean');
+    assertClose([Number(mean)], [summary.points[i].stats.theta_c.mean], `point ${i} theta_c`);
+    const hrefs = await row.locator('a[data-action="open-run"]').evaluateAll((as) => as.map((a) => a.getAttribute('href')));
+    const expected = study.runs.filter((r) => r.point.friction === summary.points[i].point.friction).map((r) => r.links.page);
+    assert.deepEqual(hrefs.sort(), expected.sort(), `point ${i} run links`);
+    for (const runId of summary.points[i].run_ids) assert.ok(hrefs.includes(`/?run=${runId}`), `point ${i} links ${runId}`);
+  }
+  // The runs table: every run of the study, with its status and a link to its view.
+  const runRows = page.locator('#study-runs-body tr[data-run-id]');
+  assert.equal(await runRows.count(), 4);
+  const links = await page.locator('#study-runs-body a[data-action="open-run"]')
+    .evaluateAll((as) => as.map((a) => [a.dataset.runId, a.getAttribute('href')]));
+  assert.deepEqual(links.map(([runId]) => runId).sort(), study.runs.map((r) => r.id).sort());
+  for (const [runId, href] of links) assert.equal(href, `/?run=${runId}`);
+  assert.equal(await page.locator('#study-summary-link').getAttribute('href'), `/studies/${id}/summary`);
+  assert.equal(await page.locator('#study-table-link').getAttribute('href'), `/studies/${id}/runs.csv`);
+  if (shotDir) {
+    mkdirSync(shotDir, { recursive: true });
+    await page.waitForTimeout(500);
+    await page.locator('#study-view').screenshot({ path: join(shotDir, 'study-view.png') });
+  }
+
+  // A run's link opens its view (pushState), and Back returns to the study.
+  const first = study.runs[0].id;
+  await page.locator(`#study-points-body a[data-run-id="${first}"]`).click();
+  await page.waitForFunction((runId) => {
+    const view = document.getElementById('run-view');
+    return view.dataset.state === 'ready' && view.dataset.runId === runId;
+  }, first, { timeout: 30_000 });
+  assert.equal(new URL(page.url()).search, `?run=${first}`);
+  assert.equal(await page.locator('#study-view').isVisible(), false);
+  await page.goBack();
+  await page.waitForFunction(() => document.getElementById('study-view').dataset.state === 'ready', null, { timeout: 30_000 });
+  assert.equal(new URL(page.url()).search, `?study=${id}`);
+  // The study in the list, finished, with its counts.
+  const row = page.locator(`#studies-body tr[data-study-id="${id}"]`);
+  await row.waitFor({ state: 'visible', timeout: 15_000 });
+  assert.equal(await row.getAttribute('data-status'), 'succeeded');
+  assert.match(await row.locator('[data-testid="study-counts"]').innerText(), /4\/4 succeeded/);
+  assert.equal(await row.locator('a[data-action="open"]').getAttribute('href'), `/?study=${id}`);
+  assert.deepEqual(pageErrors, []);
+  assert.deepEqual(unexpectedErrors(), []);
+});
+
+test('launching a study from the form adds it to the list, which follows it to its end', async () => {
+  phase = 'study-launch';
+  await page.goto(`${baseUrl}/`, { waitUntil: 'load' });
+  await page.locator('#study-name').fill('e2e study from the form');
+  await page.locator('#study-axes').fill('friction: 0.3, 0.4');
+  await page.locator('#study-base summary').click();
+  for (const [name, value] of Object.entries(small)) await page.locator(`#study-param-${name}`).fill(String(value));
+  await page.locator('#study-submit').click();
+  const row = page.locator('#studies-body tr[data-study-id]', { hasText: 'e2e study from the form' });
+  await row.first().waitFor({ state: 'visible', timeout: 15_000 });
+  const id = await row.first().getAttribute('data-study-id');
+  assert.equal(await page.locator('#study-status a').getAttribute('href'), `/?study=${id}`);
+  const { body: study } = await apiJson('GET', `/studies/${id}`);
+  assert.equal(study.name, 'e2e study from the form');
+  assert.deepEqual(study.spec.vary, { friction: [0.3, 0.4] });
+  for (const [name, value] of Object.entries(small)) assert.equal(study.spec.base[name], value, `base.${name}`);
+  assert.equal(study.runs_total, 2);
+  await page.waitForFunction((studyId) => {
+    const tr = document.querySelector(`#studies-body tr[data-study-id="${studyId}"]`);
+    return tr && tr.dataset.status === 'succeeded';
+  }, id, { timeout: 240_000, polling: 500 });
+  assert.deepEqual(pageErrors, []);
+  assert.deepEqual(unexpectedErrors(), []);
+});
+
+test('a bad axis shows the server message next to the axes', async () => {
+  phase = 'study-invalid';
+  const body = { name: 'e2e bad axis', base: small, vary: { friction: [5] } };
+  const expected = await apiJson('POST', '/studies', body);
+  assert.equal(expected.status, 422, JSON.stringify(expected.body));
+  const messages = expected.body.errors.filter((e) => e.field === 'vary' || e.field.startsWith('vary')).map((e) => e.message);
+  assert.ok(messages.length > 0, JSON.stringify(expected.body.errors));
+  const before = (await apiJson('GET', '/studies?limit=100')).body.studies.length;
+  // The form still holds the base of the last launch.
+  await page.locator('#study-name').fill(body.name);
+  await page.locator('#study-axes').fill('friction: 5');
+  await page.locator('#study-submit').click();
+  await page.waitForFunction(() => document.querySelector('#study-form .field-error[data-study-field="vary"]').textContent !== '',
+    null, { timeout: 15_000 });
+  const shown = await page.locator('#study-axes-error').innerText();
+  for (const message of messages) assert.ok(shown.includes(message), `"${message}" in "${shown}"`);
+  assert.ok(await page.locator('.field[data-field-wrap="vary"]').evaluate((n) => n.classList.contains('invalid')));
+  assert.equal(await page.locator('#study-error-name').innerText(), '');
+  assert.equal((await apiJson('GET', '/studies?limit=100')).body.studies.length, before, 'no study created');
+  assert.deepEqual(pageErrors, []);
+  assert.deepEqual(unexpectedErrors(), []);
+});
+
 test('with --token and --reads token the page asks for the token, then lists, opens and launches', async () => {
   phase = 'token';
   const token = 'e2e-page-secret';
@@ -464,6 +657,5 @@ test('with --token and --reads token the page asks for the token, then lists, op
   await page.locator(`#runs-body tr[data-run-id="${launched.id}"]`).waitFor({ state: 'visible', timeout: 15_000 });
   assert.deepEqual(pageErrors, []);
   // The browser logs the 401 answers that made the page ask for the token; nothing else.
-  assert.deepEqual(consoleErrors.filter((e) => !((e.phase === 'invalid' && /status of 422/.test(e.text)) ||
-    (e.phase === 'token' && /status of 401/.test(e.text)))), []);
+  assert.deepEqual(unexpectedErrors(), []);
 });

@@ -1,5 +1,8 @@
-// Screenshots of the page on one run, for docs/: the whole run view and each figure.
+// Screenshots of the page on one run, for docs/: the whole run view and each figure; and, with
+// --study, the view of a finished study (study-view.png).
 //   node tests/e2e/screenshots.mjs --url 'http://127.0.0.1:8080/?run=<id>' --out docs/img
+//   node tests/e2e/screenshots.mjs --study 'http://127.0.0.1:8080/?study=<id>' --out docs/img
+// (both options together make both sets).
 // Uses the Debian Chromium (/usr/bin/chromium, or CHROMIUM) through playwright-core from this
 // folder's lockfile (`npm ci` here first).
 import { mkdirSync } from 'node:fs';
@@ -13,9 +16,10 @@ const argument = (name) => {
   return index > 0 ? process.argv[index + 1] : undefined;
 };
 const url = argument('url');
+const studyUrl = argument('study');
 const out = argument('out') || 'docs/img';
-if (!url) {
-  console.error('usage: node screenshots.mjs --url URL [--out DIR]');
+if (!url && !studyUrl) {
+  console.error('usage: node screenshots.mjs [--url RUN_URL] [--study STUDY_URL] [--out DIR]');
   process.exit(2);
 }
 mkdirSync(out, { recursive: true });
@@ -29,16 +33,26 @@ const context = await chromium.launchPersistentContext(
     viewport: { width: 1400, height: 1000 },
   });
 const page = context.pages()[0] || await context.newPage();
-await page.goto(url);
-// Every figure drawn: each Plotly div has its data.
-await page.waitForFunction(() => ['fig-series', 'fig-pxi', 'fig-polar', 'fig-fabric', 'fig-force',
-  'fig-network'].every((id) => document.getElementById(id)?.data?.length > 0), null,
-{ timeout: 120_000 });
-await page.waitForTimeout(1500);
-await page.screenshot({ path: join(out, 'run-view.png'), fullPage: true });
-for (const id of ['fig-series', 'fig-pxi', 'fig-polar', 'fig-fabric', 'fig-force', 'fig-network']) {
-  const figure = page.locator(`#${id}`).locator('xpath=..');
-  await figure.screenshot({ path: join(out, `${id}.png`) });
+if (url) {
+  await page.goto(url);
+  // Every figure drawn: each Plotly div has its data.
+  await page.waitForFunction(() => ['fig-series', 'fig-pxi', 'fig-polar', 'fig-fabric', 'fig-force',
+    'fig-network'].every((id) => document.getElementById(id)?.data?.length > 0), null,
+  { timeout: 120_000 });
+  await page.waitForTimeout(1500);
+  await page.screenshot({ path: join(out, 'run-view.png'), fullPage: true });
+  for (const id of ['fig-series', 'fig-pxi', 'fig-polar', 'fig-fabric', 'fig-force', 'fig-network']) {
+    const figure = page.locator(`#${id}`).locator('xpath=..');
+    await figure.screenshot({ path: join(out, `${id}.png`) });
+  }
+}
+if (studyUrl) {
+  await page.goto(studyUrl);
+  // The study's summary drawn (the view is ready), then the view alone.
+  await page.waitForFunction(() => document.getElementById('study-view')?.dataset.state === 'ready', null,
+    { timeout: 120_000 });
+  await page.waitForTimeout(1500);
+  await page.locator('#study-view').screenshot({ path: join(out, 'study-view.png') });
 }
 await context.close();
 console.log(`screenshots in ${out}`);

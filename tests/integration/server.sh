@@ -164,6 +164,26 @@ grep -qi "^location: /beds/$bed" "$work/headers" || fail "no Location header for
 cp "$work/body" "$work/doc-bed.json"
 curl -sS --max-time 30 "$url/beds/$bed/data.json" >"$work/doc-bed-document.json"
 
+step "a study of 2 frictions x 2 seeds, its summary and table"
+status=$(http POST /studies -d "{\"name\":\"mu\",\"base\":$tiny,\"vary\":{\"friction\":[0.3,0.5],\"seed\":[1,2]}}")
+expect_status 202 "$status" "POST /studies"
+study=$(jq -r .id "$work/body")
+grep -qi "^location: /studies/$study" "$work/headers" || fail "no Location header for the study"
+deadline=$((SECONDS + 120))
+until [ "$(curl -sS --max-time 30 "$url/studies/$study" | jq -r .status)" = succeeded ]; do
+  [ $SECONDS -lt $deadline ] || fail "the study did not succeed within 120 s"
+  sleep 0.2
+done
+curl -sS --max-time 30 "$url/studies/$study" >"$work/doc-study.json"
+curl -sS --max-time 30 "$url/studies/$study/summary" >"$work/doc-summary.json"
+[ "$(jq '.points | length' "$work/doc-summary.json")" -eq 2 ] || fail "two points in the summary"
+[ "$(jq '.points[0].stats.theta_c.n' "$work/doc-summary.json")" -eq 2 ] || fail "two seeds"
+[ "$(curl -sS --max-time 30 "$url/studies/$study/runs.csv" | wc -l)" -eq 5 ] || fail "csv rows"
+study_run=$(jq -r '.runs[0].id' "$work/doc-study.json")
+expect_status 409 "$(http DELETE "/runs/$study_run")" "DELETE a run of a study"
+expect_status 422 "$(http POST /studies -d '{"vary":{"friction":[0.3,9]}}')" "a bad axis"
+jq -e '.errors[0].field == "vary.friction[1]"' "$work/body" >/dev/null || fail "the bad axis named"
+
 step "the answers validate against api/openapi.yaml"
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 curl -sS --max-time 30 "$url/runs/$id" >"$work/doc-run.json"
@@ -176,7 +196,10 @@ curl -sS --max-time 30 -X POST "$url/runs" -d '{"grains":5}' >"$work/doc-problem
   "Run=$work/doc-run.json" "Texture=$work/doc-texture.json" "Series=$work/doc-series.json" \
   "Network=$work/doc-network.json" "Health=$work/doc-health.json" \
   "Problem=$work/doc-problem.json" "Bed=$work/doc-bed.json" \
-  "BedDocument=$work/doc-bed-document.json" || fail "an answer does not match api/openapi.yaml"
+  "BedDocument=$work/doc-bed-document.json" "Study=$work/doc-study.json" \
+  "StudySummary=$work/doc-summary.json" || fail "an answer does not match api/openapi.yaml"
+expect_status 204 "$(http DELETE "/studies/$study")" "DELETE the study"
+expect_status 404 "$(http GET "/runs/$study_run")" "the study's run is gone with it"
 
 step "the static page"
 status=$(http GET "/?run=$id")

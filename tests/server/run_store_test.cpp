@@ -3,6 +3,7 @@
 #include "storage/run_store.hpp"
 
 #include <gtest/gtest.h>
+#include <sqlite3.h>
 
 #include <atomic>
 #include <filesystem>
@@ -55,11 +56,11 @@ class RunStoreTest : public ::testing::Test {
 };
 
 TEST_F(RunStoreTest, MigratesOnceAndReopens) {
-  EXPECT_EQ(store_->schema_version(), 1);
+  EXPECT_EQ(store_->schema_version(), 2);
   ASSERT_EQ(store_->create("a", "first", "{}", 10), RunStore::CreateOutcome::created);
   store_.reset();
   store_ = open();
-  EXPECT_EQ(store_->schema_version(), 1);
+  EXPECT_EQ(store_->schema_version(), 2);
   EXPECT_EQ(status_of("a"), RunStatus::queued);
 }
 
@@ -157,6 +158,136 @@ TEST_F(RunStoreTest, ListsNewestFirstInPages) {
   ASSERT_TRUE(cancelled.ok());
   ASSERT_EQ(cancelled.value().runs.size(), 1u);
   EXPECT_EQ(cancelled.value().runs[0].id, "r2");
+}
+
+std::vector<nscd::storage::NewStudyRun> study_runs(int count, int first = 0) {
+  std::vector<nscd::storage::NewStudyRun> runs;
+  for (int i = first; i < first + count; ++i) {
+    runs.push_back({run_id(i), "", "{}", "{\"seed\": " + std::to_string(i) + "}"});
+  }
+  return runs;
+}
+
+nscd::storage::StudyRecord study_record(const std::string& id) {
+  nscd::storage::StudyRecord study;
+  study.id = id;
+  study.name = "mu";
+  study.spec_json = "{}";
+  study.axes_json = "[\"seed\"]";
+  return study;
+}
+
+TEST_F(RunStoreTest, AStudyAndItsRunsAreCreatedTogetherOrNotAtAll) {
+  ASSERT_EQ(store_->create("alone", "", "{}", 10), RunStore::CreateOutcome::created);
+  // One queued run and four more exceed a limit of four: nothing of the study is written.
+  EXPECT_EQ(store_->create_study(study_record("s1"), study_runs(4), 4),
+            RunStore::CreateOutcome::queue_full);
+  EXPECT_FALSE(store_->get_study("s1").value());
+  EXPECT_FALSE(store_->get("r0").value());
+
+  ASSERT_EQ(store_->create_study(study_record("s1"), study_runs(4), 5),
+            RunStore::CreateOutcome::created);
+  // An id taken by a run already: the whole study is rolled back.
+  EXPECT_EQ(store_->create_study(study_record("s2"), {{"alone", "", "{}", "{}"}}, 100),
+            RunStore::CreateOutcome::duplicate_id);
+  EXPECT_FALSE(store_->get_study("s2").value());
+
+  auto members = store_->study_members("s1");
+  ASSERT_TRUE(members.ok());
+  ASSERT_EQ(members.value().size(), 4u);
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_EQ(members.value()[i].position, i);
+    EXPECT_EQ(members.value()[i].run.id, run_id(i));
+    EXPECT_EQ(members.value()[i].run.status, RunStatus::queued);
+  }
+  EXPECT_EQ(members.value()[2].point_json, "{\"seed\": 2}");
+  EXPECT_EQ(store_->study_of_run("r3").value().value_or(""), "s1");
+  EXPECT_FALSE(store_->study_of_run("alone").value());
+  auto record = store_->get_study("s1");
+  ASSERT_TRUE(record.ok() && record.value());
+  EXPECT_EQ(nscd::storage::study_status(*record.value(), members.value()), RunStatus::queued);
+}
+
+TEST_F(RunStoreTest, AStudysRunsLeaveOnlyWithTheirStudy) {
+  ASSERT_EQ(store_->create_study(study_record("s1"), study_runs(2), 10),
+            RunStore::CreateOutcome::created);
+  std::vector<std::string> removed;
+  EXPECT_EQ(store_->remove_study("s1", removed), Transition::conflict);  // runs are queued
+  EXPECT_EQ(store_->remove_study("nope", removed), Transition::not_found);
+
+  auto claimed = store_->claim_next();
+  ASSERT_TRUE(claimed.ok() && claimed.value());
+  EXPECT_EQ(store_->mark_succeeded(claimed.value()->id, "{}", "\"e\""), Transition::done);
+  EXPECT_EQ(store_->cancel("r1"), Transition::done);
+  // A finished run of a study is not deleted on its own.
+  EXPECT_EQ(store_->remove("r0"), Transition::conflict);
+
+  auto record = store_->get_study("s1");
+  auto members = store_->study_members("s1");
+  ASSERT_TRUE(record.ok() && record.value() && members.ok());
+  EXPECT_EQ(nscd::storage::study_status(*record.value(), members.value()), RunStatus::cancelled);
+  const std::string key = nscd::storage::study_summary_key(members.value());
+  EXPECT_NE(key.find("r0:succeeded:\"e\";"), std::string::npos) << key;
+  EXPECT_EQ(store_->store_study_summary("s1", key, "{\"points\": []}"), Transition::done);
+  EXPECT_EQ(store_->get_study("s1").value()->summary_key, key);
+
+  EXPECT_EQ(store_->remove_study("s1", removed), Transition::done);
+  EXPECT_EQ(removed, (std::vector<std::string>{"r0", "r1"}));
+  EXPECT_FALSE(store_->get_study("s1").value());
+  EXPECT_FALSE(store_->get("r0").value());
+  EXPECT_FALSE(store_->get("r1").value());
+}
+
+TEST_F(RunStoreTest, AStudysStateFollowsItsRuns) {
+  using nscd::storage::StudyMember;
+  nscd::storage::StudyRecord study = study_record("s");
+  auto members_with = [](std::vector<RunStatus> statuses) {
+    std::vector<StudyMember> members(statuses.size());
+    for (std::size_t i = 0; i < statuses.size(); ++i) members[i].run.status = statuses[i];
+    return members;
+  };
+  using S = RunStatus;
+  EXPECT_EQ(study_status(study, members_with({S::queued, S::queued})), S::queued);
+  EXPECT_EQ(study_status(study, members_with({S::succeeded, S::queued})), S::running);
+  EXPECT_EQ(study_status(study, members_with({S::succeeded, S::succeeded})), S::succeeded);
+  EXPECT_EQ(study_status(study, members_with({S::succeeded, S::failed})), S::failed);
+  EXPECT_EQ(study_status(study, members_with({S::cancelled, S::succeeded})), S::cancelled);
+  study.cancelled = true;
+  EXPECT_EQ(study_status(study, members_with({S::succeeded, S::failed})), S::cancelled);
+}
+
+TEST_F(RunStoreTest, AFileOfSchemaOneKeepsItsRunsWhenMigrated) {
+  store_.reset();
+  std::filesystem::remove(dir_ / "runs.sqlite3");
+  // Schema version 1 as the first release wrote it (a shipped migration never changes).
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open((dir_ / "runs.sqlite3").c_str(), &db), SQLITE_OK);
+  const char* v1 =
+      "CREATE TABLE schema_version (version INTEGER NOT NULL);"
+      "INSERT INTO schema_version VALUES (1);"
+      "CREATE TABLE runs (seq INTEGER PRIMARY KEY AUTOINCREMENT, id TEXT NOT NULL UNIQUE,"
+      " name TEXT NOT NULL DEFAULT '', status TEXT NOT NULL CHECK (status IN ('queued',"
+      " 'running', 'succeeded', 'failed', 'cancelled')), params_json TEXT NOT NULL,"
+      " created_ms INTEGER NOT NULL, started_ms INTEGER, finished_ms INTEGER,"
+      " progress_phase TEXT NOT NULL DEFAULT '', progress_fraction REAL NOT NULL DEFAULT 0,"
+      " progress_step INTEGER NOT NULL DEFAULT 0, progress_theta REAL NOT NULL DEFAULT 0,"
+      " progress_ms INTEGER, result_json TEXT NOT NULL DEFAULT '',"
+      " error TEXT NOT NULL DEFAULT '', texture_etag TEXT NOT NULL DEFAULT '',"
+      " attempts INTEGER NOT NULL DEFAULT 0);"
+      "CREATE INDEX runs_status_seq ON runs (status, seq);"
+      "INSERT INTO runs (id, name, status, params_json, created_ms)"
+      " VALUES ('old', 'kept', 'queued', '{}', 1);";
+  ASSERT_EQ(sqlite3_exec(db, v1, nullptr, nullptr, nullptr), SQLITE_OK) << sqlite3_errmsg(db);
+  sqlite3_close(db);
+
+  store_ = open();
+  ASSERT_TRUE(store_);
+  EXPECT_EQ(store_->schema_version(), 2);
+  auto old = store_->get("old");
+  ASSERT_TRUE(old.ok() && old.value());
+  EXPECT_EQ(old.value()->name, "kept");
+  EXPECT_EQ(store_->create_study(study_record("s"), study_runs(1), 10),
+            RunStore::CreateOutcome::created);
 }
 
 TEST(RunStoreTime, FormatsRfc3339InUtc) {

@@ -527,6 +527,18 @@ TEST(Server, TokenGuardsTheMutatingEndpoints) {
   EXPECT_TRUE(is_problem(server.del("/runs/" + id), 401));
   EXPECT_TRUE(is_problem(server.del("/runs/" + id, bad), 401));
   EXPECT_EQ(server.del("/runs/" + id, good).status, 204);
+
+  const std::string study = json{{"base", kTinyRun}, {"vary", {{"seed", {1, 2}}}}}.dump();
+  EXPECT_TRUE(is_problem(server.post("/studies", study), 401));
+  const Reply created = server.post("/studies", study, "application/json", good);
+  ASSERT_EQ(created.status, 202) << created.body;
+  const std::string study_id = created.document()["id"];
+  EXPECT_EQ(server.get("/studies/" + study_id).status, 200);
+  EXPECT_TRUE(is_problem(server.post("/studies/" + study_id + "/cancel", ""), 401));
+  EXPECT_EQ(server.post("/studies/" + study_id + "/cancel", "", "application/json", good).status,
+            200);
+  EXPECT_TRUE(is_problem(server.del("/studies/" + study_id, bad), 401));
+  EXPECT_EQ(server.del("/studies/" + study_id, good).status, 204);
 }
 
 TEST(Server, PrivateReadsNeedTheTokenToo) {
@@ -536,7 +548,8 @@ TEST(Server, PrivateReadsNeedTheTokenToo) {
   ASSERT_FALSE(id.empty());
   for (const std::string& path : std::vector<std::string>{
            "/runs", "/runs/" + id, "/runs/" + id + "/texture", "/runs/" + id + "/series",
-           "/runs/" + id + "/network", "/runs/" + id + "/data.h5", "/runs/nope"}) {
+           "/runs/" + id + "/network", "/runs/" + id + "/data.h5", "/runs/nope", "/studies",
+           "/studies/nope", "/studies/nope/summary", "/studies/nope/runs.csv"}) {
     const Reply anonymous = server.get(path);
     EXPECT_TRUE(is_problem(anonymous, 401)) << path;
     EXPECT_NE(anonymous.body.find("Bearer"), std::string::npos) << path;
@@ -821,6 +834,141 @@ TEST(Server, ARunOnAnUploadedBedTiltsThatBed) {
 }
 
 // Every registered route is documented in api/openapi.yaml, with its method.
+// Polls GET /studies/{id} until it is finished, at most a minute.
+json wait_study_finished(TestServer& server, const std::string& id) {
+  const auto deadline = std::chrono::steady_clock::now() + 60s;
+  json study;
+  while (std::chrono::steady_clock::now() < deadline) {
+    study = server.get("/studies/" + id).document();
+    const std::string status = study.value("status", "");
+    if (status == "succeeded" || status == "failed" || status == "cancelled") return study;
+    std::this_thread::sleep_for(20ms);
+  }
+  ADD_FAILURE() << "timed out waiting on study " << id << ": " << study.dump();
+  return study;
+}
+
+TEST(Server, AStudyRunsEveryPointAndSummarisesItsSeeds) {
+  TestServer server(2);
+  const json body = {
+      {"name", "mu"}, {"base", kTinyRun}, {"vary", {{"friction", {0.3, 0.6}}, {"seed", {1, 2}}}}};
+  const Reply created = server.post("/studies", body.dump());
+  ASSERT_EQ(created.status, 202) << created.body;
+  const json study = created.document();
+  const std::string id = study.value("id", "");
+  ASSERT_TRUE(is_hex_id(id));
+  EXPECT_EQ(created.header("Location"), "/studies/" + id);
+  EXPECT_EQ(study["runs_total"], 4);
+  EXPECT_EQ(study["axes"], json::parse(R"(["friction", "seed"])"));
+  EXPECT_EQ(study["links"]["page"], "/?study=" + id);
+  ASSERT_EQ(study["runs"].size(), 4u);
+  EXPECT_EQ(study["runs"][1]["point"], json::parse(R"({"friction": 0.3, "seed": 2})"));
+
+  const json done = wait_study_finished(server, id);
+  ASSERT_EQ(done["status"], "succeeded") << done.dump();
+  EXPECT_EQ(done["counts"]["succeeded"], 4);
+  EXPECT_DOUBLE_EQ(done["progress"].get<double>(), 1.0);
+
+  // The study's runs are ordinary runs, named after their point.
+  std::vector<json> textures;
+  for (const json& run : done["runs"]) {
+    const json resource = server.get("/runs/" + run["id"].get<std::string>()).document();
+    EXPECT_EQ(resource["params"]["friction"], run["point"]["friction"]);
+    EXPECT_EQ(resource["params"]["grains"], 60);
+    textures.push_back(server.get("/runs/" + run["id"].get<std::string>() + "/texture").document());
+  }
+  EXPECT_EQ(server.get("/runs/" + done["runs"][3]["id"].get<std::string>()).document()["name"],
+            "mu friction=0.6 seed=2");
+
+  const Reply summary_reply = server.get("/studies/" + id + "/summary");
+  ASSERT_EQ(summary_reply.status, 200) << summary_reply.body;
+  const json summary = summary_reply.document();
+  EXPECT_EQ(summary["axes"], json::array({"friction"}));
+  ASSERT_EQ(summary["points"].size(), 2u);
+  for (int p = 0; p < 2; ++p) {
+    // Two seeds: the mean, sd |a - b| / sqrt(2), and t(1) sd / sqrt(2) about the mean.
+    const json& point = summary["points"][p];
+    const double a = textures[2 * p]["theta_c"].get<double>();
+    const double b = textures[2 * p + 1]["theta_c"].get<double>();
+    const json& theta = point["stats"]["theta_c"];
+    EXPECT_EQ(point["point"]["friction"], p == 0 ? 0.3 : 0.6);
+    EXPECT_EQ(theta["n"], 2);
+    EXPECT_NEAR(theta["mean"].get<double>(), 0.5 * (a + b), 1e-12);
+    EXPECT_NEAR(theta["sd"].get<double>(), std::abs(a - b) / std::sqrt(2.0), 1e-12);
+    EXPECT_NEAR(theta["ci95"][1].get<double>() - theta["mean"].get<double>(),
+                12.7062 * std::abs(a - b) / 2.0, 1e-9);
+    const double p0 = 0.5 * (textures[2 * p]["p_xi"][0].get<double>() +
+                             textures[2 * p + 1]["p_xi"][0].get<double>());
+    EXPECT_NEAR(point["stats"]["p_xi_0"]["mean"].get<double>(), p0, 1e-12);
+    EXPECT_NEAR(point["p_xi_mean"][0].get<double>(), p0, 1e-12);
+    EXPECT_EQ(point["p_xi_mean"].size(), 101u);
+  }
+  // Computed when the last run finished and stored: two reads give the same document.
+  EXPECT_EQ(server.get("/studies/" + id + "/summary").body, summary_reply.body);
+
+  const Reply table = server.get("/studies/" + id + "/runs.csv");
+  ASSERT_EQ(table.status, 200);
+  EXPECT_EQ(table.header("Content-Type").rfind("text/csv", 0), 0u);
+  EXPECT_EQ(std::count(table.body.begin(), table.body.end(), '\n'), 5);
+  EXPECT_EQ(table.body.rfind("id,status,friction,seed,theta_c,", 0), 0u) << table.body;
+
+  const json listed = server.get("/studies").document();
+  ASSERT_EQ(listed["studies"].size(), 1u);
+  EXPECT_EQ(listed["studies"][0]["id"], id);
+
+  // A run of a study goes with its study only.
+  const std::string first_run = done["runs"][0]["id"];
+  EXPECT_TRUE(is_problem(server.del("/runs/" + first_run), 409));
+  EXPECT_EQ(server.del("/studies/" + id).status, 204);
+  EXPECT_TRUE(is_problem(server.get("/studies/" + id), 404));
+  EXPECT_TRUE(is_problem(server.get("/runs/" + first_run), 404));
+  EXPECT_FALSE(std::filesystem::exists(server.dir() / "data" / "runs" / (first_run + ".h5")));
+}
+
+TEST(Server, StudiesAreValidatedCappedCancelledAndDeleted) {
+  TestServer server(1, 3);
+  const Reply bad = server.post(
+      "/studies",
+      json{{"base", {{"grains", 5}}}, {"vary", {{"friction", {0.3, 9}}, {"colour", {1}}}}}.dump());
+  EXPECT_TRUE(is_problem(bad, 422)) << bad.body;
+  EXPECT_EQ(problem_fields(bad), (std::set<std::string>{"base.grains", "vary.colour"}));
+  const Reply range =
+      server.post("/studies", json{{"base", kTinyRun}, {"vary", {{"friction", {0.3, 9}}}}}.dump());
+  EXPECT_EQ(problem_fields(range), (std::set<std::string>{"vary.friction[1]"}));
+  json seeds = json::array();
+  for (int i = 0; i < 201; ++i) seeds.push_back(i);
+  EXPECT_EQ(problem_fields(server.post("/studies", json{{"vary", {{"seed", seeds}}}}.dump())),
+            (std::set<std::string>{"vary.seed"}));
+  EXPECT_EQ(server.post("/studies", "{\"vary\": ").status, 400);
+  // Four runs do not fit a queue of three: refused whole.
+  const Reply full =
+      server.post("/studies", json{{"base", kSlowRun}, {"vary", {{"seed", {1, 2, 3, 4}}}}}.dump());
+  EXPECT_TRUE(is_problem(full, 429)) << full.body;
+  EXPECT_TRUE(server.get("/runs").document()["runs"].empty());
+
+  const Reply created =
+      server.post("/studies", json{{"base", kSlowRun}, {"vary", {{"seed", {1, 2, 3}}}}}.dump());
+  ASSERT_EQ(created.status, 202) << created.body;
+  const std::string id = created.document()["id"];
+  const std::string first_run = created.document()["runs"][0]["id"];
+  server.wait_for(first_run, [](const json& run) { return run.value("status", "") == "running"; });
+  EXPECT_EQ(server.get("/studies/" + id).document()["status"], "running");
+  EXPECT_TRUE(is_problem(server.del("/studies/" + id), 409));
+
+  const Reply cancelled = server.post("/studies/" + id + "/cancel", "");
+  ASSERT_EQ(cancelled.status, 200) << cancelled.body;
+  EXPECT_EQ(cancelled.document()["status"], "cancelled");
+  EXPECT_EQ(cancelled.document()["counts"]["cancelled"], 3);
+  EXPECT_TRUE(is_problem(server.post("/studies/" + id + "/cancel", ""), 409));
+  const json summary = server.get("/studies/" + id + "/summary").document();
+  EXPECT_EQ(summary["points"][0]["succeeded"], 0);
+  EXPECT_TRUE(summary["points"][0]["stats"]["theta_c"]["mean"].is_null());
+  EXPECT_EQ(server.del("/studies/" + id).status, 204);
+  EXPECT_TRUE(is_problem(server.get("/studies/nope"), 404));
+  EXPECT_TRUE(is_problem(server.post("/studies/nope/cancel", ""), 404));
+  EXPECT_TRUE(is_problem(server.del("/studies/nope"), 404));
+}
+
 TEST(Server, EveryRouteIsInTheOpenApiDocument) {
   std::ifstream file(GRANULAR_OPENAPI_PATH);
   ASSERT_TRUE(file) << GRANULAR_OPENAPI_PATH;

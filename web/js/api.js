@@ -1,4 +1,4 @@
-// A thin client of the REST API of SPEC section 4 (same origin as the page).
+// A thin client of the REST API of SPEC section 4 (same origin as the page): runs and studies.
 
 /** An HTTP answer that is not 2xx; `problem` is the RFC 9457 body when there is one. */
 export class ApiError extends Error {
@@ -61,6 +61,20 @@ export const api = {
   network: (id, theta = null) => request('GET', `/runs/${enc(id)}/network${theta === null ? '' : `?theta=${enc(theta)}`}`),
   textureUrl: (id) => `/runs/${enc(id)}/texture`,
   dataUrl: (id) => `/runs/${enc(id)}/data.h5`,
+
+  // Studies: a product of run-parameter axes (and explicit points), each point run for its seeds.
+  listStudies({ limit = 50, pageToken = null } = {}) {
+    const query = new URLSearchParams({ limit: String(limit) });
+    if (pageToken) query.set('page_token', pageToken);
+    return request('GET', `/studies?${query}`);
+  },
+  getStudy: (id) => request('GET', `/studies/${enc(id)}`),
+  createStudy: (spec) => request('POST', '/studies', spec),
+  cancelStudy: (id) => request('POST', `/studies/${enc(id)}/cancel`),
+  deleteStudy: (id) => request('DELETE', `/studies/${enc(id)}`),
+  studySummary: (id) => request('GET', `/studies/${enc(id)}/summary`),
+  studySummaryUrl: (id) => `/studies/${enc(id)}/summary`,
+  studyTableUrl: (id) => `/studies/${enc(id)}/runs.csv`,
 };
 
 export const FINISHED = new Set(['succeeded', 'failed', 'cancelled']);

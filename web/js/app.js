@@ -1,55 +1,13 @@
 // The page of granular-server: runs table with live progress, launch form, and a finished run's
-// six figures (with an optional second run overlaid). Plain ES modules, no build step.
+// six figures (with an optional second run overlaid); the studies (studies.js) at /?study=<id>.
+// Plain ES modules, no build step.
 
 import { api, ApiError, ACTIVE, FINISHED, getToken, setToken } from './api.js';
 import { PARAMS, changedParams, applyServerParams } from './params.js';
 import { drawSeries, drawPxi, drawPolar, drawFabric, drawForce, drawNetwork, purge } from './figures.js';
 import { renderKeyNumbers } from './keynumbers.js';
-
-const $ = (sel, root = document) => root.querySelector(sel);
-const el = (tag, props = {}, ...children) => {
-  const node = document.createElement(tag);
-  for (const [key, value] of Object.entries(props)) {
-    if (value === undefined || value === null || value === false) continue;
-    if (key === 'class') node.className = value;
-    else if (key === 'text') node.textContent = value;
-    else if (key.startsWith('data-') || key === 'role' || key.startsWith('aria-') || key === 'for') node.setAttribute(key, value);
-    else node[key] = value;
-  }
-  node.append(...children.filter((c) => c !== null && c !== undefined));
-  return node;
-};
-const finite = (v) => typeof v === 'number' && Number.isFinite(v);
-
-// ---------------------------------------------------------------------------------------------
-// Formatting
-
-function parseTime(value) {
-  if (value === null || value === undefined || value === '') return null;
-  if (typeof value === 'number') return new Date(value > 1e12 ? value : value * 1000);
-  const d = new Date(value);
-  return Number.isNaN(d.getTime()) ? null : d;
-}
-
-function formatTime(value) {
-  const d = parseTime(value);
-  if (!d) return '—';
-  const pad = (n) => String(n).padStart(2, '0');
-  return `${d.getFullYear()}-${pad(d.getMonth() + 1)}-${pad(d.getDate())} ${pad(d.getHours())}:${pad(d.getMinutes())}:${pad(d.getSeconds())}`;
-}
-
-function formatDuration(seconds) {
-  if (!finite(seconds) || seconds < 0) return '';
-  if (seconds < 60) return `${Math.max(1, Math.round(seconds))} s`;
-  if (seconds < 3600) return `${Math.round(seconds / 60)} min`;
-  const h = Math.floor(seconds / 3600);
-  return `${h} h ${Math.round((seconds - 3600 * h) / 60)} min`;
-}
-
-function formatValue(value) {
-  if (typeof value === 'number') return Number.isInteger(value) ? String(value) : String(+value.toPrecision(6));
-  return String(value);
-}
+import { $, el, finite, parseTime, formatTime, formatDuration, formatValue } from './util.js';
+import { initStudies, refreshStudies, showStudy } from './studies.js';
 
 // ---------------------------------------------------------------------------------------------
 // State
@@ -316,6 +274,7 @@ function buildForm() {
   $('#api-token').addEventListener('change', (event) => {
     setToken(event.target.value.trim());
     refreshRuns();
+    refreshStudies();
   });
   if (getToken()) $('#token-wrap').hidden = false;
   $('#launch-reset').addEventListener('click', () => { resetForm(); clearErrors(); });
@@ -616,17 +575,18 @@ function onRunsUpdated() {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Routing: /?run=<id>&overlay=<id>
+// Routing: /?run=<id>&overlay=<id>, or /?study=<id>
 
 function readUrl() {
   const query = new URLSearchParams(window.location.search);
-  return { run: query.get('run'), overlay: query.get('overlay') };
+  return { run: query.get('run'), overlay: query.get('overlay'), study: query.get('study') };
 }
 
-function urlFor({ run, overlay }) {
+function urlFor({ run, overlay, study }) {
   const query = new URLSearchParams();
   if (run) query.set('run', run);
   if (run && overlay) query.set('overlay', overlay);
+  if (!run && study) query.set('study', study);
   const text = query.toString();
   return text ? `/?${text}` : '/';
 }
@@ -637,13 +597,16 @@ function navigate(target, { replace = false } = {}) {
   else window.history.pushState(target, '', url);
   applyRoute(target);
   if (target.run && !replace) $('#run-view').scrollIntoView({ behavior: 'smooth', block: 'start' });
+  else if (target.study && !replace) $('#study-view').scrollIntoView({ behavior: 'smooth', block: 'start' });
 }
 
-function applyRoute({ run, overlay }) {
+function applyRoute({ run, overlay, study }) {
   state.view.id = run || null;
   state.view.overlay = overlay || null;
   renderOverlayOptions();
   renderView();
+  // One view at a time: a run's link in a study opens the run, and Back goes to the study.
+  showStudy(run ? null : study || null);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -655,6 +618,7 @@ async function init() {
     // An older server without GET /params: the embedded copy of run_params.hpp stands.
   }
   buildForm();
+  initStudies({ navigate, showTokenField });
   $('#network-snapshot').addEventListener('change', onSnapshotChange);
   $('#runs-body').addEventListener('click', onTableClick);
   $('#runs-more').addEventListener('click', loadMoreRuns);

@@ -11,7 +11,7 @@ const CONFIG = { responsive: true, displaylogo: false, modeBarButtonsToRemove: [
 
 const FONT = { family: 'system-ui, -apple-system, "Segoe UI", Roboto, sans-serif', size: 12, color: '#222' };
 
-function baseLayout(extra) {
+export function baseLayout(extra) {
   return {
     font: FONT,
     margin: { l: 64, r: 18, t: 36, b: 52 },
@@ -23,7 +23,7 @@ function baseLayout(extra) {
   };
 }
 
-function axis(title, extra) {
+export function axis(title, extra) {
   return {
     showline: true, linecolor: '#444', mirror: true, ticks: 'outside',
     gridcolor: '#eceff3', zeroline: false,
@@ -36,7 +36,7 @@ const label = (run, fallback) => (run && (run.name || run.id)) || fallback;
 const tag = (run, overlaid) => (overlaid ? ` — ${label(run, 'run')}` : '');
 const finite = (v) => typeof v === 'number' && Number.isFinite(v);
 
-function draw(div, data, layout) {
+export function draw(div, data, layout) {
   // Plotly.react keeps the div's `data`/`layout` properties, which the e2e test reads.
   return Plotly.react(div, data, layout, CONFIG);
 }
@@ -209,7 +209,7 @@ export function drawFabric(div, main, overlay) {
   const layout = baseLayout({
     margin: { l: 70, r: 18, t: 24, b: 52 },
     xaxis: axis('ξ', { anchor: 'y2', range: [0, 1] }),
-    yaxis: axis('a_ξ = λ1 − λ2', { domain: [0.54, 1], rangemode: 'tozero' }),
+    yaxis: axis('a_ξ = 2 (λ1 − λ2)', { domain: [0.54, 1], rangemode: 'tozero' }),
     yaxis2: axis('θ_Φ^ξ (°, anticlockwise from +x)', { domain: [0, 0.44], range: [-90, 90], dtick: 30 }),
     height: overlay ? 560 : 480,
   });

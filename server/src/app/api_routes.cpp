@@ -15,6 +15,8 @@
 #include <system_error>
 #include <vector>
 
+#include "app/route_helpers.hpp"
+#include "app/study_routes.hpp"
 #include "jobs/experiment.hpp"
 #include "nscd/analysis/texture.hpp"
 #include "nscd/api/bed_document.hpp"
@@ -33,112 +35,11 @@ using storage::RunRecord;
 using storage::RunStatus;
 using storage::Transition;
 
-constexpr int kDefaultLimit = 20;
-constexpr int kMaxLimit = 100;
 constexpr int kMaxEvery = 1000000;
 // The longest body of POST /beds: a bed document of 20000 free grains (the most a bed may
 // have) takes about 1.3 MB printed compactly, 2 to 3 MB indented; every other route keeps the
 // server's 64 KiB.
 constexpr std::size_t kMaxBedBodyBytes = 8u << 20;
-
-Response problem(int status, const std::string& detail) {
-  return http::problem_response(status, detail);
-}
-
-Response validation_problem(const Status& errors, int status = 422) {
-  Response response;
-  response.status = status;
-  response.content_type = std::string(api::kProblemContentType);
-  response.body = api::validation_problem_json(errors, status).dump();
-  return response;
-}
-
-Response json_ok(const json& body, int status = 200) {
-  return http::json_response(status, body.dump());
-}
-
-std::string lower(std::string_view text) {
-  std::string out(text);
-  std::transform(out.begin(), out.end(), out.begin(),
-                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  return out;
-}
-
-// 16 hex digits from a random source: ids are unguessable and carry no meaning.
-std::string new_run_id() {
-  static std::mutex mutex;
-  static std::mt19937_64 engine = [] {
-    std::random_device device;
-    std::seed_seq seed{device(), device(), device(), device()};
-    return std::mt19937_64(seed);
-  }();
-  std::uint64_t value = 0;
-  {
-    std::lock_guard lock(mutex);
-    value = engine();
-  }
-  char text[17];
-  std::snprintf(text, sizeof text, "%016llx", static_cast<unsigned long long>(value));
-  return text;
-}
-
-// Constant-time comparison, so the token cannot be guessed byte by byte from timings.
-bool same_secret(std::string_view a, std::string_view b) {
-  unsigned char diff = a.size() == b.size() ? 0 : 1;
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    diff |= static_cast<unsigned char>(a[i] ^ (i < b.size() ? b[i] : 0));
-  }
-  return diff == 0;
-}
-
-std::optional<Response> check_token(const ApiContext& context, const Request& request) {
-  if (context.token.empty()) return std::nullopt;
-  const std::string header = request.header("authorization").value_or("");
-  const std::string prefix = "bearer ";
-  if (header.size() > prefix.size() && lower(header.substr(0, prefix.size())) == prefix &&
-      same_secret(header.substr(prefix.size()), context.token)) {
-    return std::nullopt;
-  }
-  Response response = problem(401, header.empty() ? "this endpoint needs an Authorization: "
-                                                    "Bearer header"
-                                                  : "the bearer token is not valid");
-  response.headers.emplace_back("WWW-Authenticate", "Bearer realm=\"granular-server\"");
-  return response;
-}
-
-// Unknown query parameters are errors, like unknown body fields (SPEC section 4).
-Status check_query(const Request& request, std::initializer_list<std::string_view> allowed) {
-  Status status;
-  for (const auto& [name, value] : request.query) {
-    if (std::find(allowed.begin(), allowed.end(), name) == allowed.end()) {
-      status.add(name, "unknown query parameter");
-    }
-  }
-  return status;
-}
-
-std::optional<std::int64_t> parse_integer(const std::string& text) {
-  std::int64_t value = 0;
-  const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
-  if (error != std::errc() || end != text.data() + text.size()) return std::nullopt;
-  return value;
-}
-
-std::optional<double> parse_number(const std::string& text) {
-  if (text.empty()) return std::nullopt;
-  std::size_t used = 0;
-  try {
-    const double value = std::stod(text, &used);
-    if (used != text.size() || !std::isfinite(value)) return std::nullopt;
-    return value;
-  } catch (const std::exception&) {
-    return std::nullopt;
-  }
-}
-
-json optional_time(const std::optional<std::int64_t>& ms) {
-  return ms ? json(storage::format_rfc3339(*ms)) : json(nullptr);
-}
 
 json run_to_json(const RunRecord& run) {
   json params = json::parse(run.params_json, nullptr, false);
@@ -172,22 +73,6 @@ json run_to_json(const RunRecord& run) {
           {"error", run.error.empty() ? json(nullptr) : json(run.error)},
           {"attempts", run.attempts},
           {"links", std::move(links)}};
-}
-
-std::string encode_page_token(std::int64_t before) {
-  char text[24];
-  std::snprintf(text, sizeof text, "%llx", static_cast<unsigned long long>(before));
-  return text;
-}
-
-std::optional<std::int64_t> decode_page_token(const std::string& token) {
-  if (token.empty() || token.size() > 15) return std::nullopt;
-  std::int64_t value = 0;
-  const auto [end, error] = std::from_chars(token.data(), token.data() + token.size(), value, 16);
-  if (error != std::errc() || end != token.data() + token.size() || value <= 0) {
-    return std::nullopt;
-  }
-  return value;
 }
 
 // The run of the path, or the response that explains why there is none.
@@ -255,20 +140,6 @@ Response handle_params(const Request&) {
   return json_ok({{"defaults", api::default_params_json()}, {"schema", api::params_schema_json()}});
 }
 
-// A body labelled as something else than JSON: 415.
-std::optional<Response> check_json_type(const Request& request) {
-  if (const auto type = request.header("content-type")) {
-    const std::string media = lower(type->substr(0, type->find(';')));
-    const std::string trimmed = media.substr(0, media.find_last_not_of(" \t") + 1);
-    // `curl -d '{...}'` labels its body as a form: take it, the body must still be JSON.
-    if (trimmed != "application/json" && trimmed != "application/x-www-form-urlencoded" &&
-        !(trimmed.size() > 5 && trimmed.compare(trimmed.size() - 5, 5, "+json") == 0)) {
-      return problem(415, "the body must be application/json, not " + *type);
-    }
-  }
-  return std::nullopt;
-}
-
 Response handle_create(const ApiContext& context, const Request& request) {
   if (auto denied = check_token(context, request)) return *denied;
   if (auto refused = check_json_type(request)) return *refused;
@@ -294,7 +165,7 @@ Response handle_create(const ApiContext& context, const Request& request) {
 
   std::string id;
   for (int attempt = 0; attempt < 4; ++attempt) {
-    id = new_run_id();
+    id = new_resource_id();
     const auto outcome = context.store->create(id, params.name, params_json, context.queue_limit);
     if (outcome == storage::RunStore::CreateOutcome::created) break;
     if (outcome == storage::RunStore::CreateOutcome::queue_full) {
@@ -386,15 +257,9 @@ Response handle_texture(const ApiContext& context, const Request& request) {
       return response;
     }
   }
-  std::shared_ptr<const std::string> document = context.textures->find(run.id, run.texture_etag);
-  if (!document) {
-    Result<std::string> stored =
-        storage::read_texture_json(jobs::run_file_path(context.runs_dir, run.id));
-    if (!stored.ok()) return problem(500, "the run file: " + stored.status().to_string());
-    document = std::make_shared<const std::string>(std::move(stored).value());
-    context.textures->put(run.id, run.texture_etag, document);
-  }
-  Response response = http::json_response(200, *document);
+  Result<std::shared_ptr<const std::string>> document = load_texture(context, run);
+  if (!document.ok()) return problem(500, "the run file: " + document.status().to_string());
+  Response response = http::json_response(200, *document.value());
   if (!run.texture_etag.empty()) response.headers.emplace_back("ETag", run.texture_etag);
   response.headers.emplace_back("Cache-Control", "no-cache");
   return response;
@@ -491,6 +356,12 @@ Response handle_cancel(const ApiContext& context, const Request& request) {
 Response handle_delete(const ApiContext& context, const Request& request) {
   if (auto denied = check_token(context, request)) return *denied;
   const std::string& id = request.path_params.at(0);
+  Result<std::optional<std::string>> study = context.store->study_of_run(id);
+  if (!study.ok()) return problem(503, study.status().to_string());
+  if (study.value()) {
+    return problem(409, "run '" + id + "' belongs to study '" + *study.value() +
+                            "'; DELETE /studies/" + *study.value() + " removes it with its study");
+  }
   const Transition outcome = context.store->remove(id);
   if (outcome == Transition::not_found) return problem(404, "no run '" + id + "'");
   if (outcome == Transition::error) return problem(503, "the database failed");
@@ -584,19 +455,8 @@ void TextureCache::erase(const std::string& id) {
 }
 
 void register_api_routes(http::HttpServer& server, const ApiContext& context) {
-  const ApiContext* c = &context;
-  auto bind = [c](Response (*handler)(const ApiContext&, const Request&)) {
-    return [c, handler](const Request& request) { return handler(*c, request); };
-  };
-  // A read: behind the token when the server was started with --reads token.
-  auto bind_read = [c](Response (*handler)(const ApiContext&, const Request&)) {
-    return [c, handler](const Request& request) {
-      if (c->private_reads) {
-        if (auto denied = check_token(*c, request)) return *std::move(denied);
-      }
-      return handler(*c, request);
-    };
-  };
+  auto bind = [&context](ApiHandler handler) { return bind_handler(context, handler); };
+  auto bind_read = [&context](ApiHandler handler) { return bind_read_handler(context, handler); };
   const std::string id = "/runs/([^/]+)";
   server.add_route("GET", "/healthz", "/healthz", bind(handle_healthz));
   server.add_route("GET", "/params", "/params", handle_params);
@@ -613,6 +473,7 @@ void register_api_routes(http::HttpServer& server, const ApiContext& context) {
   server.add_route("POST", "/beds", "/beds", bind(handle_create_bed), kMaxBedBodyBytes);
   server.add_route("GET", bed, "/beds/{id}", bind_read(handle_get_bed));
   server.add_route("GET", bed + "/data\\.json", "/beds/{id}/data.json", bind_read(handle_bed_data));
+  register_study_routes(server, context);
   // Reached only when the static folder has no index.html.
   server.add_route("GET", "/", "/", handle_no_page);
 }

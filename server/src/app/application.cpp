@@ -6,6 +6,7 @@
 #include <thread>
 #include <utility>
 
+#include "app/study_routes.hpp"
 #include "jobs/experiment.hpp"
 #include "storage/run_file.hpp"
 
@@ -214,6 +215,7 @@ Status Application::start() {
   options.beds_dir = config_.data_dir / "beds";
   options.progress_interval = config_.progress_interval;
   options.log = config_.log;
+  options.on_run_finished = [this](const std::string& id) { refresh_study_summary(context_, id); };
   pool_ = std::make_unique<jobs::WorkerPool>(*store_, std::move(options));
   context_.store = store_.get();
   context_.pool = pool_.get();

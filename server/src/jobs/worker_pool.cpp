@@ -103,6 +103,10 @@ void WorkerPool::log(const std::string& line) const {
   if (options_.log) options_.log(line);
 }
 
+void WorkerPool::finished(const std::string& id) const {
+  if (options_.on_run_finished) options_.on_run_finished(id);
+}
+
 void WorkerPool::start() {
   std::error_code error;
   std::filesystem::create_directories(options_.runs_dir, error);
@@ -325,6 +329,7 @@ void WorkerPool::execute(const storage::RunRecord& run, Active& active) {
       commit(run.id, "the cancellation", [&] { return store_.cancel(run.id); });
       remove_run_file(setup.run_file);
       log("run " + run.id + " cancelled");
+      finished(run.id);
     } else if (stopping_) {
       (void)store_.requeue(run.id);
       log("run " + run.id + " interrupted by the shutdown; queued again");
@@ -333,6 +338,7 @@ void WorkerPool::execute(const storage::RunRecord& run, Active& active) {
       commit(run.id, "the failure", [&] { return store_.mark_failed(run.id, error); });
       remove_run_file(setup.run_file);
       log("run " + run.id + " failed: " + error);
+      finished(run.id);
     }
     return;
   }
@@ -347,9 +353,11 @@ void WorkerPool::execute(const storage::RunRecord& run, Active& active) {
   if (marked != storage::Transition::done) {
     remove_run_file(setup.run_file);
     log("run " + run.id + " finished but was cancelled meanwhile; its file is removed");
+    finished(run.id);
     return;
   }
   log("run " + run.id + " succeeded in " + std::to_string(wall) + " s");
+  finished(run.id);
 }
 
 }  // namespace nscd::jobs

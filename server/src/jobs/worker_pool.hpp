@@ -46,6 +46,9 @@ struct WorkerOptions {
   /// How often an idle worker looks at the store even without notify().
   std::chrono::milliseconds poll_interval{1000};
   std::function<void(const std::string&)> log;
+  /// Called with a run's id once its final state (succeeded, failed, cancelled) is recorded,
+  /// on the worker's thread: the studies' summaries follow their runs through it.
+  std::function<void(const std::string&)> on_run_finished;
 };
 
 /// The run file of a run id.
@@ -88,6 +91,7 @@ class WorkerPool {
   storage::Transition commit(const std::string& id, const char* what,
                              const std::function<storage::Transition()>& write);
   void log(const std::string& line) const;
+  void finished(const std::string& id) const;
 
   storage::RunStore& store_;
   WorkerOptions options_;

@@ -72,6 +72,48 @@ struct StatusCounts {
   std::int64_t cancelled = 0;
 };
 
+/// A study: its spec and the summary of its runs as last computed (SPEC section 4). Its
+/// state is its runs' (study_status); `cancelled` records that a cancel was asked.
+struct StudyRecord {
+  std::int64_t seq = 0;
+  std::string id;
+  std::string name;
+  std::string spec_json;  ///< api::to_json(StudySpec)
+  std::string axes_json;  ///< the varied fields, in expansion order
+  std::int64_t created_ms = 0;
+  bool cancelled = false;
+  std::string summary_json;  ///< empty until first computed
+  std::string summary_key;   ///< what summary_json was computed from (study_summary_key)
+};
+
+/// One run of a study, in the study's order.
+struct StudyMember {
+  int position = 0;
+  std::string point_json;  ///< the run's values of the varied fields
+  RunRecord run;
+};
+
+/// A run of a study to create.
+struct NewStudyRun {
+  std::string run_id;
+  std::string name;
+  std::string params_json;
+  std::string point_json;
+};
+
+struct StudyPage {
+  std::vector<StudyRecord> studies;
+  std::optional<std::int64_t> next_before;
+};
+
+/// The state of a study from its runs': queued while none has started, running while any is
+/// queued or running, then cancelled (if asked), failed (if any run failed) or succeeded.
+RunStatus study_status(const StudyRecord& study, const std::vector<StudyMember>& members);
+
+/// A fingerprint of the members' states and texture ETags: the stored summary is current
+/// while it is unchanged.
+std::string study_summary_key(const std::vector<StudyMember>& members);
+
 /// What a state transition did.
 enum class Transition : std::uint8_t {
   done,       ///< the run was in an allowed state and moved
@@ -127,8 +169,30 @@ class RunStore {
   Transition requeue(const std::string& id);
   /// Every running run back to queued (at start-up, after a crash); returns how many.
   Result<int> requeue_all_running();
-  /// Deletes a finished run's row (succeeded, failed or cancelled only).
+  /// Deletes a finished run's row (succeeded, failed or cancelled only); a run of a study is
+  /// deleted with its study only (conflict).
   Transition remove(const std::string& id);
+
+  // Studies (study_store.cpp).
+
+  /// Inserts the study and its runs, queued, in one transaction: all or nothing. queue_full
+  /// when the queue would then hold more than `queue_limit` runs; duplicate_id when an id is
+  /// taken (draw new ones).
+  CreateOutcome create_study(const StudyRecord& study, const std::vector<NewStudyRun>& runs,
+                             int queue_limit);
+  Result<std::optional<StudyRecord>> get_study(const std::string& id);
+  /// Newest first, like list().
+  Result<StudyPage> list_studies(int limit, std::optional<std::int64_t> before);
+  /// The study's runs in its order.
+  Result<std::vector<StudyMember>> study_members(const std::string& id);
+  /// The id of the study that owns run `run_id`; nullopt when none does.
+  Result<std::optional<std::string>> study_of_run(const std::string& run_id);
+  Transition mark_study_cancelled(const std::string& id);
+  Transition store_study_summary(const std::string& id, const std::string& key,
+                                 const std::string& summary_json);
+  /// Deletes the study and its runs' rows, only when every run is finished (else conflict);
+  /// `removed_runs` gets the ids of the runs deleted, whose files the caller removes.
+  Transition remove_study(const std::string& id, std::vector<std::string>& removed_runs);
 
  private:
   RunStore() = default;

@@ -1,0 +1,180 @@
+#include "app/route_helpers.hpp"
+
+#include <algorithm>
+#include <cctype>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <mutex>
+#include <random>
+#include <system_error>
+
+#include "nscd/api/errors.hpp"
+#include "storage/run_file.hpp"
+
+namespace nscd::app {
+namespace {
+
+using http::Request;
+using http::Response;
+using nlohmann::json;
+
+// Constant-time comparison, so the token cannot be guessed byte by byte from timings.
+bool same_secret(std::string_view a, std::string_view b) {
+  unsigned char diff = a.size() == b.size() ? 0 : 1;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    diff |= static_cast<unsigned char>(a[i] ^ (i < b.size() ? b[i] : 0));
+  }
+  return diff == 0;
+}
+
+}  // namespace
+
+Response problem(int status, const std::string& detail) {
+  return http::problem_response(status, detail);
+}
+
+Response validation_problem(const Status& errors, int status) {
+  Response response;
+  response.status = status;
+  response.content_type = std::string(api::kProblemContentType);
+  response.body = api::validation_problem_json(errors, status).dump();
+  return response;
+}
+
+Response json_ok(const json& body, int status) {
+  return http::json_response(status, body.dump());
+}
+
+std::string lower(std::string_view text) {
+  std::string out(text);
+  std::transform(out.begin(), out.end(), out.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return out;
+}
+
+// 16 hex digits from a random source: ids are unguessable and carry no meaning.
+std::string new_resource_id() {
+  static std::mutex mutex;
+  static std::mt19937_64 engine = [] {
+    std::random_device device;
+    std::seed_seq seed{device(), device(), device(), device()};
+    return std::mt19937_64(seed);
+  }();
+  std::uint64_t value = 0;
+  {
+    std::lock_guard lock(mutex);
+    value = engine();
+  }
+  char text[17];
+  std::snprintf(text, sizeof text, "%016llx", static_cast<unsigned long long>(value));
+  return text;
+}
+
+std::optional<Response> check_token(const ApiContext& context, const Request& request) {
+  if (context.token.empty()) return std::nullopt;
+  const std::string header = request.header("authorization").value_or("");
+  const std::string prefix = "bearer ";
+  if (header.size() > prefix.size() && lower(header.substr(0, prefix.size())) == prefix &&
+      same_secret(header.substr(prefix.size()), context.token)) {
+    return std::nullopt;
+  }
+  Response response = problem(401, header.empty() ? "this endpoint needs an Authorization: "
+                                                    "Bearer header"
+                                                  : "the bearer token is not valid");
+  response.headers.emplace_back("WWW-Authenticate", "Bearer realm=\"granular-server\"");
+  return response;
+}
+
+// Unknown query parameters are errors, like unknown body fields (SPEC section 4).
+Status check_query(const Request& request, std::initializer_list<std::string_view> allowed) {
+  Status status;
+  for (const auto& [name, value] : request.query) {
+    if (std::find(allowed.begin(), allowed.end(), name) == allowed.end()) {
+      status.add(name, "unknown query parameter");
+    }
+  }
+  return status;
+}
+
+std::optional<std::int64_t> parse_integer(const std::string& text) {
+  std::int64_t value = 0;
+  const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
+  if (error != std::errc() || end != text.data() + text.size()) return std::nullopt;
+  return value;
+}
+
+std::optional<double> parse_number(const std::string& text) {
+  if (text.empty()) return std::nullopt;
+  std::size_t used = 0;
+  try {
+    const double value = std::stod(text, &used);
+    if (used != text.size() || !std::isfinite(value)) return std::nullopt;
+    return value;
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+}
+
+json optional_time(const std::optional<std::int64_t>& ms) {
+  return ms ? json(storage::format_rfc3339(*ms)) : json(nullptr);
+}
+
+std::string encode_page_token(std::int64_t before) {
+  char text[24];
+  std::snprintf(text, sizeof text, "%llx", static_cast<unsigned long long>(before));
+  return text;
+}
+
+std::optional<std::int64_t> decode_page_token(const std::string& token) {
+  if (token.empty() || token.size() > 15) return std::nullopt;
+  std::int64_t value = 0;
+  const auto [end, error] = std::from_chars(token.data(), token.data() + token.size(), value, 16);
+  if (error != std::errc() || end != token.data() + token.size() || value <= 0) {
+    return std::nullopt;
+  }
+  return value;
+}
+
+// A body labelled as something else than JSON: 415.
+std::optional<Response> check_json_type(const Request& request) {
+  if (const auto type = request.header("content-type")) {
+    const std::string media = lower(type->substr(0, type->find(';')));
+    const std::string trimmed = media.substr(0, media.find_last_not_of(" \t") + 1);
+    // `curl -d '{...}'` labels its body as a form: take it, the body must still be JSON.
+    if (trimmed != "application/json" && trimmed != "application/x-www-form-urlencoded" &&
+        !(trimmed.size() > 5 && trimmed.compare(trimmed.size() - 5, 5, "+json") == 0)) {
+      return problem(415, "the body must be application/json, not " + *type);
+    }
+  }
+  return std::nullopt;
+}
+
+http::Handler bind_handler(const ApiContext& context, ApiHandler handler) {
+  return [&context, handler](const Request& request) { return handler(context, request); };
+}
+
+http::Handler bind_read_handler(const ApiContext& context, ApiHandler handler) {
+  return [&context, handler](const Request& request) {
+    if (context.private_reads) {
+      if (auto denied = check_token(context, request)) return *std::move(denied);
+    }
+    return handler(context, request);
+  };
+}
+
+Result<std::shared_ptr<const std::string>> load_texture(const ApiContext& context,
+                                                        const storage::RunRecord& run) {
+  if (std::shared_ptr<const std::string> cached =
+          context.textures->find(run.id, run.texture_etag)) {
+    return cached;
+  }
+  Result<std::string> stored =
+      storage::read_texture_json(jobs::run_file_path(context.runs_dir, run.id));
+  if (!stored.ok()) return stored.status();
+  auto document = std::make_shared<const std::string>(std::move(stored).value());
+  context.textures->put(run.id, run.texture_etag, document);
+  return std::shared_ptr<const std::string>(document);
+}
+
+}  // namespace nscd::app

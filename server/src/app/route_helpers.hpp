@@ -1,0 +1,51 @@
+// What the routes of runs (api_routes.cpp) and of studies (study_routes.cpp) share: the
+// problem responses, the token check, query and body checks, ids and page tokens.
+#pragma once
+
+#include <cstdint>
+#include <initializer_list>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <string_view>
+
+#include "app/api_routes.hpp"
+#include "http/http_server.hpp"
+#include "nscd/status.hpp"
+
+namespace nscd::app {
+
+inline constexpr int kDefaultLimit = 20;
+inline constexpr int kMaxLimit = 100;
+
+http::Response problem(int status, const std::string& detail);
+/// A problem+json naming every rejected field.
+http::Response validation_problem(const Status& errors, int status = 422);
+http::Response json_ok(const nlohmann::json& body, int status = 200);
+std::string lower(std::string_view text);
+/// 16 hex digits from a random source: ids are unguessable and carry no meaning.
+std::string new_resource_id();
+/// nullopt when the request may go on; else the 401 to answer.
+std::optional<http::Response> check_token(const ApiContext& context, const http::Request& request);
+/// Unknown query parameters are errors, like unknown body fields (SPEC section 4).
+Status check_query(const http::Request& request, std::initializer_list<std::string_view> allowed);
+std::optional<std::int64_t> parse_integer(const std::string& text);
+std::optional<double> parse_number(const std::string& text);
+/// RFC 3339, or null.
+nlohmann::json optional_time(const std::optional<std::int64_t>& ms);
+std::string encode_page_token(std::int64_t before);
+std::optional<std::int64_t> decode_page_token(const std::string& token);
+/// A route's handler, given the context it serves.
+using ApiHandler = http::Response (*)(const ApiContext&, const http::Request&);
+/// The handler bound to `context` (which must outlive it).
+http::Handler bind_handler(const ApiContext& context, ApiHandler handler);
+/// A read: behind the token when the server was started with --reads token.
+http::Handler bind_read_handler(const ApiContext& context, ApiHandler handler);
+/// The texture document of a succeeded run, from the cache or its file.
+Result<std::shared_ptr<const std::string>> load_texture(const ApiContext& context,
+                                                        const storage::RunRecord& run);
+/// A body labelled as something else than JSON: the 415 to answer.
+std::optional<http::Response> check_json_type(const http::Request& request);
+
+}  // namespace nscd::app
