@@ -29,6 +29,10 @@ test_packages=(
   # The web page's browser test (tests/e2e): Node (its npm installs playwright-core) and
   # Chromium. Not Debian's npm package: it conflicts with a NodeSource nodejs, which has npm.
   nodejs chromium
+  # The Slurm harness (tests/slurm): a real one-node cluster that the tests start themselves.
+  # Debian's split packages rather than the slurm-wlm metapackage, which only pulls in these
+  # three; munge authenticates the clients to the daemons.
+  slurmctld slurmd slurm-client munge
 )
 
 case "${1:-}" in

@@ -38,6 +38,8 @@ add_library(nscd_server_lib
   src/app/route_helpers.cpp
   src/http/http_server.cpp
   src/jobs/worker_pool.cpp
+  src/jobs/command.cpp
+  src/jobs/slurm_executor.cpp
   src/storage/run_store.cpp
   src/storage/study_store.cpp)
 add_library(nscd::server ALIAS nscd_server_lib)

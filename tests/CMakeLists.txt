@@ -56,6 +56,7 @@ if(GRANULAR_BUILD_TESTS)
   add_executable(server_tests
     server/server_test.cpp
     server/run_store_test.cpp
+    server/slurm_executor_test.cpp
     server/bed_fixture.cpp
   )
   target_link_libraries(server_tests PRIVATE nscd::server PkgConfig::CPPHTTPLIB GTest::gtest_main
@@ -113,4 +114,19 @@ if(GRANULAR_BUILD_TESTS AND TARGET granular-server)
     set_tests_properties(reliability.${name} PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE 77
                                                         LABELS reliability)
   endforeach()
+endif()
+
+# The Slurm harness (tests/slurm/cluster.sh: a real one-node cluster that a test starts in a
+# temporary directory of its own, for the server's Slurm executor) and what it shows of Slurm.
+# Exit code 77 = skipped (Slurm not installed; scripts/setup.sh installs it).
+if(GRANULAR_BUILD_TESTS)
+  add_test(NAME slurm.cluster_smoke
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/cluster_smoke_test.sh)
+  set_tests_properties(slurm.cluster_smoke PROPERTIES TIMEOUT 180 SKIP_RETURN_CODE 77
+                                                      LABELS slurm)
+  # granular-server --executor slurm on that cluster: a study, a kill -9, the restart.
+  add_test(NAME slurm.executor
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/executor_test.sh
+                   $<TARGET_FILE:granular-server> $<TARGET_FILE:granular>)
+  set_tests_properties(slurm.executor PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77 LABELS slurm)
 endif()

@@ -61,8 +61,11 @@ int main(int argc, char** argv) {
   }
   std::printf("listening on http://%s:%d\n", config.host.c_str(), app.port());
   std::fflush(stdout);
-  log_line("data in " + config.data_dir.string() + ", " + std::to_string(config.workers) +
-           " worker(s), queue limit " + std::to_string(config.queue_limit) +
+  const std::string executor = config.executor == "slurm"
+                                   ? std::string("runs as Slurm jobs")
+                                   : std::to_string(config.workers) + " worker(s)";
+  log_line("data in " + config.data_dir.string() + ", " + executor + ", queue limit " +
+           std::to_string(config.queue_limit) +
            (config.token.empty() ? ", no token" : ", token required for POST and DELETE"));
 
   int received = 0;

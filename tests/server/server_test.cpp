@@ -1005,6 +1005,32 @@ TEST(ServerConfig, PrivateReadsNeedAToken) {
   EXPECT_FALSE(nscd::app::parse_command_line({"--token", "t", "--reads", "closed"}, none).ok());
 }
 
+TEST(ServerConfig, TheSlurmExecutorsFlags) {
+  const auto env = [](const std::string& name) -> std::optional<std::string> {
+    if (name == "GRANULAR_SLURM_ACCOUNT") return "physics";
+    return std::nullopt;
+  };
+  auto line = nscd::app::parse_command_line(
+      {"--executor", "slurm", "--slurm-partition=batch", "--slurm-time", "2:00:00", "--slurm-mem",
+       "2G", "--slurm-program", "/opt/bin/granular", "--slurm-poll-ms", "500"},
+      env);
+  ASSERT_TRUE(line.ok()) << line.status().to_string();
+  const nscd::app::ServerConfig& config = line.value().config;
+  EXPECT_EQ(config.executor, "slurm");
+  EXPECT_EQ(config.slurm.partition, "batch");
+  EXPECT_EQ(config.slurm.account, "physics");
+  EXPECT_EQ(config.slurm.time_limit, "2:00:00");
+  EXPECT_EQ(config.slurm.memory, "2G");
+  EXPECT_EQ(config.slurm.granular_program, "/opt/bin/granular");
+  EXPECT_EQ(config.slurm.poll_interval, std::chrono::milliseconds(500));
+  const auto none = [](const std::string&) { return std::optional<std::string>(); };
+  EXPECT_EQ(nscd::app::parse_command_line({}, none).value().config.executor, "pool");
+  const auto bad = nscd::app::parse_command_line({"--executor", "kubernetes"}, none);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.status().errors()[0].field, "--executor");
+  EXPECT_FALSE(nscd::app::parse_command_line({"--slurm-poll-ms", "0"}, none).ok());
+}
+
 TEST(ServerConfig, FlagsOverrideTheEnvironment) {
   const auto env = [](const std::string& name) -> std::optional<std::string> {
     if (name == "GRANULAR_PORT") return "9000";

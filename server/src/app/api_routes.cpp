@@ -126,7 +126,7 @@ Response handle_healthz(const ApiContext& context, const Request&) {
                   {"version", jobs::program_version()},
                   {"schema_version", context.store->schema_version()},
                   {"workers", context.workers},
-                  {"busy_workers", context.pool->busy()},
+                  {"busy_workers", context.executor->busy()},
                   {"queue_limit", context.queue_limit},
                   {"runs",
                    {{"queued", c.queued},
@@ -183,7 +183,7 @@ Response handle_create(const ApiContext& context, const Request& request) {
     id.clear();  // a duplicate id: draw another
   }
   if (id.empty()) return problem(500, "could not draw a fresh run id");
-  context.pool->notify();
+  context.executor->notify();
 
   Result<std::optional<RunRecord>> created = context.store->get(id);
   if (!created.ok() || !created.value()) return problem(503, "the run could not be read back");
@@ -340,7 +340,7 @@ Response handle_cancel(const ApiContext& context, const Request& request) {
   if (auto denied = check_token(context, request)) return *denied;
   const std::string& id = request.path_params.at(0);
   const Transition outcome = context.store->cancel(id);
-  if (outcome == Transition::done) context.pool->cancel(id);
+  if (outcome == Transition::done) context.executor->cancel(id);
   if (outcome == Transition::not_found) return problem(404, "no run '" + id + "'");
   if (outcome == Transition::error) return problem(503, "the database failed");
   Lookup lookup = find_run(context, request);

@@ -28,7 +28,7 @@
 #include <unordered_map>
 
 #include "http/http_server.hpp"
-#include "jobs/worker_pool.hpp"
+#include "jobs/executor.hpp"
 #include "storage/run_store.hpp"
 
 namespace nscd::app {
@@ -55,7 +55,7 @@ class TextureCache {
 
 struct ApiContext {
   storage::RunStore* store = nullptr;
-  jobs::WorkerPool* pool = nullptr;
+  jobs::Executor* executor = nullptr;
   std::filesystem::path runs_dir;
   std::filesystem::path uploaded_beds_dir;  ///< beds of POST /beds (jobs::store_uploaded_bed)
   std::string token;                        ///< empty: no authentication

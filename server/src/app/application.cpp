@@ -8,6 +8,8 @@
 
 #include "app/study_routes.hpp"
 #include "jobs/experiment.hpp"
+#include "jobs/slurm_executor.hpp"
+#include "jobs/worker_pool.hpp"
 #include "storage/run_file.hpp"
 
 namespace nscd::app {
@@ -17,6 +19,8 @@ constexpr const char* kUsage =
     "usage: granular-server [--host H] [--port P] [--data DIR] [--web DIR] [--workers N]\n"
     "                       [--threads-per-run N]\n"
     "                       [--queue-limit N] [--token T] [--reads open|token]\n"
+    "                       [--executor pool|slurm] [--slurm-partition P] [--slurm-account A]\n"
+    "                       [--slurm-time T] [--slurm-mem M] [--slurm-program FILE]\n"
     "       granular-server --help\n"
     "\n"
     "Serves the REST API of granular-texture (POST /runs, GET /runs/{id}/texture, ...) and\n"
@@ -39,7 +43,21 @@ constexpr const char* kUsage =
     "                                          'Authorization: Bearer T' (prefer the\n"
     "                                          variable: a flag shows in the process list)\n"
     "  --reads R         GRANULAR_READS        'open' (default) or 'token': the GETs of\n"
-    "                                          runs need the token too\n";
+    "                                          runs need the token too\n"
+    "  --executor E      GRANULAR_EXECUTOR     'pool' (default): the runs on the server's\n"
+    "                                          worker threads; 'slurm': each run a Slurm batch\n"
+    "                                          job (sbatch) running `granular run` on the data\n"
+    "                                          folder, which the compute nodes must share\n"
+    "                                          (docs/studies.md); --workers is then unused\n"
+    "  --slurm-partition P  GRANULAR_SLURM_PARTITION  sbatch --partition (default: Slurm's)\n"
+    "  --slurm-account A    GRANULAR_SLURM_ACCOUNT    sbatch --account\n"
+    "  --slurm-time T       GRANULAR_SLURM_TIME       sbatch --time per run (\"2:00:00\")\n"
+    "  --slurm-mem M        GRANULAR_SLURM_MEM        sbatch --mem per run (\"2G\")\n"
+    "  --slurm-program F    GRANULAR_SLURM_PROGRAM    the granular program the jobs run, as\n"
+    "                                          the nodes see it (default: the one beside\n"
+    "                                          this server); its cores: --threads-per-run\n"
+    "  --slurm-poll-ms N    GRANULAR_SLURM_POLL_MS    how often the jobs are looked at\n"
+    "                                          (default 2000)\n";
 
 struct Flag {
   const char* name;  // without the leading "--"
@@ -55,6 +73,13 @@ constexpr Flag kFlags[] = {
     {"token", "GRANULAR_TOKEN"},
     {"reads", "GRANULAR_READS"},
     {"threads-per-run", "GRANULAR_THREADS_PER_RUN"},
+    {"executor", "GRANULAR_EXECUTOR"},
+    {"slurm-partition", "GRANULAR_SLURM_PARTITION"},
+    {"slurm-account", "GRANULAR_SLURM_ACCOUNT"},
+    {"slurm-time", "GRANULAR_SLURM_TIME"},
+    {"slurm-mem", "GRANULAR_SLURM_MEM"},
+    {"slurm-program", "GRANULAR_SLURM_PROGRAM"},
+    {"slurm-poll-ms", "GRANULAR_SLURM_POLL_MS"},
 };
 
 std::optional<int> parse_int(const std::string& text) {
@@ -97,6 +122,27 @@ Status apply(ServerConfig& config, const std::string& name, const std::string& v
       return Status::failure("--reads", "must be 'open' or 'token', not '" + value + "'");
     }
     config.private_reads = value == "token";
+  } else if (name == "executor") {
+    if (value != "pool" && value != "slurm") {
+      return Status::failure("--executor", "must be 'pool' or 'slurm', not '" + value + "'");
+    }
+    config.executor = value;
+  } else if (name == "slurm-partition") {
+    config.slurm.partition = value;
+  } else if (name == "slurm-account") {
+    config.slurm.account = value;
+  } else if (name == "slurm-time") {
+    config.slurm.time_limit = value;
+  } else if (name == "slurm-mem") {
+    config.slurm.memory = value;
+  } else if (name == "slurm-program") {
+    if (value.empty()) return Status::failure("--slurm-program", "must not be empty");
+    config.slurm.granular_program = value;
+  } else if (name == "slurm-poll-ms") {
+    int ms = 0;
+    Status parsed = integer(ms, 50, 600000);
+    config.slurm.poll_interval = std::chrono::milliseconds(ms);
+    return parsed;
   }
   return Status();
 }
@@ -207,19 +253,35 @@ Status Application::start() {
   if (!store.ok()) return store.status();
   store_ = std::move(store).value();
 
-  jobs::WorkerOptions options;
-  options.workers = config_.workers;
-  options.threads_per_run =
+  const int threads_per_run =
       config_.threads_per_run > 0 ? config_.threads_per_run : shared_cores(config_.workers);
-  options.runs_dir = config_.data_dir / "runs";
-  options.beds_dir = config_.data_dir / "beds";
-  options.progress_interval = config_.progress_interval;
-  options.log = config_.log;
-  options.on_run_finished = [this](const std::string& id) { refresh_study_summary(context_, id); };
-  pool_ = std::make_unique<jobs::WorkerPool>(*store_, std::move(options));
+  auto finished = [this](const std::string& id) { refresh_study_summary(context_, id); };
+  if (config_.executor == "slurm") {
+    jobs::SlurmOptions options = config_.slurm;
+    options.cpus_per_run = config_.threads_per_run > 0 ? config_.threads_per_run : 1;
+    options.data_dir = config_.data_dir;
+    if (options.granular_program.empty()) {
+      // The `granular` installed beside this server.
+      std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", error);
+      options.granular_program = self.parent_path() / "granular";
+    }
+    options.log = config_.log;
+    options.on_run_finished = finished;
+    executor_ = std::make_unique<jobs::SlurmExecutor>(*store_, std::move(options));
+  } else {
+    jobs::WorkerOptions options;
+    options.workers = config_.workers;
+    options.threads_per_run = threads_per_run;
+    options.runs_dir = config_.data_dir / "runs";
+    options.beds_dir = config_.data_dir / "beds";
+    options.progress_interval = config_.progress_interval;
+    options.log = config_.log;
+    options.on_run_finished = finished;
+    executor_ = std::make_unique<jobs::WorkerPool>(*store_, std::move(options));
+  }
   context_.store = store_.get();
-  context_.pool = pool_.get();
-  pool_->start();
+  context_.executor = executor_.get();
+  executor_->start();
 
   Result<int> bound = http_->bind();
   if (!bound.ok()) return bound.status();
@@ -240,7 +302,7 @@ bool Application::stop(std::chrono::milliseconds grace) {
   // Stop accepting first, so no run is queued behind the workers' backs; then the workers.
   http_->stop();
   if (http_thread_.joinable()) http_thread_.join();
-  return pool_ ? pool_->stop(grace) : true;
+  return executor_ ? executor_->stop(grace) : true;
 }
 
 }  // namespace nscd::app

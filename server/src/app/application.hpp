@@ -20,7 +20,8 @@
 
 #include "app/api_routes.hpp"
 #include "http/http_server.hpp"
-#include "jobs/worker_pool.hpp"
+#include "jobs/executor.hpp"
+#include "jobs/slurm_executor.hpp"
 #include "nscd/status.hpp"
 #include "storage/run_store.hpp"
 
@@ -47,6 +48,10 @@ struct ServerConfig {
   /// clients and the others wait in its queue (p99 of seconds under 32 connections with 8).
   int http_threads = 48;
   std::chrono::milliseconds progress_interval{1000};
+  /// "pool" (the worker threads) or "slurm" (SlurmExecutor, with the options below; its
+  /// data_dir, log and cpus_per_run are the server's).
+  std::string executor = "pool";
+  jobs::SlurmOptions slurm;
   std::function<void(const std::string&)> log;
 };
 
@@ -90,7 +95,7 @@ class Application {
 
   ServerConfig config_;
   std::unique_ptr<storage::RunStore> store_;
-  std::unique_ptr<jobs::WorkerPool> pool_;
+  std::unique_ptr<jobs::Executor> executor_;
   ApiContext context_;
   std::unique_ptr<http::HttpServer> http_;
   std::thread http_thread_;

@@ -9,6 +9,7 @@
 #include <random>
 #include <system_error>
 
+#include "jobs/experiment.hpp"
 #include "nscd/api/errors.hpp"
 #include "storage/run_file.hpp"
 

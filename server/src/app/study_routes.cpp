@@ -200,7 +200,7 @@ Response handle_create_study(const ApiContext& context, const Request& request) 
   if (outcome != storage::RunStore::CreateOutcome::created) {
     return problem(500, "could not draw fresh ids");
   }
-  context.pool->notify();
+  context.executor->notify();
 
   StudyLookup created = find_study(context, study.id);
   if (created.failure) return *created.failure;
@@ -289,7 +289,7 @@ Response handle_cancel_study(const ApiContext& context, const Request& request) 
     if (storage::is_finished(member.run.status)) continue;
     // A run that finished meanwhile keeps its state (conflict).
     const Transition outcome = context.store->cancel(member.run.id);
-    if (outcome == Transition::done) context.pool->cancel(member.run.id);
+    if (outcome == Transition::done) context.executor->cancel(member.run.id);
     if (outcome == Transition::error) return problem(503, "the database failed");
   }
   StudyLookup cancelled = find_study(context, id);

@@ -1,6 +1,6 @@
 // granular: one tilt experiment without the server (SPEC section 6).
 //   granular run [params.json] --out run.h5 [--texture texture.json] [--bed FILE]
-//                [--bed-cache DIR]
+//                [--bed-cache DIR] [--result result.json] [--progress progress.json]
 //   granular bed [params.json] --out bed.json|bed.h5 [--bed-cache DIR]
 //   granular analyse FILE.h5 [--texture texture.json] (cli/analyse_command.hpp)
 // Same parameters, defaults and validation as POST /runs. Progress goes to stderr, one line
@@ -35,7 +35,7 @@ namespace {
 
 constexpr const char* kUsage =
     "usage: granular run [params.json] --out run.h5 [--texture texture.json] [--bed FILE]\n"
-    "                    [--bed-cache DIR] [--no-bed-cache]\n"
+    "                    [--bed-cache DIR] [--no-bed-cache] [--result FILE] [--progress FILE]\n"
     "       granular bed [params.json] --out bed.json|bed.h5 [--bed-cache DIR] [--no-bed-cache]\n"
     "       granular analyse FILE.h5 [--texture OUT.json] [options: granular analyse --help]\n"
     "       granular --help\n"
@@ -60,7 +60,10 @@ constexpr const char* kUsage =
     "  --bed-cache DIR   cache of prepared beds (default: data/beds, shared with the server)\n"
     "  --no-bed-cache    always rain a new bed\n"
     "  --threads N       threads that step the run together, 1 to 64 (default: the machine's\n"
-    "                    cores); the result is the same bits on any number\n";
+    "                    cores); the result is the same bits on any number\n"
+    "  --result FILE     run: write the run's result (the `result` of GET /runs/{id}) there\n"
+    "  --progress FILE   run: keep {phase, fraction, step, theta} there, rewritten every second\n"
+    "                    or so (the server's Slurm executor follows its jobs through it)\n";
 
 int default_threads() {
   return static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 64u));
@@ -73,6 +76,8 @@ struct Options {
   std::optional<std::string> bed;
   std::string bed_cache = "data/beds";
   int threads = default_threads();
+  std::optional<std::string> result;
+  std::optional<std::string> progress;
 };
 
 int fail(const std::string& message, int code) {
@@ -243,6 +248,12 @@ int main(int argc, char** argv) {
     } else if (arg == "--bed" && !bed_command) {
       if (!value(text)) return fail("--bed needs a file", 2);
       options.bed = text;
+    } else if (arg == "--result" && !bed_command) {
+      if (!value(text)) return fail("--result needs a file", 2);
+      options.result = text;
+    } else if (arg == "--progress" && !bed_command) {
+      if (!value(text)) return fail("--progress needs a file", 2);
+      options.progress = text;
     } else if (arg == "--bed-cache") {
       if (!value(options.bed_cache)) return fail("--bed-cache needs a folder", 2);
     } else if (arg == "--threads") {
@@ -322,8 +333,21 @@ int main(int argc, char** argv) {
                               : nscd::api::to_tilt_settings(params.value()));
   nscd::TiltObserver observer;
   observer.progress_every = 50;
-  observer.on_progress = [&printer](const nscd::TiltProgress& p) { printer(p); };
+  auto last_progress = std::chrono::steady_clock::time_point{};
+  observer.on_progress = [&](const nscd::TiltProgress& p) {
+    printer(p);
+    const auto now = std::chrono::steady_clock::now();
+    if (!options.progress || now - last_progress < std::chrono::seconds(1)) return;
+    last_progress = now;
+    const nlohmann::json progress = {{"phase", std::string(nscd::to_string(p.phase))},
+                                     {"fraction", p.fraction},
+                                     {"step", p.step},
+                                     {"theta", p.theta}};
+    // A reader sees the last whole document; a failed write only delays the next one.
+    (void)nscd::jobs::write_text_atomically(*options.progress, progress.dump() + "\n");
+  };
 
+  const auto run_start = std::chrono::steady_clock::now();
   nscd::Result<nscd::jobs::ExperimentOutcome> outcome =
       bed ? nscd::jobs::run_experiment(params.value(), *bed, setup, observer)
           : nscd::jobs::run_experiment(params.value(), setup, observer);
@@ -349,6 +373,13 @@ int main(int argc, char** argv) {
                r.tilt_seconds, static_cast<long long>(r.tilt_steps), r.avalanche_seconds,
                r.episodes_rerun, o.analysis_seconds, o.write_seconds);
 
+  if (options.result) {
+    const double wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - run_start).count();
+    const nscd::Status written = nscd::jobs::write_text_atomically(
+        *options.result, nscd::jobs::run_result_json(o, wall).dump() + "\n");
+    if (!written.ok()) return fail(written.to_string(), 1);
+  }
   if (options.texture) {
     std::ofstream file(*options.texture, std::ios::binary | std::ios::trunc);
     file << o.texture_json << '\n';

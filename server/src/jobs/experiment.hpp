@@ -43,6 +43,20 @@ struct ExperimentOutcome {
   double write_seconds = 0.0;
 };
 
+/// The run file of a run id: <runs_dir>/<id>.h5.
+std::filesystem::path run_file_path(const std::filesystem::path& runs_dir, const std::string& id);
+
+/// A strong ETag of a texture document: the quoted 64-bit FNV-1a of its bytes.
+std::string texture_etag(const std::string& document);
+
+/// The `result` of the run resource: the headline numbers, the solver's record and where the
+/// time went (`granular run --result` writes it too).
+nlohmann::json run_result_json(const ExperimentOutcome& outcome, double wall_seconds);
+
+/// Writes `text` under a name unique to this writer (which storage::remove_abandoned_partials
+/// recognises), then renames it into place: a reader sees the old file or the new one.
+Status write_text_atomically(const std::filesystem::path& path, const std::string& text);
+
 /// The program's version, stored in every run file.
 std::string program_version();
 

@@ -17,80 +17,12 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// A strong ETag of a document: the quoted 64-bit FNV-1a of its bytes.
-std::string etag_of(const std::string& document) {
-  std::uint64_t hash = 14695981039346656037ull;
-  for (const char c : document) {
-    hash ^= static_cast<unsigned char>(c);
-    hash *= 1099511628211ull;
-  }
-  char text[24];
-  std::snprintf(text, sizeof text, "\"%016llx\"", static_cast<unsigned long long>(hash));
-  return text;
-}
-
-nlohmann::json optional_number(const std::optional<double>& value) {
-  return value ? nlohmann::json(*value) : nlohmann::json(nullptr);
-}
-
-nlohmann::json precursors_json(const std::vector<Precursor>& precursors) {
-  nlohmann::json list = nlohmann::json::array();
-  for (const Precursor& p : precursors) {
-    list.push_back({{"theta_start", p.theta_start},
-                    {"theta_end", p.theta_end},
-                    {"theta_peak", p.theta_peak},
-                    {"peak_energy", p.peak_energy}});
-  }
-  return list;
-}
-
-// The `result` of the run resource: the headline numbers, the solver's record and where the
-// time went.
-nlohmann::json result_json(const ExperimentOutcome& outcome, double wall_seconds) {
-  const TiltResult& r = outcome.result;
-  return {
-      {"theta_c", optional_number(r.theta_c)},
-      {"avalanched", r.avalanched},
-      {"window", {r.window_low, r.window_high}},
-      {"onset_step", r.onset_step},
-      {"contacts", outcome.texture.contacts},
-      {"snapshots", outcome.texture.snapshots},
-      {"mean_eta", optional_number(outcome.texture.mean_eta)},
-      {"bed_from_cache", outcome.bed_from_cache},
-      {"bed",
-       {{"free_grains", r.bed.free_grains},
-        {"base_grains", r.bed.base_grains},
-        {"height", r.bed.height},
-        {"solid_fraction", r.bed.solid_fraction},
-        {"settled", r.bed.settled}}},
-      {"precursors", precursors_json(r.precursors)},
-      {"relax_steps", r.relax_steps},
-      {"tilt_steps", r.tilt_steps},
-      {"unconverged_steps", r.unconverged_steps},
-      {"episodes_rerun", r.episodes_rerun},
-      {"max_penetration", r.max_penetration},
-      {"tilt_rate_per_time", outcome.tilt_rate_per_time},
-      {"wall_seconds", wall_seconds},
-      {"bed_seconds", r.bed_seconds},
-      {"relax_seconds", r.relax_seconds},
-      {"tilt_seconds", r.tilt_seconds},
-      {"avalanche_seconds", r.avalanche_seconds},
-      {"analysis_seconds", outcome.analysis_seconds},
-      {"write_seconds", outcome.write_seconds},
-      {"program_version", program_version()},
-  };
-}
-
 void remove_run_file(const std::filesystem::path& file) {
   std::error_code error;
   std::filesystem::remove(file, error);
 }
 
 }  // namespace
-
-std::filesystem::path run_file_path(const std::filesystem::path& runs_dir, const std::string& id) {
-  return runs_dir / (id + ".h5");
-}
 
 WorkerPool::WorkerPool(storage::RunStore& store, WorkerOptions options)
     : store_(store), options_(std::move(options)) {}
@@ -345,8 +277,8 @@ void WorkerPool::execute(const storage::RunRecord& run, Active& active) {
 
   // The run file is in place (run_experiment renames it there): only now is it succeeded.
   const ExperimentOutcome& done = outcome->value();
-  const std::string result = result_json(done, wall).dump();
-  const std::string etag = etag_of(done.texture_json);
+  const std::string result = run_result_json(done, wall).dump();
+  const std::string etag = texture_etag(done.texture_json);
   const storage::Transition marked =
       commit(run.id, "the success", [&] { return store_.mark_succeeded(run.id, result, etag); });
   if (marked == storage::Transition::error) return;  // stopping: the next start runs it again

@@ -33,6 +33,7 @@
 #include <thread>
 #include <vector>
 
+#include "jobs/executor.hpp"
 #include "storage/run_store.hpp"
 
 namespace nscd::jobs {
@@ -51,27 +52,24 @@ struct WorkerOptions {
   std::function<void(const std::string&)> on_run_finished;
 };
 
-/// The run file of a run id.
-std::filesystem::path run_file_path(const std::filesystem::path& runs_dir, const std::string& id);
-
-class WorkerPool {
+class WorkerPool final : public Executor {
  public:
   WorkerPool(storage::RunStore& store, WorkerOptions options);
-  ~WorkerPool();
+  ~WorkerPool() override;
   WorkerPool(const WorkerPool&) = delete;
   WorkerPool& operator=(const WorkerPool&) = delete;
 
-  void start();
+  void start() override;
   /// A run was queued: wake an idle worker.
-  void notify();
+  void notify() override;
   /// Asks the experiment of run `id` to stop, if one of the workers runs it.
-  void cancel(const std::string& id);
+  void cancel(const std::string& id) override;
   /// Asks every experiment to stop, puts their runs back to queued and joins the threads,
   /// waiting at most `grace`. Returns false if a worker was still busy then (its run is
   /// requeued anyway; the caller should then end the process without destroying the pool).
-  bool stop(std::chrono::milliseconds grace = std::chrono::seconds(5));
+  bool stop(std::chrono::milliseconds grace = std::chrono::seconds(5)) override;
 
-  int busy() const { return busy_.load(); }
+  int busy() const override { return busy_.load(); }
 
  private:
   struct Active {

@@ -23,7 +23,7 @@ using sqlite::Value;
 
 // The schema, one step per entry: entry i takes the file from version i to version i + 1.
 // Never edit a shipped entry; append a new one.
-constexpr std::array<const char*, 2> kMigrations = {
+constexpr std::array<const char*, 3> kMigrations = {
     R"sql(
 CREATE TABLE runs (
   seq INTEGER PRIMARY KEY AUTOINCREMENT,
@@ -67,6 +67,11 @@ CREATE TABLE study_runs (
   point_json TEXT NOT NULL,
   PRIMARY KEY (study_id, position)
 );
+)sql",
+    // The id of the batch job that runs a run under an external executor (Slurm); empty under
+    // the worker pool.
+    R"sql(
+ALTER TABLE runs ADD COLUMN executor_job TEXT NOT NULL DEFAULT '';
 )sql",
 };
 
@@ -291,7 +296,8 @@ Result<std::optional<RunRecord>> RunStore::claim_next() {
           "UPDATE runs SET status = 'running', started_ms = ?1, finished_ms = NULL, "
           "attempts = attempts + 1, progress_phase = '', progress_fraction = 0, "
           "progress_step = 0, progress_theta = 0, progress_ms = ?1 "
-          "WHERE seq = (SELECT seq FROM runs WHERE status = 'queued' ORDER BY seq LIMIT 1) "
+          "WHERE seq = (SELECT seq FROM runs WHERE status = 'queued' AND executor_job = '' "
+          "ORDER BY seq LIMIT 1) "
           "AND status = 'queued' RETURNING ") +
       kColumns + ";";
   Statement update(writer_, sql.c_str());
@@ -357,7 +363,7 @@ Transition RunStore::mark_succeeded(const std::string& id, const std::string& re
 Transition RunStore::mark_failed(const std::string& id, const std::string& error) {
   return transition(
       "UPDATE runs SET status = 'failed', error = ?2, finished_ms = ?3 "
-      "WHERE id = ?1 AND status = 'running';",
+      "WHERE id = ?1 AND status IN ('queued', 'running');",
       id, {error}, true);
 }
 
@@ -381,10 +387,45 @@ Result<int> RunStore::requeue_all_running() {
   if (!exec(writer_,
             "UPDATE runs SET status = 'queued', started_ms = NULL, progress_phase = '', "
             "progress_fraction = 0, progress_step = 0, progress_theta = 0 "
-            "WHERE status = 'running';")) {
+            "WHERE status = 'running' AND executor_job = '';")) {
     return database_error(writer_, "requeue the interrupted runs");
   }
   return sqlite3_changes(writer_);
+}
+
+Result<std::vector<RunRecord>> RunStore::unsubmitted_runs() {
+  return select_runs("status = 'queued' AND executor_job = ''");
+}
+
+Result<std::vector<RunRecord>> RunStore::submitted_runs() {
+  return select_runs("status IN ('queued', 'running') AND executor_job != ''");
+}
+
+Result<std::vector<RunRecord>> RunStore::select_runs(const char* condition) {
+  const std::string sql =
+      std::string("SELECT ") + kColumns + " FROM runs WHERE " + condition + " ORDER BY seq;";
+  std::lock_guard lock(read_mutex_);
+  Statement select(reader_, sql.c_str());
+  if (!select.ok()) return database_error(reader_, "list runs");
+  std::vector<RunRecord> runs;
+  int rc = 0;
+  while ((rc = select.step()) == SQLITE_ROW) runs.push_back(read_record(select));
+  if (rc != SQLITE_DONE) return database_error(reader_, "list runs");
+  return runs;
+}
+
+Transition RunStore::record_submission(const std::string& id, const std::string& job) {
+  return transition(
+      "UPDATE runs SET executor_job = ?2 WHERE id = ?1 AND status = 'queued' AND "
+      "executor_job = '';",
+      id, {job}, false);
+}
+
+Transition RunStore::mark_started(const std::string& id) {
+  return transition(
+      "UPDATE runs SET status = 'running', started_ms = ?2, attempts = attempts + 1, "
+      "progress_ms = ?2 WHERE id = ?1 AND status = 'queued' AND executor_job != '';",
+      id, {}, true);
 }
 
 Transition RunStore::remove(const std::string& id) {

@@ -56,6 +56,9 @@ struct RunRecord {
   std::string error;         ///< empty unless failed
   std::string texture_etag;  ///< strong ETag of the texture document, quoted
   int attempts = 0;          ///< times a worker started it (restarts after a crash count)
+  /// The batch job that runs it under an external executor (a Slurm job id); empty under the
+  /// worker pool, and until it is submitted.
+  std::string executor_job;
 };
 
 struct RunPage {
@@ -153,7 +156,8 @@ class RunStore {
 
   Result<StatusCounts> counts();
 
-  /// Moves the oldest queued run to running and returns it; nullopt when none is queued.
+  /// Moves the oldest queued run that no batch job holds to running and returns it; nullopt
+  /// when none is queued.
   Result<std::optional<RunRecord>> claim_next();
   /// Records a running run's progress; Transition::conflict when it is no longer running
   /// (cancelled or deleted meanwhile), which tells the worker to stop.
@@ -161,14 +165,27 @@ class RunStore {
   /// running -> succeeded.
   Transition mark_succeeded(const std::string& id, const std::string& result_json,
                             const std::string& texture_etag);
-  /// running -> failed.
+  /// queued | running -> failed (a run an executor could not start fails from queued).
   Transition mark_failed(const std::string& id, const std::string& error);
   /// queued | running -> cancelled.
   Transition cancel(const std::string& id);
   /// running -> queued (the server stops while the run is in progress).
   Transition requeue(const std::string& id);
-  /// Every running run back to queued (at start-up, after a crash); returns how many.
+  /// Every running run that no batch job holds back to queued (at start-up, after a crash);
+  /// returns how many.
   Result<int> requeue_all_running();
+
+  // Runs under an external executor (Slurm): queued -> submitted (queued, with its job) ->
+  // running (the job started) -> succeeded | failed | cancelled.
+
+  /// The queued runs no job holds yet, oldest first.
+  Result<std::vector<RunRecord>> unsubmitted_runs();
+  /// Records the job of a queued run; conflict when it is no longer queued or has one.
+  Transition record_submission(const std::string& id, const std::string& job);
+  /// queued (submitted) -> running, when its job has started.
+  Transition mark_started(const std::string& id);
+  /// The runs whose job is submitted and not finished: queued or running with a job.
+  Result<std::vector<RunRecord>> submitted_runs();
   /// Deletes a finished run's row (succeeded, failed or cancelled only); a run of a study is
   /// deleted with its study only (conflict).
   Transition remove(const std::string& id);
@@ -199,6 +216,8 @@ class RunStore {
   Transition transition(const std::string& sql, const std::string& id,
                         const std::vector<std::string>& texts, bool stamp_time);
   Transition classify_miss(const std::string& id);
+  /// The runs matching an SQL condition on the runs table, oldest first.
+  Result<std::vector<RunRecord>> select_runs(const char* condition);
 
   sqlite3* writer_ = nullptr;
   sqlite3* reader_ = nullptr;

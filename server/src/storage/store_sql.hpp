@@ -79,7 +79,7 @@ inline bool exec(sqlite3* db, const char* sql) {
 inline constexpr const char* kColumns =
     "seq, id, name, status, params_json, created_ms, started_ms, finished_ms, progress_phase, "
     "progress_fraction, progress_step, progress_theta, result_json, error, texture_etag, "
-    "attempts";
+    "attempts, executor_job";
 
 inline RunRecord read_record(const Statement& s) {
   RunRecord r;
@@ -99,6 +99,7 @@ inline RunRecord read_record(const Statement& s) {
   r.error = s.text(13);
   r.texture_etag = s.text(14);
   r.attempts = static_cast<int>(s.integer(15));
+  r.executor_job = s.text(16);
   return r;
 }
 
