@@ -55,6 +55,8 @@ paths:
     post:
       summary: Queue a run.
       security: [{bearer: []}, {}]
+      parameters:
+        - {$ref: "#/components/parameters/IdempotencyKey"}
       requestBody:
         description: Every field optional; missing or null fields take the paper's values. An
           empty body takes every default.
@@ -239,6 +241,8 @@ paths:
         ordinary runs (GET /runs/{id}) that share cached beds, and are deleted with their
         study only.
       security: [{bearer: []}, {}]
+      parameters:
+        - {$ref: "#/components/parameters/IdempotencyKey"}
       requestBody:
         content:
           application/json:
@@ -375,6 +379,8 @@ paths:
         the bed measured (height, solid fraction). A run names it by its parameter `bed`; its
         grains and width are then the bed's.
       security: [{bearer: []}, {}]
+      parameters:
+        - {$ref: "#/components/parameters/IdempotencyKey"}
       requestBody:
         description: The bed document; at most 8 MiB (20000 grains take about 1.3 MB).
         content:
@@ -458,6 +464,17 @@ components:
   securitySchemes:
     bearer: {type: http, scheme: bearer}
   parameters:
+    IdempotencyKey:
+      name: Idempotency-Key
+      in: header
+      required: false
+      description: 1 to 255 visible ASCII characters (bare or as a quoted string), unique to
+        the client's intent. A retry with the same key and the same body (as the server reads
+        it, whatever its spacing) creates nothing and answers 202 with what the first request
+        made, its Location and `Idempotent-Replayed` true; the same key with another body is a
+        422 naming Idempotency-Key; a malformed key a 400. Keys are kept in the database for
+        24 hours, through restarts and crashes (the key is committed with the run).
+      schema: {type: string, minLength: 1, maxLength: 255}
     RunId:
       name: id
       in: path

@@ -265,13 +265,18 @@ status=$(http DELETE "/runs/$second")
 expect_status 204 "$status" "delete a succeeded run"
 [ ! -e "$work/data/runs/$second.h5" ] || fail "delete left the run file"
 
-step "kill -9 during a run; the restart finishes it"
-crashed=$(post_run "$short")
+step "kill -9 during a run; the restart finishes it, and a retry with its key finds it"
+crashed=$(post_run "$short" -H 'Idempotency-Key: integration-crash-1')
 wait_status "$crashed" running 120
 kill -9 "$pid"
 wait "$pid" 2>/dev/null || true
 pid=""
 start_server --workers 1
+[ "$(post_run "$short" -H 'Idempotency-Key: integration-crash-1')" = "$crashed" ] ||
+  fail "a retry with the key made another run"
+grep -qi '^idempotent-replayed: true' "$work/headers" || fail "the retry is not marked replayed"
+expect_status 422 "$(http POST /runs -H 'Idempotency-Key: integration-crash-1' -d "$tiny")" \
+  "the key with another body"
 wait_status "$crashed" succeeded 300
 [ "$(run_field "$crashed" .attempts)" -ge 2 ] || fail "the run was not restarted"
 

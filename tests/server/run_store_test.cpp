@@ -56,11 +56,11 @@ class RunStoreTest : public ::testing::Test {
 };
 
 TEST_F(RunStoreTest, MigratesOnceAndReopens) {
-  EXPECT_EQ(store_->schema_version(), 3);
+  EXPECT_EQ(store_->schema_version(), 4);
   ASSERT_EQ(store_->create("a", "first", "{}", 10), RunStore::CreateOutcome::created);
   store_.reset();
   store_ = open();
-  EXPECT_EQ(store_->schema_version(), 3);
+  EXPECT_EQ(store_->schema_version(), 4);
   EXPECT_EQ(status_of("a"), RunStatus::queued);
 }
 
@@ -282,7 +282,7 @@ TEST_F(RunStoreTest, AFileOfSchemaOneKeepsItsRunsWhenMigrated) {
 
   store_ = open();
   ASSERT_TRUE(store_);
-  EXPECT_EQ(store_->schema_version(), 3);
+  EXPECT_EQ(store_->schema_version(), 4);
   auto old = store_->get("old");
   ASSERT_TRUE(old.ok() && old.value());
   EXPECT_EQ(old.value()->name, "kept");

@@ -24,6 +24,7 @@
 #include <thread>
 
 #include "app/application.hpp"
+#include "app/route_helpers.hpp"
 #include "bed_fixture.hpp"
 #include "jobs/worker_pool.hpp"
 #include "storage/run_store.hpp"
@@ -967,6 +968,60 @@ TEST(Server, StudiesAreValidatedCappedCancelledAndDeleted) {
   EXPECT_TRUE(is_problem(server.get("/studies/nope"), 404));
   EXPECT_TRUE(is_problem(server.post("/studies/nope/cancel", ""), 404));
   EXPECT_TRUE(is_problem(server.del("/studies/nope"), 404));
+}
+
+TEST(Server, AnIdempotencyKeyMakesARetryAnswerWithTheFirstRun) {
+  const std::filesystem::path dir = fresh_directory();
+  const httplib::Headers key = {{"Idempotency-Key", "run-7f3a"}};
+  std::string id;
+  {
+    TestServer server(0, 64, {}, dir);
+    const Reply first = server.post("/runs", kTinyRun.dump(), "application/json", key);
+    ASSERT_EQ(first.status, 202) << first.body;
+    id = first.document()["id"];
+    EXPECT_TRUE(first.header(std::string(nscd::app::kReplayedHeader)).empty());
+    // The same body spelt otherwise is the same body.
+    const Reply retry = server.post("/runs", kTinyRun.dump(2), "application/json", key);
+    ASSERT_EQ(retry.status, 202) << retry.body;
+    EXPECT_EQ(retry.document()["id"], id);
+    EXPECT_EQ(retry.header("Location"), "/runs/" + id);
+    EXPECT_EQ(retry.header(std::string(nscd::app::kReplayedHeader)), "true");
+    EXPECT_EQ(server.get("/runs").document()["runs"].size(), 1u);
+
+    json other = kTinyRun;
+    other["friction"] = 0.3;
+    const Reply reused = server.post("/runs", other.dump(), "application/json", key);
+    EXPECT_TRUE(is_problem(reused, 422)) << reused.body;
+    EXPECT_EQ(problem_fields(reused), (std::set<std::string>{"Idempotency-Key"}));
+    for (const std::string& bad : {std::string(300, 'k'), std::string("two words")}) {
+      const Reply refused =
+          server.post("/runs", kTinyRun.dump(), "application/json", {{"Idempotency-Key", bad}});
+      EXPECT_TRUE(is_problem(refused, 400)) << bad;
+      EXPECT_EQ(problem_fields(refused), (std::set<std::string>{"Idempotency-Key"}));
+    }
+    // Another route has keys of its own: the same key makes a study.
+    const json study = {{"base", kTinyRun}, {"vary", {{"seed", {1, 2}}}}};
+    const Reply made = server.post("/studies", study.dump(), "application/json", key);
+    ASSERT_EQ(made.status, 202) << made.body;
+    const Reply again = server.post("/studies", study.dump(), "application/json", key);
+    EXPECT_EQ(again.document()["id"], made.document()["id"]);
+    EXPECT_EQ(server.get("/runs").document()["runs"].size(), 3u);
+    // Beds are named by their content; their keys are still checked.
+    const std::string bed = nscd::testing::rained_bed_document(30, 6.0, 5);
+    const httplib::Headers bed_key = {{"Idempotency-Key", "bed-1"}};
+    EXPECT_EQ(server.post("/beds", bed, "application/json", bed_key).status, 201);
+    EXPECT_EQ(server.post("/beds", bed, "application/json", bed_key).status, 200);
+    const std::string other_bed = nscd::testing::rained_bed_document(30, 6.0, 6);
+    EXPECT_TRUE(is_problem(server.post("/beds", other_bed, "application/json", bed_key), 422));
+  }
+  // The key is in the database: a retry after a restart finds the run.
+  TestServer server(0, 64, {}, dir);
+  const Reply after = server.post("/runs", kTinyRun.dump(), "application/json", key);
+  EXPECT_EQ(after.status, 202);
+  EXPECT_EQ(after.document()["id"], id);
+  EXPECT_EQ(server.get("/runs").document()["runs"].size(), 3u);
+  std::error_code error;
+  std::filesystem::remove_all(dir, error);
 }
 
 TEST(Server, EveryRouteIsInTheOpenApiDocument) {

@@ -23,8 +23,30 @@ export function setToken(token) {
   } catch { /* storage disabled: the token lives for this request only */ }
 }
 
-async function request(method, path, body) {
-  const init = { method, headers: { Accept: 'application/json' } };
+/** A fresh Idempotency-Key: a retry of the same POST with it cannot create a second run. */
+function newKey() {
+  if (window.crypto && typeof window.crypto.randomUUID === 'function') return window.crypto.randomUUID();
+  const bytes = new Uint8Array(16);
+  window.crypto.getRandomValues(bytes);
+  return Array.from(bytes, (b) => b.toString(16).padStart(2, '0')).join('');
+}
+
+/** A POST that creates something: sent with a key, and sent again with it (twice at most) when
+ *  the answer was lost on the way, so that the server makes the thing once. */
+async function create(path, body) {
+  const key = newKey();
+  for (let attempt = 0; ; attempt++) {
+    try {
+      return await request('POST', path, body, { 'Idempotency-Key': key });
+    } catch (error) {
+      if (error instanceof ApiError || attempt >= 2) throw error;
+      await new Promise((resolve) => setTimeout(resolve, 500));
+    }
+  }
+}
+
+async function request(method, path, body, headers = {}) {
+  const init = { method, headers: { Accept: 'application/json', ...headers } };
   // Sent on reads too: a server started with --reads token wants it there as well.
   const token = getToken();
   if (token) init.headers.Authorization = `Bearer ${token}`;
@@ -53,7 +75,7 @@ export const api = {
   },
   params: () => request('GET', '/params'),
   getRun: (id) => request('GET', `/runs/${enc(id)}`),
-  createRun: (params) => request('POST', '/runs', params),
+  createRun: (params) => create('/runs', params),
   cancelRun: (id) => request('POST', `/runs/${enc(id)}/cancel`),
   deleteRun: (id) => request('DELETE', `/runs/${enc(id)}`),
   texture: (id) => request('GET', `/runs/${enc(id)}/texture`),
@@ -69,7 +91,7 @@ export const api = {
     return request('GET', `/studies?${query}`);
   },
   getStudy: (id) => request('GET', `/studies/${enc(id)}`),
-  createStudy: (spec) => request('POST', '/studies', spec),
+  createStudy: (spec) => create('/studies', spec),
   cancelStudy: (id) => request('POST', `/studies/${enc(id)}/cancel`),
   deleteStudy: (id) => request('DELETE', `/studies/${enc(id)}`),
   studySummary: (id) => request('GET', `/studies/${enc(id)}/summary`),

@@ -162,12 +162,27 @@ Response handle_create(const ApiContext& context, const Request& request) {
     }
   }
   const std::string params_json = api::to_json(params).dump();
+  KeyRead key = read_idempotency_key(request, "POST /runs", params_json);
+  if (key.failure) return *key.failure;
 
   std::string id;
   for (int attempt = 0; attempt < 4; ++attempt) {
     id = new_resource_id();
-    const auto outcome = context.store->create(id, params.name, params_json, context.queue_limit);
+    std::string replayed;
+    const auto outcome = context.store->create(id, params.name, params_json, context.queue_limit,
+                                               key.key ? &*key.key : nullptr, &replayed);
     if (outcome == storage::RunStore::CreateOutcome::created) break;
+    if (outcome == storage::RunStore::CreateOutcome::replayed) {
+      return replay(replayed, "/runs/", [&](const std::string& run_id) {
+        Result<std::optional<RunRecord>> run = context.store->get(run_id);
+        return run.ok() && run.value() ? std::optional<json>(run_to_json(*run.value()))
+                                       : std::nullopt;
+      });
+    }
+    if (outcome == storage::RunStore::CreateOutcome::key_reused) {
+      return validation_problem(Status::failure(
+          "Idempotency-Key", "was used for another body; a retry must send the same body"));
+    }
     if (outcome == storage::RunStore::CreateOutcome::queue_full) {
       Response response = problem(429, "the queue holds " + std::to_string(context.queue_limit) +
                                            " runs already; retry later");
@@ -385,6 +400,15 @@ Response handle_create_bed(const ApiContext& context, const Request& request) {
   Result<api::ImportedBed> parsed = api::parse_bed_document(body.value());
   if (!parsed.ok()) return validation_problem(parsed.status());
   const api::ImportedBed& bed = parsed.value();
+  // A bed is named by its content, so a retry stores nothing new; the key is still checked,
+  // so that the same key with another bed is refused as on the other routes.
+  KeyRead key = read_idempotency_key(request, "POST /beds", bed.id);
+  if (key.failure) return *key.failure;
+  if (key.key && context.store->remember_key(*key.key, bed.id) ==
+                     storage::RunStore::CreateOutcome::key_reused) {
+    return validation_problem(Status::failure(
+        "Idempotency-Key", "was used for another body; a retry must send the same body"));
+  }
 
   // The id is the hash of the content: a bed uploaded before is the same bed (a damaged copy
   // is written again).

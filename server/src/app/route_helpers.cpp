@@ -11,6 +11,7 @@
 
 #include "jobs/experiment.hpp"
 #include "nscd/api/errors.hpp"
+#include "nscd/api/hash.hpp"
 #include "storage/run_file.hpp"
 
 namespace nscd::app {
@@ -149,6 +150,37 @@ std::optional<Response> check_json_type(const Request& request) {
     }
   }
   return std::nullopt;
+}
+
+KeyRead read_idempotency_key(const Request& request, const std::string& scope,
+                             const std::string& canonical_body) {
+  KeyRead read;
+  const std::optional<std::string> header = request.header("idempotency-key");
+  if (!header) return read;
+  std::string key = *header;
+  if (key.size() >= 2 && key.front() == '"' && key.back() == '"')
+    key = key.substr(1, key.size() - 2);
+  const bool visible =
+      std::all_of(key.begin(), key.end(), [](char c) { return c > ' ' && c < 127; });
+  if (key.empty() || key.size() > 255 || !visible) {
+    read.failure = validation_problem(
+        Status::failure("Idempotency-Key", "must be 1 to 255 visible ASCII characters"), 400);
+    return read;
+  }
+  read.key = storage::IdempotencyKey{scope, key, api::fnv1a_hex(canonical_body)};
+  return read;
+}
+
+Response replay(const std::string& id, const std::string& prefix,
+                const std::function<std::optional<json>(const std::string&)>& render) {
+  const std::optional<json> resource = render(id);
+  if (!resource) {
+    return problem(404, "the key's first request made " + prefix + id + ", deleted since");
+  }
+  Response response = json_ok(*resource, 202);
+  response.headers.emplace_back("Location", prefix + id);
+  response.headers.emplace_back(kReplayedHeader, "true");
+  return response;
 }
 
 http::Handler bind_handler(const ApiContext& context, ApiHandler handler) {

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <initializer_list>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -45,6 +46,24 @@ http::Handler bind_read_handler(const ApiContext& context, ApiHandler handler);
 /// The texture document of a succeeded run, from the cache or its file.
 Result<std::shared_ptr<const std::string>> load_texture(const ApiContext& context,
                                                         const storage::RunRecord& run);
+/// The Idempotency-Key of a creating POST, or the 400 of a malformed one.
+struct KeyRead {
+  std::optional<storage::IdempotencyKey> key;  ///< nullopt: the request has none
+  std::optional<http::Response> failure;
+};
+/// Reads the header (1 to 255 visible ASCII characters, bare or as a quoted string) for the
+/// route `scope`; the fingerprint is the hash of `canonical_body`, the body as the server
+/// understood it (so that a retry that differs in spacing or field order is the same body).
+KeyRead read_idempotency_key(const http::Request& request, const std::string& scope,
+                             const std::string& canonical_body);
+/// The header of an answer that replays the first one.
+inline constexpr const char* kReplayedHeader = "Idempotent-Replayed";
+/// The answer to a retry of a creating POST: 202 with the resource `id` the first made
+/// (as `render` shows it now), its Location under `prefix`, and Idempotent-Replayed: true; a
+/// 404 if it has been deleted since.
+http::Response replay(
+    const std::string& id, const std::string& prefix,
+    const std::function<std::optional<nlohmann::json>(const std::string&)>& render);
 /// A body labelled as something else than JSON: the 415 to answer.
 std::optional<http::Response> check_json_type(const http::Request& request);
 

@@ -176,12 +176,27 @@ Response handle_create_study(const ApiContext& context, const Request& request) 
   for (const api::StudyRun& run : runs.value()) {
     new_runs.push_back({"", run.params.name, api::to_json(run.params).dump(), run.point.dump()});
   }
+  KeyRead key = read_idempotency_key(request, "POST /studies", study.spec_json);
+  if (key.failure) return *key.failure;
   auto outcome = storage::RunStore::CreateOutcome::duplicate_id;
+  std::string replayed;
   for (int attempt = 0; attempt < 4 && outcome == storage::RunStore::CreateOutcome::duplicate_id;
        ++attempt) {
     study.id = new_resource_id();
     for (storage::NewStudyRun& run : new_runs) run.run_id = new_resource_id();
-    outcome = context.store->create_study(study, new_runs, context.queue_limit);
+    outcome = context.store->create_study(study, new_runs, context.queue_limit,
+                                          key.key ? &*key.key : nullptr, &replayed);
+  }
+  if (outcome == storage::RunStore::CreateOutcome::replayed) {
+    return replay(replayed, "/studies/", [&](const std::string& study_id) {
+      StudyLookup found = find_study(context, study_id);
+      return found.study ? std::optional<json>(study_to_json(*found.study, found.members, true))
+                         : std::nullopt;
+    });
+  }
+  if (outcome == storage::RunStore::CreateOutcome::key_reused) {
+    return validation_problem(Status::failure(
+        "Idempotency-Key", "was used for another body; a retry must send the same body"));
   }
   if (outcome == storage::RunStore::CreateOutcome::queue_full) {
     Response response = problem(429, "the study's " + std::to_string(new_runs.size()) +

@@ -13,6 +13,7 @@
 #include <thread>
 #include <utility>
 
+#include "nscd/api/hash.hpp"
 #include "nscd/api/texture_json.hpp"
 #include "storage/run_file.hpp"
 
@@ -84,14 +85,7 @@ nlohmann::json precursors_json(const std::vector<Precursor>& precursors) {
 
 // A strong ETag of a document: the quoted 64-bit FNV-1a of its bytes.
 std::string texture_etag(const std::string& document) {
-  std::uint64_t hash = 14695981039346656037ull;
-  for (const char c : document) {
-    hash ^= static_cast<unsigned char>(c);
-    hash *= 1099511628211ull;
-  }
-  char text[24];
-  std::snprintf(text, sizeof text, "\"%016llx\"", static_cast<unsigned long long>(hash));
-  return text;
+  return "\"" + api::fnv1a_hex(document) + "\"";
 }
 
 // The `result` of the run resource: the headline numbers, the solver's record and where the

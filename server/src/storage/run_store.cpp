@@ -23,7 +23,7 @@ using sqlite::Value;
 
 // The schema, one step per entry: entry i takes the file from version i to version i + 1.
 // Never edit a shipped entry; append a new one.
-constexpr std::array<const char*, 3> kMigrations = {
+constexpr std::array<const char*, 4> kMigrations = {
     R"sql(
 CREATE TABLE runs (
   seq INTEGER PRIMARY KEY AUTOINCREMENT,
@@ -72,6 +72,18 @@ CREATE TABLE study_runs (
     // the worker pool.
     R"sql(
 ALTER TABLE runs ADD COLUMN executor_job TEXT NOT NULL DEFAULT '';
+)sql",
+    // The Idempotency-Keys of the creating POSTs, with what each made.
+    R"sql(
+CREATE TABLE idempotency_keys (
+  scope TEXT NOT NULL,
+  key TEXT NOT NULL,
+  fingerprint TEXT NOT NULL,
+  resource_id TEXT NOT NULL,
+  created_ms INTEGER NOT NULL,
+  PRIMARY KEY (scope, key)
+);
+CREATE INDEX idempotency_keys_created ON idempotency_keys (created_ms);
 )sql",
 };
 
@@ -203,19 +215,61 @@ int RunStore::schema_version() const {
 }
 
 RunStore::CreateOutcome RunStore::create(const std::string& id, const std::string& name,
-                                         const std::string& params_json, int queue_limit) {
+                                         const std::string& params_json, int queue_limit,
+                                         const IdempotencyKey* key, std::string* replayed_id) {
   std::lock_guard lock(write_mutex_);
+  if (key != nullptr && !exec(writer_, "BEGIN IMMEDIATE;")) return CreateOutcome::error;
+  auto finish = [this, key](CreateOutcome outcome) {
+    if (key == nullptr) return outcome;
+    if (outcome == CreateOutcome::created && !exec(writer_, "COMMIT;")) {
+      exec(writer_, "ROLLBACK;");
+      return CreateOutcome::error;
+    }
+    if (outcome != CreateOutcome::created) exec(writer_, "ROLLBACK;");
+    return outcome;
+  };
+  if (key != nullptr) {
+    const sqlite::KeyLookup seen = sqlite::look_up_key(writer_, *key, now_ms());
+    if (seen.failed) return finish(CreateOutcome::error);
+    if (seen.found) {
+      if (seen.fingerprint != key->fingerprint) return finish(CreateOutcome::key_reused);
+      if (replayed_id != nullptr) *replayed_id = seen.resource_id;
+      return finish(CreateOutcome::replayed);
+    }
+  }
   Statement insert(writer_,
                    "INSERT INTO runs (id, name, status, params_json, created_ms) "
                    "SELECT ?1, ?2, 'queued', ?3, ?4 "
                    "WHERE (SELECT count(*) FROM runs WHERE status = 'queued') < ?5;");
   if (!insert.bind({id, name, params_json, now_ms(), std::int64_t{queue_limit}})) {
-    return CreateOutcome::error;
+    return finish(CreateOutcome::error);
   }
   const int rc = insert.step();
-  if (rc == SQLITE_CONSTRAINT) return CreateOutcome::duplicate_id;
-  if (rc != SQLITE_DONE) return CreateOutcome::error;
-  return sqlite3_changes(writer_) == 1 ? CreateOutcome::created : CreateOutcome::queue_full;
+  if (rc == SQLITE_CONSTRAINT) return finish(CreateOutcome::duplicate_id);
+  if (rc != SQLITE_DONE) return finish(CreateOutcome::error);
+  if (sqlite3_changes(writer_) != 1) return finish(CreateOutcome::queue_full);
+  if (key != nullptr && !sqlite::record_key(writer_, *key, id, now_ms())) {
+    return finish(CreateOutcome::error);
+  }
+  return finish(CreateOutcome::created);
+}
+
+RunStore::CreateOutcome RunStore::remember_key(const IdempotencyKey& key,
+                                               const std::string& resource_id) {
+  std::lock_guard lock(write_mutex_);
+  if (!exec(writer_, "BEGIN IMMEDIATE;")) return CreateOutcome::error;
+  const std::int64_t now = now_ms();
+  const sqlite::KeyLookup seen = sqlite::look_up_key(writer_, key, now);
+  CreateOutcome outcome = CreateOutcome::error;
+  if (!seen.failed && seen.found) {
+    outcome =
+        seen.fingerprint == key.fingerprint ? CreateOutcome::replayed : CreateOutcome::key_reused;
+  } else if (!seen.failed && sqlite::record_key(writer_, key, resource_id, now)) {
+    outcome = CreateOutcome::created;
+  }
+  if (outcome == CreateOutcome::created && exec(writer_, "COMMIT;")) return outcome;
+  exec(writer_, "ROLLBACK;");
+  return outcome == CreateOutcome::created ? CreateOutcome::error : outcome;
 }
 
 Result<std::optional<RunRecord>> RunStore::get(const std::string& id) {

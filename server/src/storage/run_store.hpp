@@ -117,6 +117,17 @@ RunStatus study_status(const StudyRecord& study, const std::vector<StudyMember>&
 /// while it is unchanged.
 std::string study_summary_key(const std::vector<StudyMember>& members);
 
+/// The Idempotency-Key of a POST that creates something (the IETF httpapi draft), with the
+/// fingerprint of its body: a retry with the same key and body gets what the first made.
+struct IdempotencyKey {
+  std::string scope;  ///< the route, "POST /runs"
+  std::string key;
+  std::string fingerprint;
+};
+
+/// How long a key is remembered: a day.
+inline constexpr std::int64_t kIdempotencyKeepMs = 24 * 3600 * 1000;
+
 /// What a state transition did.
 enum class Transition : std::uint8_t {
   done,       ///< the run was in an allowed state and moved
@@ -141,11 +152,25 @@ class RunStore {
   /// The schema version the file is at after open().
   int schema_version() const;
 
-  enum class CreateOutcome : std::uint8_t { created, queue_full, duplicate_id, error };
-  /// Inserts a queued run unless `queue_limit` runs are already queued (one statement, so the
-  /// check and the insert are atomic).
+  enum class CreateOutcome : std::uint8_t {
+    created,
+    queue_full,
+    duplicate_id,
+    error,
+    replayed,    ///< the key was used before with the same body: `replayed_id` is what it made
+    key_reused,  ///< the key was used before with another body
+  };
+  /// Inserts a queued run unless `queue_limit` runs are already queued (the check and the
+  /// insert are atomic). With a key, the key is recorded in the same transaction, and a key
+  /// seen before (within kIdempotencyKeepMs) creates nothing.
   CreateOutcome create(const std::string& id, const std::string& name,
-                       const std::string& params_json, int queue_limit);
+                       const std::string& params_json, int queue_limit,
+                       const IdempotencyKey* key = nullptr, std::string* replayed_id = nullptr);
+
+  /// Records `key` for `resource_id` unless it is known: created, replayed (the same
+  /// fingerprint), key_reused (another one) or error. For routes whose resources are not rows
+  /// here (POST /beds).
+  CreateOutcome remember_key(const IdempotencyKey& key, const std::string& resource_id);
 
   /// nullopt in the value: no such run.
   Result<std::optional<RunRecord>> get(const std::string& id);
@@ -196,7 +221,8 @@ class RunStore {
   /// when the queue would then hold more than `queue_limit` runs; duplicate_id when an id is
   /// taken (draw new ones).
   CreateOutcome create_study(const StudyRecord& study, const std::vector<NewStudyRun>& runs,
-                             int queue_limit);
+                             int queue_limit, const IdempotencyKey* key = nullptr,
+                             std::string* replayed_id = nullptr);
   Result<std::optional<StudyRecord>> get_study(const std::string& id);
   /// Newest first, like list().
   Result<StudyPage> list_studies(int limit, std::optional<std::int64_t> before);

@@ -103,4 +103,47 @@ inline RunRecord read_record(const Statement& s) {
   return r;
 }
 
+// What an Idempotency-Key was used for, looked up inside the caller's transaction (which also
+// forgets the keys older than kIdempotencyKeepMs).
+struct KeyLookup {
+  bool failed = false;
+  bool found = false;
+  std::string fingerprint;
+  std::string resource_id;
+};
+
+inline KeyLookup look_up_key(sqlite3* db, const IdempotencyKey& key, std::int64_t now) {
+  KeyLookup lookup;
+  Statement forget(db, "DELETE FROM idempotency_keys WHERE created_ms < ?1;");
+  if (!forget.bind({now - kIdempotencyKeepMs}) || forget.step() != SQLITE_DONE) {
+    lookup.failed = true;
+    return lookup;
+  }
+  Statement select(db,
+                   "SELECT fingerprint, resource_id FROM idempotency_keys "
+                   "WHERE scope = ?1 AND key = ?2;");
+  if (!select.bind({key.scope, key.key})) {
+    lookup.failed = true;
+    return lookup;
+  }
+  const int rc = select.step();
+  if (rc == SQLITE_ROW) {
+    lookup.found = true;
+    lookup.fingerprint = select.text(0);
+    lookup.resource_id = select.text(1);
+  } else if (rc != SQLITE_DONE) {
+    lookup.failed = true;
+  }
+  return lookup;
+}
+
+inline bool record_key(sqlite3* db, const IdempotencyKey& key, const std::string& resource_id,
+                       std::int64_t now) {
+  Statement insert(db,
+                   "INSERT INTO idempotency_keys (scope, key, fingerprint, resource_id, "
+                   "created_ms) VALUES (?1, ?2, ?3, ?4, ?5);");
+  return insert.bind({key.scope, key.key, key.fingerprint, resource_id, now}) &&
+         insert.step() == SQLITE_DONE;
+}
+
 }  // namespace nscd::storage::sqlite

@@ -72,7 +72,8 @@ std::string study_summary_key(const std::vector<StudyMember>& members) {
 
 RunStore::CreateOutcome RunStore::create_study(const StudyRecord& study,
                                                const std::vector<NewStudyRun>& runs,
-                                               int queue_limit) {
+                                               int queue_limit, const IdempotencyKey* key,
+                                               std::string* replayed_id) {
   std::lock_guard lock(write_mutex_);
   if (!exec(writer_, "BEGIN IMMEDIATE;")) return CreateOutcome::error;
   // Every failure below rolls the whole study back.
@@ -80,6 +81,16 @@ RunStore::CreateOutcome RunStore::create_study(const StudyRecord& study,
     exec(writer_, "ROLLBACK;");
     return outcome;
   };
+  const std::int64_t now = now_ms();
+  if (key != nullptr) {
+    const sqlite::KeyLookup seen = sqlite::look_up_key(writer_, *key, now);
+    if (seen.failed) return abandon(CreateOutcome::error);
+    if (seen.found) {
+      if (seen.fingerprint != key->fingerprint) return abandon(CreateOutcome::key_reused);
+      if (replayed_id != nullptr) *replayed_id = seen.resource_id;
+      return abandon(CreateOutcome::replayed);
+    }
+  }
   {
     Statement count(writer_, "SELECT count(*) FROM runs WHERE status = 'queued';");
     if (count.step() != SQLITE_ROW) return abandon(CreateOutcome::error);
@@ -87,7 +98,6 @@ RunStore::CreateOutcome RunStore::create_study(const StudyRecord& study,
       return abandon(CreateOutcome::queue_full);
     }
   }
-  const std::int64_t now = now_ms();
   {
     Statement insert(writer_,
                      "INSERT INTO studies (id, name, spec_json, axes_json, created_ms) "
@@ -116,6 +126,9 @@ RunStore::CreateOutcome RunStore::create_study(const StudyRecord& study,
                     {study.id, static_cast<std::int64_t>(i), run.run_id, run.point_json})) {
       return abandon(CreateOutcome::error);
     }
+  }
+  if (key != nullptr && !sqlite::record_key(writer_, *key, study.id, now)) {
+    return abandon(CreateOutcome::error);
   }
   if (!exec(writer_, "COMMIT;")) return abandon(CreateOutcome::error);
   return CreateOutcome::created;
