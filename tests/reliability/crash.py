@@ -17,7 +17,8 @@ re-queueing commit, or during the checks: it counts as a kill of its kind all th
 After every kill the server starts again on the same directory, and the suite checks: the
 database passes PRAGMA integrity_check; every run answered 202 is listed exactly once; no two
 runs share a name (each POST has a unique one); a run is listed without a 202 only if its POST
-had no answer ("in doubt"); every *.h5 in DATA/runs and DATA/beds opens (h5ls -r); every
+had no answer ("in doubt"), and each such POST, sent again with its Idempotency-Key after the
+restart, is answered with the run the first made or makes it then, never a second; every *.h5 in DATA/runs and DATA/beds opens (h5ls -r); every
 succeeded run has its file and its texture; a finished run stays as it was; no .partial file of
 a dead process is left after start-up. At the end every run must be succeeded, or cancelled if
 and only if the driver's cancel was answered 200; the server must stop on SIGTERM with 0.
@@ -56,7 +57,7 @@ class ServerDied(Exception):
     """The server went away while the suite talked to it (an injected kill)."""
 
 
-def once(port, method, path, body=None, timeout=60):
+def once(port, method, path, body=None, timeout=60, headers=None):
     """One request on a fresh connection, never retried (a retried POST could create a run
     twice). Returns (sent, response): sent is False when the connection was refused, the
     response None when the request went out but no answer came back."""
@@ -67,7 +68,7 @@ def once(port, method, path, body=None, timeout=60):
         connection.close()
         return False, None
     try:
-        headers = {}
+        headers = dict(headers or {})
         data = None
         if body is not None:
             data = json.dumps(body)
@@ -112,6 +113,8 @@ class Suite:
         self.submitted = {}  # name -> body
         self.accepted = {}  # name -> id (answered 202)
         self.in_doubt = set()  # names POSTed without an answer, not yet looked for
+        self.retried_replayed = 0  # POSTs in doubt sent again: answered with the first's run
+        self.retried_created = 0  # ... answered with a run made by the retry
         self.doubt_present = {}  # name -> id: in doubt, found recorded (then tracked)
         self.doubt_absent = set()  # in doubt, found not recorded: must never appear
         self.refused = {}  # name -> why (429, connection refused): must never appear
@@ -171,7 +174,8 @@ class Suite:
         body = dict(params, name=name)
         with self.lock:
             self.submitted[name] = body
-        sent, answer = once(port, "POST", "/runs", body)
+        # The name is unique to the POST: it is its Idempotency-Key too.
+        sent, answer = once(port, "POST", "/runs", body, headers={"Idempotency-Key": name})
         with self.lock:
             if answer is None:
                 if sent:
@@ -188,6 +192,25 @@ class Suite:
                 return None
             self.problems.append("POST /runs %s: %d %s" % (name, answer.status, answer.body[:300]))
             return None
+
+    def retry_in_doubt(self):
+        """Sends every POST in doubt again with its key: the server must answer with the run the
+        first one made if it was recorded (replayed), or make it now, and never make two."""
+        with self.lock:
+            names = sorted(self.in_doubt)
+        for name in names:
+            with self.lock:
+                body = self.submitted[name]
+            _, answer = once(self.server.port, "POST", "/runs", body,
+                             headers={"Idempotency-Key": name})
+            if answer is None or answer.status != 202:
+                continue  # still in doubt: the listing decides, as without a key
+            with self.lock:
+                self.in_doubt.discard(name)
+                self.accepted[name] = answer.json()["id"]
+                replayed = answer.headers.get("idempotent-replayed") == "true"
+                self.retried_replayed += replayed
+                self.retried_created += not replayed
 
     def cancel(self, port, run_id):
         with self.lock:
@@ -583,6 +606,7 @@ class Suite:
                 return False
             self.check_partials()
             self.check_database()
+            self.retry_in_doubt()
             self.check_runs(every_texture)
             self.check_files()
             self.raise_problems()
@@ -681,6 +705,9 @@ class Suite:
             (self.starts - 1, len(self.submitted), len(self.accepted), len(self.refused),
              len(self.doubt_present) + len(self.doubt_absent), len(self.doubt_present),
              len(self.doubt_absent)))
+        log("  POSTs in doubt sent again with their Idempotency-Key: %d answered with the run "
+            "the first had made, %d made by the retry (the first was not recorded)" %
+            (self.retried_replayed, self.retried_created))
         log("  runs lost 0, duplicated 0; final: " +
             ", ".join("%s %d" % kv for kv in sorted(statuses.items())) +
             "; cancels answered 200: %d, 409: %d, in doubt: %d" %
