@@ -209,20 +209,9 @@ Response handle_create(const ApiContext& context, const Request& request) {
 
 Response handle_list(const ApiContext& context, const Request& request) {
   Status errors = check_query(request, {"limit", "page_token", "status"});
-  int limit = kDefaultLimit;
-  if (const auto text = request.query_param("limit")) {
-    const auto value = parse_integer(*text);
-    if (!value || *value < 1 || *value > kMaxLimit) {
-      errors.add("limit", "must be an integer in [1, " + std::to_string(kMaxLimit) + "]");
-    } else {
-      limit = static_cast<int>(*value);
-    }
-  }
-  std::optional<std::int64_t> before;
-  if (const auto text = request.query_param("page_token")) {
-    before = decode_page_token(*text);
-    if (!before) errors.add("page_token", "is not a page token of this server");
-  }
+  const PageQuery page_query = read_page_query(request, errors);
+  const int limit = page_query.limit;
+  const std::optional<std::int64_t> before = page_query.before;
   std::vector<RunStatus> statuses;
   if (const auto text = request.query_param("status")) {
     std::size_t start = 0;

@@ -128,6 +128,23 @@ std::string encode_page_token(std::int64_t before) {
   return text;
 }
 
+PageQuery read_page_query(const Request& request, Status& errors) {
+  PageQuery query;
+  if (const auto text = request.query_param("limit")) {
+    const auto value = parse_integer(*text);
+    if (!value || *value < 1 || *value > kMaxLimit) {
+      errors.add("limit", "must be an integer in [1, " + std::to_string(kMaxLimit) + "]");
+    } else {
+      query.limit = static_cast<int>(*value);
+    }
+  }
+  if (const auto text = request.query_param("page_token")) {
+    query.before = decode_page_token(*text);
+    if (!query.before) errors.add("page_token", "is not a page token of this server");
+  }
+  return query;
+}
+
 std::optional<std::int64_t> decode_page_token(const std::string& token) {
   if (token.empty() || token.size() > 15) return std::nullopt;
   std::int64_t value = 0;

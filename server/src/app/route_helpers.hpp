@@ -36,6 +36,13 @@ std::optional<double> parse_number(const std::string& text);
 /// RFC 3339, or null.
 nlohmann::json optional_time(const std::optional<std::int64_t>& ms);
 std::string encode_page_token(std::int64_t before);
+/// A list's `limit` (default kDefaultLimit) and `page_token` (where the page starts).
+struct PageQuery {
+  int limit = kDefaultLimit;
+  std::optional<std::int64_t> before;
+};
+/// Reads them from the query, adding what is wrong with them to `errors`.
+PageQuery read_page_query(const http::Request& request, Status& errors);
 std::optional<std::int64_t> decode_page_token(const std::string& token);
 /// A route's handler, given the context it serves.
 using ApiHandler = http::Response (*)(const ApiContext&, const http::Request&);
