@@ -253,12 +253,14 @@ void SlurmExecutor::submit_queued(const std::vector<SlurmJob>& jobs) {
         (void)store_.record_submission(run.id, *found);
         continue;
       }
-      if (storage::read_texture_json(run_file(run.id)).ok()) {
+      if (const Result<std::string> texture = storage::read_texture_json(run_file(run.id));
+          texture.ok()) {
         // Its job ran and left a valid file, then aged out of Slurm's memory.
-        if (store_.record_submission(run.id, "unknown") == storage::Transition::done &&
+        storage::RunRecord submitted = run;
+        submitted.executor_job = "unknown";
+        if (store_.record_submission(run.id, submitted.executor_job) == storage::Transition::done &&
             store_.mark_started(run.id) == storage::Transition::done) {
-          Result<std::optional<storage::RunRecord>> started = store_.get(run.id);
-          if (started.ok() && started.value()) succeed_from_file(*started.value());
+          succeed(submitted, texture.value());
         }
         continue;
       }
@@ -342,7 +344,7 @@ void SlurmExecutor::settle(const storage::RunRecord& run, const std::optional<Sl
   const bool completed = job && slurm_phase(job->state) == SlurmPhase::completed;
   const Result<std::string> texture = storage::read_texture_json(run_file(run.id));
   if ((completed || !job) && texture.ok()) {
-    succeed_from_file(run);
+    succeed(run, texture.value());
     return;
   }
   std::string error;
@@ -360,19 +362,14 @@ void SlurmExecutor::settle(const storage::RunRecord& run, const std::optional<Sl
   fail(run, error);
 }
 
-void SlurmExecutor::succeed_from_file(const storage::RunRecord& run) {
-  const Result<std::string> texture = storage::read_texture_json(run_file(run.id));
+void SlurmExecutor::succeed(const storage::RunRecord& run, const std::string& texture_json) {
   const std::optional<std::string> result = read_file(job_dir(run.id) / "result.json");
   const nlohmann::json parsed =
       result ? nlohmann::json::parse(*result, nullptr, false) : nlohmann::json();
-  if (!texture.ok()) {
-    fail(run, "the run file is not valid: " + texture.status().to_string());
-    return;
-  }
   // A job that aged out of Slurm before its result was read still has its file's texture.
   const std::string result_json = parsed.is_object() ? parsed.dump() : std::string("{}");
   const storage::Transition marked =
-      store_.mark_succeeded(run.id, result_json, texture_etag(texture.value()));
+      store_.mark_succeeded(run.id, result_json, texture_etag(texture_json));
   if (marked != storage::Transition::done) return;
   std::error_code error;
   std::filesystem::remove_all(job_dir(run.id), error);

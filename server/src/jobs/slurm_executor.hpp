@@ -107,7 +107,8 @@ class SlurmExecutor final : public Executor {
   void submit_queued(const std::vector<SlurmJob>& jobs);
   void follow_submitted(const std::vector<SlurmJob>& jobs);
   void settle(const storage::RunRecord& run, const std::optional<SlurmJob>& job);
-  void succeed_from_file(const storage::RunRecord& run);
+  /// Records the success of a run whose file read back as `texture_json`.
+  void succeed(const storage::RunRecord& run, const std::string& texture_json);
   void fail(const storage::RunRecord& run, const std::string& error);
   std::filesystem::path job_dir(const std::string& run_id) const;
   std::filesystem::path run_file(const std::string& run_id) const;
