@@ -606,6 +606,17 @@ components:
         error: {type: [string, "null"]}
         attempts: {type: integer, description: Times a worker started the run (a restart after
             a crash or a shutdown counts).}
+        checkpoint:
+          type: object
+          description: A run writes a checkpoint every --checkpoint-interval of wall time in its
+            tilt and at a shutdown; after a crash or a restart it resumes from it, with the
+            bits of an uninterrupted run (docs/reliability.md).
+          properties:
+            resumes: {type: integer, description: Times it resumed from a checkpoint.}
+            resumed_from_step: {type: [integer, "null"], description: The tilt step the last
+                resume went on from; null when it never resumed.}
+            refused: {type: [string, "null"], description: "Why its last checkpoint was refused
+                (another format version, a damaged file): it then started from its bed."}
         links:
           type: object
           additionalProperties: {type: string}
@@ -658,6 +669,19 @@ components:
             on; 0 without avalanche.}
         analysis_seconds: {type: number}
         write_seconds: {type: number}
+        resumed_from_step: {type: [integer, "null"], description: The tilt step of the
+            checkpoint the last attempt resumed from; null when it started from its bed.}
+        checkpoints:
+          type: object
+          description: What the last attempt's checkpoints cost.
+          properties:
+            written: {type: integer}
+            failed: {type: integer, description: Writes that failed (a full disk); the run
+                went on.}
+            max_capture_seconds: {type: number, description: Longest wait of the tilt for a
+                copy of its state (the write runs on another thread).}
+            max_write_seconds: {type: number}
+            last_bytes: {type: integer, description: Size of the last checkpoint file.}
         program_version: {type: string}
     Texture:
       type: object

@@ -15,6 +15,7 @@ if(GRANULAR_BUILD_TESTS)
     core/texture_test.cpp
     core/tilt_test.cpp
     core/onset_test.cpp
+    core/checkpoint_test.cpp
   )
   # White-box tests reach the engine's private headers (cell list, solver) too.
   target_include_directories(core_tests PRIVATE ${PROJECT_SOURCE_DIR}/core/src)
@@ -36,6 +37,7 @@ if(GRANULAR_BUILD_TESTS)
 
   add_executable(storage_tests
     server/run_file_test.cpp
+    server/checkpoint_file_test.cpp
   )
   target_link_libraries(storage_tests PRIVATE nscd::jobs GTest::gtest_main granular_warnings
                                               granular_sanitizers)
@@ -101,7 +103,7 @@ if(GRANULAR_BUILD_TESTS AND TARGET granular-server)
   find_program(GRANULAR_PYTHON3 NAMES python3)
   set(granular_reliability_suites
       "bad_input\;--count\;3000"
-      "crash\;--kills\;8"
+      "crash\;--kills\;8\;--checkpoint-kills\;3"
       "disk_full"
       "load\;--seconds\;5\;--wrk-seconds\;2"
       "determinism"

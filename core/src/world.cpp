@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <bit>
 #include <cmath>
+#include <tuple>
 
 #include "bodies.hpp"
 #include "collision/cell_list.hpp"
@@ -30,6 +31,7 @@ struct World::Impl {
   detail::GaussSeidelSolver solver;
   std::vector<detail::DiskPair> pair_scratch;
   std::vector<std::int32_t> strip_of_body;
+  int strip_count = 1;
   // With threads, the solver sweeps a copy of the states laid out strip by strip, so that two
   // threads never write the same cache line (bodies are numbered in rain order, which mixes
   // the strips; measured on the 2000-grain bed, two threads were slower than one without
@@ -76,12 +78,15 @@ struct World::Impl {
   }
 
   // The vertical strips of the parallel sweep (solver/gauss_seidel.hpp), by the predicted x:
-  // the period when x is periodic, the bodies' extent otherwise. Returns the strip count.
-  int assign_strips() {
+  // the period when x is periodic, the bodies' extent otherwise: strip_count, strip_of_body
+  // and the solver's layout of the states.
+  void assign_strips() {
     constexpr int kMaxStrips = 64;
     const int count = bodies.count();
     strip_of_body.assign(static_cast<std::size_t>(count), 0);
-    if (count == 0) return 1;
+    strip_count = 1;
+    state_slot.clear();
+    if (count == 0) return;
     double low = 0.0;
     double extent = settings.periodic_width;
     if (extent <= 0.0) {
@@ -92,25 +97,29 @@ struct World::Impl {
       extent = highest->x() - low;
     }
     const double strips = std::floor(extent / settings.solver.strip_width);
-    const int strip_count = static_cast<int>(std::clamp(strips, 1.0, double{kMaxStrips}));
-    state_slot.clear();
-    if (strip_count == 1) return 1;
+    strip_count = static_cast<int>(std::clamp(strips, 1.0, double{kMaxStrips}));
+    if (strip_count == 1) return;
     const double per_length = strip_count / extent;
     for (int i = 0; i < count; ++i) {
       const double x = settings.periodic_width > 0.0 ? wrap_x(bodies.predicted[i].x())
                                                      : bodies.predicted[i].x() - low;
       strip_of_body[i] = std::clamp(static_cast<int>(x * per_length), 0, strip_count - 1);
     }
-    if (settings.threads > 1) {
-      // A stable counting sort of the bodies by strip; the identity state goes last.
-      std::vector<std::int32_t> next(static_cast<std::size_t>(strip_count) + 1, 0);
-      for (int i = 0; i < count; ++i) ++next[strip_of_body[i] + 1];
-      for (int s = 0; s < strip_count; ++s) next[s + 1] += next[s];
-      state_slot.resize(static_cast<std::size_t>(count) + 1);
-      for (int i = 0; i < count; ++i) state_slot[i] = next[strip_of_body[i]]++;
-      state_slot[count] = count;
-    }
-    return strip_count;
+    lay_out_states();
+  }
+
+  // With threads, the solver's copy of the states strip by strip (state_slot); none otherwise.
+  void lay_out_states() {
+    state_slot.clear();
+    if (settings.threads <= 1 || strip_count <= 1) return;
+    // A stable counting sort of the bodies by strip; the identity state goes last.
+    const int count = bodies.count();
+    std::vector<std::int32_t> next(static_cast<std::size_t>(strip_count) + 1, 0);
+    for (int i = 0; i < count; ++i) ++next[strip_of_body[i] + 1];
+    for (int s = 0; s < strip_count; ++s) next[s + 1] += next[s];
+    state_slot.resize(static_cast<std::size_t>(count) + 1);
+    for (int i = 0; i < count; ++i) state_slot[i] = next[strip_of_body[i]]++;
+    state_slot[count] = count;
   }
 
   void rebuild_candidates() {
@@ -133,7 +142,7 @@ struct World::Impl {
         if (gap < settings.alert_distance) keys.push_back({i, w, true});
       }
     }
-    const int strip_count = assign_strips();
+    assign_strips();
     contacts.rebuild(std::move(keys), strip_of_body, strip_count);
     positions_at_rebuild = bodies.predicted;
     steps_since_rebuild = 0;
@@ -235,6 +244,123 @@ Result<World> World::create(const WorldSettings& settings) {
   Status status = validate(settings);
   if (!status.ok()) return status;
   return World(std::make_unique<Impl>(settings));
+}
+
+WorldState World::save_state() const {
+  const Impl& impl = *impl_;
+  const BodySet& bodies = impl.bodies;
+  WorldState state;
+  state.step_count = impl.step_count;
+  state.gravity = impl.settings.gravity;
+  state.friction = impl.settings.friction;
+  state.solver_tolerance = impl.settings.solver.tolerance;
+  state.disks.reserve(bodies.count());
+  for (int i = 0; i < bodies.count(); ++i) {
+    const BodyState& s = bodies.states[i];
+    state.disks.push_back(
+        {bodies.position[i], bodies.radius[i], Vec2(s.vx, s.vy), s.w, bodies.fixed[i] != 0});
+  }
+  state.predicted = bodies.predicted;
+  state.angle = bodies.angle;
+  for (const WallGeometry& wall : impl.walls) state.walls.push_back({wall.point, wall.normal});
+  state.positions_at_rebuild = impl.positions_at_rebuild;
+  state.steps_since_rebuild = impl.steps_since_rebuild;
+  state.candidates_stale = impl.candidates_stale;
+  state.strip_of_body = impl.strip_of_body;
+  state.strip_count = impl.strip_count;
+  const auto keys = impl.contacts.keys();
+  state.candidates.reserve(keys.size());
+  for (std::size_t k = 0; k < keys.size(); ++k) {
+    const detail::ContactConstraint& c = impl.contacts.constraint_of(k);
+    state.candidates.push_back({keys[k].a, keys[k].other, keys[k].wall, c.rn, c.rt});
+  }
+  state.solver_random_state = impl.solver.random_state();
+  return state;
+}
+
+namespace {
+
+// The state's arrays agree with one another and every index is in range: what restore() needs
+// to rebuild a world that cannot read out of bounds, whatever file the state came from.
+Status check_state(const WorldState& state) {
+  const std::size_t count = state.disks.size();
+  const auto body_in_range = [&](std::int32_t i) { return i >= 0 && std::size_t(i) < count; };
+  if (state.predicted.size() != count || state.angle.size() != count ||
+      state.positions_at_rebuild.size() != count) {
+    return Status::failure("checkpoint", "its body arrays have different lengths");
+  }
+  if (!state.strip_of_body.empty() && state.strip_of_body.size() != count) {
+    return Status::failure("checkpoint", "its strips do not cover its bodies");
+  }
+  if (state.strip_count < 1 || state.strip_count > 64) {
+    return Status::failure("checkpoint", "its strip count is out of range");
+  }
+  for (const std::int32_t strip : state.strip_of_body) {
+    if (strip < 0 || strip >= state.strip_count) {
+      return Status::failure("checkpoint", "a body is in a strip out of range");
+    }
+  }
+  // The key order of ContactSet: disk pairs by (a, other), then wall pairs by (wall, a).
+  const auto rank = [](const WorldState::Candidate& c) {
+    return c.wall ? std::tuple(1, c.other, c.a) : std::tuple(0, c.a, c.other);
+  };
+  for (std::size_t k = 0; k < state.candidates.size(); ++k) {
+    const WorldState::Candidate& c = state.candidates[k];
+    const bool other_ok = c.wall ? c.other >= 0 && std::size_t(c.other) < state.walls.size()
+                                 : body_in_range(c.other) && c.other > c.a;
+    if (!body_in_range(c.a) || !other_ok || !std::isfinite(c.rn) || !std::isfinite(c.rt)) {
+      return Status::failure("checkpoint", "a contact names a body out of range");
+    }
+    if (k > 0 && !(rank(state.candidates[k - 1]) < rank(c))) {
+      return Status::failure("checkpoint", "its contacts are not in key order");
+    }
+  }
+  return {};
+}
+
+}  // namespace
+
+Result<World> World::restore(const WorldSettings& settings, const WorldState& state) {
+  Status status = check_state(state);
+  if (!status.ok()) return status;
+  WorldSettings restored_settings = settings;
+  restored_settings.gravity = state.gravity;
+  restored_settings.friction = state.friction;
+  restored_settings.solver.tolerance = state.solver_tolerance;
+  Result<World> created = World::create(restored_settings);
+  if (!created.ok()) return created.status();
+  World& world = created.value();
+  for (const DiskDef& disk : state.disks) {
+    Result<BodyId> added = world.add_disk(disk);
+    if (!added.ok()) return added.status();
+  }
+  Impl& impl = *world.impl_;
+  // add_disk wrapped x and derived the masses as it did for the saved world; the rest is
+  // copied bit for bit.
+  impl.bodies.predicted = state.predicted;
+  impl.bodies.angle = state.angle;
+  for (const WallDef& wall : state.walls) impl.walls.push_back({wall.point, wall.normal});
+  impl.positions_at_rebuild = state.positions_at_rebuild;
+  impl.steps_since_rebuild = state.steps_since_rebuild;
+  impl.candidates_stale = state.candidates_stale;
+  impl.step_count = state.step_count;
+  impl.strip_count = state.strip_count;
+  impl.strip_of_body = state.strip_of_body;
+  impl.strip_of_body.resize(state.disks.size(), 0);
+  impl.lay_out_states();
+  std::vector<PairKey> keys;
+  keys.reserve(state.candidates.size());
+  for (const WorldState::Candidate& c : state.candidates) keys.push_back({c.a, c.other, c.wall});
+  impl.contacts.rebuild(std::move(keys), impl.strip_of_body, impl.strip_count);
+  for (std::size_t k = 0; k < state.candidates.size(); ++k) {
+    impl.contacts.set_impulse(k, state.candidates[k].rn, state.candidates[k].rt);
+  }
+  // The geometry of the last step, so that the contacts read before the next step are those the
+  // saved world would have shown.
+  impl.contacts.update_geometry(impl.bodies, impl.walls, impl.settings.periodic_width,
+                                impl.settings.time_step, impl.state_slot);
+  impl.solver.set_random_state(state.solver_random_state);
+  return created;
 }
 
 Result<BodyId> World::add_disk(const DiskDef& def) {

@@ -23,7 +23,17 @@ succeeded run has its file and its texture; a finished run stays as it was; no .
 a dead process is left after start-up. At the end every run must be succeeded, or cancelled if
 and only if the driver's cancel was answered 200; the server must stop on SIGTERM with 0.
 
-  usage: crash.py --server PATH/granular-server [--kills N] [--seed S]
+The checkpoint kind (--checkpoint-kills N, after the kinds above, on a data directory of its
+own): a run of some seconds is checkpointed every second (--checkpoint-interval 1); the
+server is killed at random moments of its tilt and, one kill in two, in the middle of a
+checkpoint write (when the checkpoint's .partial appears), then started again, on one or two
+threads per run in turn. After each restart the run must resume (not restart) from the
+checkpoint left in place (the run's checkpoint.resumed_from_step is that file's step), the
+work lost must be at most one interval (the kill came at most interval + 0.5 s after that
+file was complete: the interval, then the next write cut short), and the .partial is gone; at the end the run's texture document and series
+must be byte for byte those of the same run uninterrupted.
+
+  usage: crash.py --server PATH/granular-server [--kills N] [--checkpoint-kills N] [--seed S]
 Standard library only; needs strace and h5ls (hdf5-tools). Exit 0 only if every check held.
 """
 import argparse
@@ -533,7 +543,9 @@ class Suite:
         for folder, is_run in ((self.runs_dir, True), (self.beds_dir, False)):
             for name in sorted(os.listdir(folder)) if os.path.isdir(folder) else []:
                 if name.endswith(".h5"):
-                    self.check_h5(os.path.join(folder, name), is_run)
+                    # A checkpoint (written at a shutdown) opens too, but has no texture.
+                    self.check_h5(os.path.join(folder, name),
+                                  is_run and not name.endswith(".checkpoint.h5"))
 
     def check_runs(self, every_texture=False):
         client = self.server.client()
@@ -730,18 +742,228 @@ class Suite:
             shutil.rmtree(self.work, ignore_errors=True)
 
 
+# The run the checkpoint kind interrupts: about 6 s of tilt in a release build (16,700 steps).
+CHECKPOINT_RUN = {"grains": 200, "width": 10, "seed": 7, "tilt_rate": 0.0015}
+CHECKPOINT_INTERVAL = 1  # s, --checkpoint-interval
+KILLS_PER_RUN = 3
+
+
+def checkpoint_step(path):
+    """The tilt step a checkpoint file holds (its root attribute `step`), by h5dump."""
+    dump = subprocess.run(["h5dump", "-a", "/step", path], stdout=subprocess.PIPE,
+                          stderr=subprocess.STDOUT, timeout=60)
+    match = re.search(rb"\(0\): (\d+)", dump.stdout)
+    check(dump.returncode == 0 and match is not None,
+          "h5dump -a /step %s: %s" % (path, dump.stdout[-300:].decode(errors="replace")))
+    return int(match.group(1))
+
+
+class CheckpointSuite:
+    """The checkpoint kind: kills in the tilt of a checkpointed run, and the run resumed."""
+
+    def __init__(self, binary, kills, seed):
+        self.binary, self.kills_wanted = binary, kills
+        self.rng = random.Random("checkpoint:%d" % seed)
+        self.work = harness.work_dir("crash-checkpoint")
+        self.data = os.path.join(self.work, "data")
+        self.web = harness.web_dir(self.work)
+        self.log_path = os.path.join(self.work, "server.log")
+        self.runs_dir = os.path.join(self.data, "runs")
+        self.server = None
+        self.starts = 0
+        self.kills = []  # dicts: run, kind, step (resumed from), lost (s), threads
+
+    def start(self):
+        threads = 1 + self.starts % 2  # the result is the same bits on one or two
+        self.server = harness.Server(
+            self.binary, self.data, self.web, log_path=self.log_path,
+            args=["--workers", "1", "--threads-per-run", str(threads),
+                  "--checkpoint-interval", str(CHECKPOINT_INTERVAL)]).start(timeout=START_TIMEOUT)
+        self.starts += 1
+        return threads
+
+    def post(self, name):
+        client = self.server.client()
+        answer = client.request("POST", "/runs", dict(CHECKPOINT_RUN, name=name),
+                                headers={"Idempotency-Key": name})
+        client.close()
+        check(answer.status == 202, "POST /runs %s: %d %s" % (name, answer.status,
+                                                             answer.body[:300]))
+        return answer.json()["id"]
+
+    def run_resource(self, run_id):
+        client = self.server.client()
+        try:
+            return client.get_json("/runs/" + run_id)
+        finally:
+            client.close()
+
+    def documents(self, run_id):
+        client = self.server.client()
+        try:
+            texture = client.request("GET", "/runs/%s/texture" % run_id)
+            series = client.request("GET", "/runs/%s/series" % run_id)
+        finally:
+            client.close()
+        check(texture.status == 200 and series.status == 200,
+              "run %s: texture %d, series %d" % (run_id, texture.status, series.status))
+        return texture.body, series.body
+
+    def partials(self, run_id):
+        prefix = run_id + ".checkpoint.h5."
+        return [n for n in os.listdir(self.runs_dir) if n.startswith(prefix) and
+                n.endswith(".partial")]
+
+    def wait_tilting(self, run_id, resumes, fresh=True):
+        """Until the run is running and has resumed `resumes` times (and, if `fresh`, has a
+        checkpoint written since this call in place); returns the resource."""
+        checkpoint = os.path.join(self.runs_dir, run_id + ".checkpoint.h5")
+        started = time.time() if fresh else 0
+        deadline = time.monotonic() + TRIGGER_TIMEOUT
+        while time.monotonic() < deadline:
+            run = self.run_resource(run_id)
+            check(run["status"] in ("queued", "running"),
+                  "run %s is %s before its kills were done" % (run_id, run["status"]))
+            fresh = os.path.exists(checkpoint) and os.stat(checkpoint).st_mtime >= started
+            if run["status"] == "running" and run["checkpoint"]["resumes"] == resumes and fresh:
+                return run
+            time.sleep(0.02)
+        raise Failure("run %s: no checkpoint of its tilt within %d s" % (run_id, TRIGGER_TIMEOUT))
+
+    def kill(self, run_id, mid_write):
+        """Kills the server at a random moment of the tilt or when a checkpoint write is under
+        way; returns (kind, kill time)."""
+        delay = self.rng.uniform(0.2, 1.2)
+        deadline = time.monotonic() + delay + (3 * CHECKPOINT_INTERVAL if mid_write else 0)
+        kind = "random moment"
+        while time.monotonic() < deadline:
+            if mid_write and time.monotonic() > deadline - 3 * CHECKPOINT_INTERVAL and \
+                    self.partials(run_id):
+                kind = "mid-write"
+                break
+            time.sleep(0.001 if mid_write else 0.01)
+        if mid_write and kind != "mid-write":
+            kind = "random moment (no write caught)"
+        check(self.server.alive(), "the server died before its kill")
+        killed_at = time.time()
+        self.server.kill9()
+        self.server = None
+        return kind, killed_at
+
+    def one_run(self, index, kills, reference):
+        run_id = self.post("checkpointed-%d" % index)
+        checkpoint = os.path.join(self.runs_dir, run_id + ".checkpoint.h5")
+        for k in range(kills):
+            self.wait_tilting(run_id, k)
+            kind, killed_at = self.kill(run_id, mid_write=k % 2 == 1)
+            left_partial = bool(self.partials(run_id))
+            check(os.path.exists(checkpoint), "run %s: no checkpoint after the kill" % run_id)
+            step = checkpoint_step(checkpoint)
+            lost = killed_at - os.stat(checkpoint).st_mtime
+            # One interval after the last write ended, plus the next write cut short.
+            check(lost <= CHECKPOINT_INTERVAL + 0.5,
+                  "run %s: the checkpoint in place was %.2f s old at the kill (interval %d s)" %
+                  (run_id, lost, CHECKPOINT_INTERVAL))
+            threads = self.start()
+            run = self.wait_tilting(run_id, k + 1, fresh=False)
+            check(run["checkpoint"]["resumed_from_step"] == step,
+                  "run %s resumed from step %s, its checkpoint holds step %d" %
+                  (run_id, run["checkpoint"]["resumed_from_step"], step))
+            # The start-up sweep removed the killed write's .partial; one may be the new one's.
+            check(all(PARTIAL.search(n).group(1) == str(self.server.server_pid)
+                      for n in self.partials(run_id)),
+                  "run %s: the .partial of the killed write is still there" % run_id)
+            self.kills.append({"run": run_id, "kind": kind, "step": step, "lost": lost,
+                               "threads": threads, "partial": left_partial})
+        client = self.server.client(timeout=120)
+        done = harness.wait_terminal(client, [run_id], FINAL_TIMEOUT)[run_id]
+        client.close()
+        check(done["status"] == "succeeded", "run %s is %s: %s" %
+              (run_id, done["status"], done.get("error")))
+        check(done["checkpoint"]["resumes"] == kills,
+              "run %s resumed %d times for %d kills" % (run_id, done["checkpoint"]["resumes"],
+                                                        kills))
+        check(not os.path.exists(checkpoint), "run %s succeeded but kept its checkpoint" % run_id)
+        texture, series = self.documents(run_id)
+        check(texture == reference[0], "run %s: its texture document differs from the "
+              "uninterrupted run's" % run_id)
+        check(series == reference[1], "run %s: its series differs from the uninterrupted run's"
+              % run_id)
+
+    def run(self):
+        start = time.monotonic()
+        check(shutil.which("h5dump") is not None, "h5dump is not installed (hdf5-tools)")
+        self.start()
+        reference_id = self.post("uninterrupted")
+        client = self.server.client(timeout=120)
+        reference_run = harness.wait_terminal(client, [reference_id], FINAL_TIMEOUT)[reference_id]
+        client.close()
+        check(reference_run["status"] == "succeeded", "the uninterrupted run is %s" %
+              reference_run["status"])
+        written = reference_run["result"]["checkpoints"]["written"]
+        check(written >= 3, "the uninterrupted run wrote %d checkpoints; several expected" %
+              written)
+        reference = self.documents(reference_id)
+        index = 0
+        while len(self.kills) < self.kills_wanted:
+            index += 1
+            self.one_run(index, min(KILLS_PER_RUN, self.kills_wanted - len(self.kills)),
+                         reference)
+        code = self.server.stop(timeout=60)
+        self.server = None
+        check(code == 0, "SIGTERM: exit code %s, expected 0" % code)
+        kinds = collections.Counter(k["kind"] for k in self.kills)
+        lost = [k["lost"] for k in self.kills]
+        log("checkpoint kind: %d kills in the tilt of %d runs (%s), %.1f s" %
+            (len(self.kills), index, ", ".join("%s %d" % kv for kv in sorted(kinds.items())),
+             time.monotonic() - start))
+        log("  uninterrupted run: %d checkpoints written (interval %d s), the largest write "
+            "%.3f s, its state captured in at most %.4f s, %d bytes" %
+            (written, CHECKPOINT_INTERVAL,
+             reference_run["result"]["checkpoints"]["max_write_seconds"],
+             reference_run["result"]["checkpoints"]["max_capture_seconds"],
+             reference_run["result"]["checkpoints"]["last_bytes"]))
+        log("  every kill resumed (not restarted) from the checkpoint in place, on 1 or 2 "
+            "threads; work lost %.2f..%.2f s (mean %.2f); mid-write kills that left a "
+            ".partial: %d" % (min(lost), max(lost), sum(lost) / len(lost),
+                              sum(1 for k in self.kills if k["partial"])))
+        log("  texture documents and series byte-identical to the uninterrupted run's: %d of %d"
+            % (index, index))
+
+    def close(self, ok):
+        if self.server is not None:
+            self.server.kill9()
+            self.server = None
+        if ok:
+            shutil.rmtree(self.work, ignore_errors=True)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--server", required=True, help="path of granular-server")
     parser.add_argument("--kills", type=int, default=24)
+    parser.add_argument("--checkpoint-kills", type=int, default=6)
     parser.add_argument("--seed", type=int, default=1)
     args = parser.parse_args()
     suite = Suite(os.path.abspath(args.server), args.kills, args.seed)
+    checkpoints = CheckpointSuite(os.path.abspath(args.server), args.checkpoint_kills, args.seed)
+
+    def run_checkpoints():
+        ok = False
+        try:
+            checkpoints.run()
+            ok = True
+        except Failure as failure:
+            raise Failure("checkpoint kind: %s (after %d kills; data kept in %s)" %
+                          (failure, len(checkpoints.kills), checkpoints.work))
+        finally:
+            checkpoints.close(ok)
 
     def run():
         ok = False
         try:
-            suite.run()
+            if args.kills > 0:
+                suite.run()
             ok = True
         except Failure as failure:
             tail = ""
@@ -757,6 +979,8 @@ def main():
                           (failure, len(suite.kills), suite.work))
         finally:
             suite.close(ok)
+        if args.checkpoint_kills > 0:
+            run_checkpoints()
 
     harness.main(run)
 

@@ -14,27 +14,14 @@
 #include "jobs/experiment.hpp"
 #include "nscd/api/texture_json.hpp"
 #include "storage/run_file.hpp"
+#include "temporary_folder.hpp"
 
 namespace nscd {
 namespace {
 
 namespace fs = std::filesystem;
 
-class TemporaryFolder {
- public:
-  TemporaryFolder() {
-    char pattern[] = "/tmp/granular-test-XXXXXX";
-    path_ = ::mkdtemp(pattern);
-  }
-  ~TemporaryFolder() {
-    std::error_code error;
-    fs::remove_all(path_, error);
-  }
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
-};
+using testing::TemporaryFolder;
 
 api::RunParams tiny_run() {
   api::RunParams params;

@@ -56,11 +56,11 @@ class RunStoreTest : public ::testing::Test {
 };
 
 TEST_F(RunStoreTest, MigratesOnceAndReopens) {
-  EXPECT_EQ(store_->schema_version(), 4);
+  EXPECT_EQ(store_->schema_version(), 5);
   ASSERT_EQ(store_->create("a", "first", "{}", 10), RunStore::CreateOutcome::created);
   store_.reset();
   store_ = open();
-  EXPECT_EQ(store_->schema_version(), 4);
+  EXPECT_EQ(store_->schema_version(), 5);
   EXPECT_EQ(status_of("a"), RunStatus::queued);
 }
 
@@ -137,6 +137,26 @@ TEST_F(RunStoreTest, RestartRequeuesTheRunsLeftRunning) {
   ASSERT_TRUE(again.ok() && again.value());
   EXPECT_EQ(again.value()->id, "a");
   EXPECT_EQ(again.value()->attempts, 2);
+}
+
+TEST_F(RunStoreTest, ResumesAndRefusedCheckpointsAreRecordedOnRunningRuns) {
+  ASSERT_EQ(store_->create("a", "", "{}", 10), RunStore::CreateOutcome::created);
+  EXPECT_EQ(store_->record_resume("a", 120), Transition::conflict);  // queued
+  ASSERT_TRUE(store_->claim_next().ok());
+  EXPECT_EQ(store_->record_resume("a", 120), Transition::done);
+  EXPECT_EQ(store_->record_resume("a", 3456), Transition::done);
+  EXPECT_EQ(store_->record_checkpoint_note("a", "format version 9"), Transition::done);
+  EXPECT_EQ(store_->record_resume("missing", 1), Transition::not_found);
+  const auto run = store_->get("a");
+  ASSERT_TRUE(run.ok() && run.value());
+  EXPECT_EQ(run.value()->resumes, 2);
+  EXPECT_EQ(run.value()->resumed_from_step, 3456);
+  EXPECT_EQ(run.value()->checkpoint_note, "format version 9");
+  ASSERT_EQ(store_->create("b", "", "{}", 10), RunStore::CreateOutcome::created);
+  const auto fresh = store_->get("b");
+  ASSERT_TRUE(fresh.ok() && fresh.value());
+  EXPECT_EQ(fresh.value()->resumes, 0);
+  EXPECT_FALSE(fresh.value()->resumed_from_step);
 }
 
 TEST_F(RunStoreTest, ListsNewestFirstInPages) {
@@ -282,7 +302,7 @@ TEST_F(RunStoreTest, AFileOfSchemaOneKeepsItsRunsWhenMigrated) {
 
   store_ = open();
   ASSERT_TRUE(store_);
-  EXPECT_EQ(store_->schema_version(), 4);
+  EXPECT_EQ(store_->schema_version(), 5);
   auto old = store_->get("old");
   ASSERT_TRUE(old.ok() && old.value());
   EXPECT_EQ(old.value()->name, "kept");

@@ -81,6 +81,7 @@ TEST(SlurmExecutor, SubmitsGranularRunOnTheSharedFolder) {
   EXPECT_TRUE(has("--mem=2G"));
   EXPECT_TRUE(has("--cpus-per-task=2"));
   EXPECT_TRUE(has("--chdir=/shared/data/slurm/00ff00ff00ff00ff"));
+  EXPECT_TRUE(has("--requeue"));  // and a requeued job resumes from its checkpoint
   EXPECT_EQ(argv.back(),
             "--wrap=exec '/opt/granular/bin/granular' run "
             "'/shared/data/slurm/00ff00ff00ff00ff/params.json' --out "
@@ -88,7 +89,7 @@ TEST(SlurmExecutor, SubmitsGranularRunOnTheSharedFolder) {
             "'/shared/data/slurm/00ff00ff00ff00ff/texture.json' --result "
             "'/shared/data/slurm/00ff00ff00ff00ff/result.json' --progress "
             "'/shared/data/slurm/00ff00ff00ff00ff/progress.json' --bed-cache '/shared/data/beds' "
-            "--threads 2");
+            "--threads 2 --resume --checkpoint-every 60");
 }
 
 }  // namespace

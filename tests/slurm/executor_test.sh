@@ -3,7 +3,9 @@
 # a study of 2 frictions x 2 seeds goes through sbatch; the server is killed with kill -9 while
 # its jobs run and started again; every run must succeed exactly once (one job per run, one
 # attempt) with the texture documents the worker pool gives for the same study. Then a cancel
-# (scancel), and a partition Slurm refuses (the run fails with sbatch's reason).
+# (scancel); a job requeued (scontrol requeue) while its run is in its tilt, which must resume
+# from the run's checkpoint and give the texture of the uninterrupted run; and a partition
+# Slurm refuses (the run fails with sbatch's reason).
 #   usage: tests/slurm/executor_test.sh path/to/granular-server path/to/granular
 # Exit 77 (skipped) when Slurm cannot start on this machine.
 set -euo pipefail
@@ -141,6 +143,39 @@ job=$(scontrol show job -o | sed -n "s/^JobId=\([0-9]*\) JobName=granular-$run_i
 curl -sS --max-time 30 -X POST "$url/runs/$run_id/cancel" | jq -e '.status == "cancelled"' \
   >/dev/null || fail "cancel"
 [ "$(slurm_job_wait "$job" 30)" = CANCELLED ] || fail "job $job was not cancelled"
+kill "$pid"
+wait "$pid" 2>/dev/null || true
+
+step "scontrol requeue: the job resumes from the run's checkpoint, with the same texture"
+slurm_server --checkpoint-interval 1
+long='{"grains":200,"width":10,"seed":7,"tilt_rate":0.0015}'
+run_id=$(curl -sS --max-time 30 -X POST "$url/runs" -d "$long" | jq -r .id)
+wait_run "$run_id" running
+checkpoint="$work/slurm-data/runs/$run_id.checkpoint.h5"
+deadline=$((SECONDS + 120))
+until [ -f "$checkpoint" ]; do
+  [ $SECONDS -lt $deadline ] || fail "run $run_id wrote no checkpoint within 120 s"
+  sleep 0.1
+done
+job=$(scontrol show job -o | sed -n "s/^JobId=\([0-9]*\) JobName=granular-$run_id .*/\1/p")
+scontrol requeue "$job" || fail "scontrol requeue $job"
+deadline=$((SECONDS + 240))
+until [ "$(get "/runs/$run_id" | jq -r .status)" = succeeded ]; do
+  [ $SECONDS -lt $deadline ] || fail "run $run_id: $(get "/runs/$run_id")"
+  sleep 0.2
+done
+get "/runs/$run_id" >"$work/requeued.json"
+jq -e '.checkpoint.resumes >= 1 and .checkpoint.resumed_from_step > 0' "$work/requeued.json" \
+  >/dev/null || fail "the requeued job did not resume: $(jq -c .checkpoint "$work/requeued.json")"
+[ ! -e "$checkpoint" ] || fail "the checkpoint of run $run_id is still there"
+echo "$long" >"$work/long.json"
+"$granular_bin" run "$work/long.json" --out "$work/long.h5" --texture "$work/long-texture.json" \
+  --bed-cache "$work/cli-beds" --threads 1 2>/dev/null || fail "granular run of the same run"
+# The same bytes (the CLI's file ends with a newline, which $(...) drops like the answer's).
+[ "$(get "/runs/$run_id/texture")" = "$(cat "$work/long-texture.json")" ] ||
+  fail "the resumed job's texture differs from the uninterrupted run's"
+echo "requeued at a checkpoint, resumed after tilt step $(jq .checkpoint.resumed_from_step \
+  "$work/requeued.json"): the same texture document"
 kill "$pid"
 wait "$pid" 2>/dev/null || true
 

@@ -9,7 +9,9 @@ namespace nscd {
 
 class Random {
  public:
+  /// A seed, or a state() saved earlier: the generator goes on from it.
   explicit Random(std::uint64_t seed) : state_(seed) {}
+  std::uint64_t state() const { return state_; }
 
   std::uint64_t next() {
     std::uint64_t z = (state_ += 0x9E3779B97F4A7C15ull);

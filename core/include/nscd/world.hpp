@@ -37,6 +37,39 @@ struct WallDef {
   Vec2 normal{0.0, 1.0};  ///< normalised by add_wall
 };
 
+/// Everything a world holds between two steps, as plain arrays: restored into a world of the
+/// same settings (World::restore), it steps on with exactly the bits the saved world would
+/// have had (a run's checkpoint). Body arrays are by body index.
+struct WorldState {
+  std::int64_t step_count = 0;
+  /// The loading and tolerance of the next step (the experiment changes them as it goes).
+  Vec2 gravity{0.0, -1.0};
+  double friction = 0.0;
+  double solver_tolerance = 0.0;
+  /// Position X_k (x wrapped), radius, velocity V_k, fixed; in the order they were added.
+  std::vector<DiskDef> disks;
+  std::vector<Vec2> predicted;  ///< the last step's detection configuration
+  std::vector<double> angle;
+  std::vector<WallDef> walls;
+  /// The candidate list's bookkeeping: where the bodies were at its last rebuild and how the
+  /// bed was cut into strips there (the solve order derives from it).
+  std::vector<Vec2> positions_at_rebuild;
+  std::int32_t steps_since_rebuild = 0;
+  bool candidates_stale = true;
+  std::vector<std::int32_t> strip_of_body;
+  std::int32_t strip_count = 1;
+  /// Candidate pairs in the contact set's key order, with their impulses (the warm start).
+  struct Candidate {
+    std::int32_t a = 0;
+    std::int32_t other = 0;  ///< a disk, or a wall when `wall`
+    bool wall = false;
+    double rn = 0.0;
+    double rt = 0.0;
+  };
+  std::vector<Candidate> candidates;
+  std::uint64_t solver_random_state = 0;  ///< the generator of the shuffled sweep order
+};
+
 /// One contact as the rest of the program sees it, in the frame of SPEC section 2.
 struct ContactView {
   BodyId a;
@@ -73,6 +106,10 @@ struct ContactSummary {
 class World {
  public:
   static Result<World> create(const WorldSettings& settings);
+  /// A world of `settings` (those the saved world was created with; gravity, friction and
+  /// tolerance come from the state) in the state `state`. Fails on a state that does not hold
+  /// together (arrays of different lengths, indices out of range), as a damaged file would.
+  static Result<World> restore(const WorldSettings& settings, const WorldState& state);
 
   World(World&&) noexcept;
   /// An independent copy that steps on with exactly the bits this world would have (the
@@ -116,6 +153,8 @@ class World {
   double kinetic_energy() const;
   /// Grains and active contacts in the SPEC's frame, for the analysis (no walls in it).
   Snapshot snapshot(double theta_degrees) const;
+  /// The state to restore() from.
+  WorldState save_state() const;
   /// A hash of every body's position and velocity bits: equal hashes, identical states.
   std::uint64_t state_hash() const;
 

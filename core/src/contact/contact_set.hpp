@@ -42,6 +42,13 @@ class ContactSet {
   void rebuild(std::vector<PairKey> keys, std::span<const std::int32_t> strip_of_body,
                int strip_count);
 
+  /// Sets the impulses of the candidates, in key order (a restored checkpoint's warm start).
+  void set_impulse(std::size_t key, double rn, double rt) {
+    ContactConstraint& c = constraints_[slot_of_key_[key]];
+    c.rn = rn;
+    c.rt = rt;
+  }
+
   /// Recomputes every candidate's normal, gap, lever arms and masses at the predicted
   /// configuration; the impulses are kept. The constraints name their bodies' states by
   /// `state_slot[body]` (the identity state by state_slot[count]), or by the body's index

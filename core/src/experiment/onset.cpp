@@ -1,49 +1,51 @@
 #include "nscd/experiment/onset.hpp"
 
+#include <utility>
+
 namespace nscd {
 
-OnsetDetector::OnsetDetector(const OnsetSettings& settings, double time_step)
-    : settings_(settings), time_step_(time_step) {}
+OnsetDetector::OnsetDetector(const OnsetSettings& settings, double time_step, OnsetState state)
+    : settings_(settings), time_step_(time_step), state_(std::move(state)) {}
 
 void OnsetDetector::observe(double theta, std::int64_t step, double energy) {
-  if (confirmed_) return;
+  if (state_.confirmed) return;
   if (!(energy > settings_.energy)) {
-    if (in_episode_) {
-      precursors_.push_back(episode_);  // a burst that died
-      in_episode_ = false;
+    if (state_.in_episode) {
+      state_.precursors.push_back(state_.episode);  // a burst that died
+      state_.in_episode = false;
     }
     return;
   }
-  if (!in_episode_) {
-    in_episode_ = true;
-    episode_ = Precursor{theta, theta, theta, energy};
-    episode_step_ = step;
-    flowing_since_ = -1;
+  if (!state_.in_episode) {
+    state_.in_episode = true;
+    state_.episode = Precursor{theta, theta, theta, energy};
+    state_.episode_step = step;
+    state_.flowing_since = -1;
   }
-  episode_.theta_end = theta;
-  if (energy > episode_.peak_energy) {
-    episode_.peak_energy = energy;
-    episode_.theta_peak = theta;
+  state_.episode.theta_end = theta;
+  if (energy > state_.episode.peak_energy) {
+    state_.episode.peak_energy = energy;
+    state_.episode.theta_peak = theta;
   }
   if (!(energy > settings_.flow_energy)) {
-    flowing_since_ = -1;
+    state_.flowing_since = -1;
     return;
   }
-  if (flowing_since_ < 0) flowing_since_ = step;
-  if (static_cast<double>(step - flowing_since_) * time_step_ >=
+  if (state_.flowing_since < 0) state_.flowing_since = step;
+  if (static_cast<double>(step - state_.flowing_since) * time_step_ >=
       settings_.persistence_time - 1e-12) {
-    confirmed_ = true;
-    confirmed_step_ = step;
+    state_.confirmed = true;
+    state_.confirmed_step = step;
   }
 }
 
 bool OnsetDetector::finished(std::int64_t step) const {
-  return confirmed_ && static_cast<double>(step - confirmed_step_) * time_step_ >=
-                           settings_.run_past_time - 1e-12;
+  return state_.confirmed && static_cast<double>(step - state_.confirmed_step) * time_step_ >=
+                                 settings_.run_past_time - 1e-12;
 }
 
 double OnsetDetector::earliest_theta_c(double theta) const {
-  return in_episode_ || confirmed_ ? episode_.theta_start : theta;
+  return state_.in_episode || state_.confirmed ? state_.episode.theta_start : theta;
 }
 
 }  // namespace nscd

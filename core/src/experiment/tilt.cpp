@@ -293,92 +293,108 @@ Result<BedState> import_bed(std::vector<DiskDef> disks, double width) {
   return bed;
 }
 
-Result<TiltResult> run_tilt(const TiltSettings& settings, const BedState& bed,
-                            const TiltObserver& observer) {
-  Status status = validate(settings);
-  if (bed.disks.empty()) status.add("bed", "is empty");
-  if (!status.ok()) return status;
-  Result<World> created = world_from_bed(
-      experiment_world(settings, settings.world.friction, settings.theta_start), bed);
-  if (!created.ok()) return created.status();
-  World& world = created.value();
-  const int free_grains = count_free(bed.disks);
-  if (free_grains == 0) return Status::failure("bed", "has no free grain");
+namespace {
 
+// The episodes of motion at the episode tolerance (TiltSettings::episode_tolerance): the run at
+// an episode's start, to go back to if the episode dies.
+struct EpisodeStart {
+  World world;
+  OnsetDetector onset;
+  std::int64_t step;
+  std::size_t series_size;
+  std::size_t snapshot_count;
+  std::int64_t unconverged_steps;
+  double max_penetration;
+};
+
+double theta_at(const TiltSettings& settings, std::int64_t step) {
+  return std::min(settings.theta_max,
+                  settings.theta_start + static_cast<double>(step) * settings.tilt_rate);
+}
+
+// The tilt from `start` (its first step, or a checkpoint) to the end, in `world`.
+Result<TiltResult> tilt(const TiltSettings& settings, World world, int free_grains,
+                        TiltCheckpoint start, std::optional<EpisodeStart> episode_start,
+                        const TiltObserver& observer) {
   TiltResult result;
-  result.bed = bed.report;
+  result.bed = start.bed;
+  result.series = std::move(start.series);
+  result.relax_steps = start.relax_steps;
+  result.relax_seconds = start.relax_seconds;
+  result.tilt_steps = start.step;
+  result.unconverged_steps = start.unconverged_steps;
+  result.episodes_rerun = start.episodes_rerun;
+  result.max_penetration = start.max_penetration;
   TiltProgress progress;
-
-  // The bed was rained with the preparation friction (and no tilt), or comes from elsewhere:
-  // let it find its rest under the run's friction and initial slope first, by the rain's
-  // own rest criterion.
-  const auto relax_start = Clock::now();
-  progress.phase = TiltPhase::relax;
-  progress.theta = settings.theta_start;
-  progress.fraction = 0.1;
-  const SettleProgress relax_progress =
-      settle_progress(observer, progress, [](const StepReport&) { return 0.1; });
-  const SettleOutcome relaxed = settle(world, free_grains, settings.bed, relax_progress);
-  result.relax_steps = relaxed.steps;
-  result.relax_seconds = seconds_since(relax_start);
-  if (relaxed.stopped) return Status::failure("run", "cancelled");
-  if (!relaxed.settled) {
-    return Status::failure("max_settle_time",
-                           unsettled_message(relaxed.final_energy, settings.bed,
-                                             "the bed, relaxed under the run's friction,"));
-  }
+  progress.phase = TiltPhase::tilt;
 
   const auto tilt_start = Clock::now();
-  progress.phase = TiltPhase::tilt;
-  OnsetDetector onset(settings.onset, settings.world.time_step);
+  OnsetDetector onset(settings.onset, settings.world.time_step, std::move(start.onset));
   // Snapshots older than the window below any theta_c still possible are dropped as we go.
-  std::deque<Snapshot> recent;
+  std::deque<Snapshot> recent(std::make_move_iterator(start.snapshots.begin()),
+                              std::make_move_iterator(start.snapshots.end()));
   const auto total_steps = static_cast<std::int64_t>(
       std::ceil((settings.theta_max - settings.theta_start) / settings.tilt_rate - 1e-9));
   const auto snapshot_interval =
       std::max<std::int64_t>(1, std::llround(settings.snapshot_every / settings.tilt_rate));
-
-  // The episodes of motion at the episode tolerance (TiltSettings::episode_tolerance): the
-  // state at an episode's start, to go back to if the episode dies.
-  struct Checkpoint {
-    World world;
-    OnsetDetector onset;
-    std::int64_t step;
-    std::size_t series_size;
-    std::size_t recent_size;
-    std::int64_t unconverged_steps;
-    double max_penetration;
-  };
   const bool loosen_episodes = settings.episode_tolerance > settings.world.solver.tolerance;
-  std::optional<Checkpoint> checkpoint;  // set while an episode runs loosely
-  bool rerunning = false;                // the episode after a return runs at the tolerance
+  bool rerunning = start.rerunning;  // the episode after a return runs at the tolerance
+  bool was_in_episode = start.was_in_episode;
 
-  double theta = settings.theta_start;
+  // What resume_tilt needs to go on after `step`.
+  const auto checkpoint = [&](std::int64_t step) {
+    TiltCheckpoint saved;
+    saved.step = step;
+    saved.bed = result.bed;
+    saved.world = world.save_state();
+    saved.onset = onset.state();
+    saved.series = result.series;
+    saved.snapshots.assign(recent.begin(), recent.end());
+    saved.relax_steps = result.relax_steps;
+    saved.unconverged_steps = result.unconverged_steps;
+    saved.episodes_rerun = result.episodes_rerun;
+    saved.max_penetration = result.max_penetration;
+    saved.was_in_episode = was_in_episode;
+    saved.rerunning = rerunning;
+    saved.relax_seconds = result.relax_seconds;
+    saved.tilt_seconds = start.tilt_seconds + seconds_since(tilt_start);
+    if (episode_start) {
+      saved.episode_start =
+          TiltCheckpoint::EpisodeStart{episode_start->world.save_state(),
+                                       episode_start->onset.state(),
+                                       episode_start->step,
+                                       static_cast<std::int64_t>(episode_start->series_size),
+                                       static_cast<std::int64_t>(episode_start->snapshot_count),
+                                       episode_start->unconverged_steps,
+                                       episode_start->max_penetration};
+    }
+    return saved;
+  };
+
+  double theta = theta_at(settings, start.step);
   bool stopped = false;
-  bool was_in_episode = false;
-  auto episode_start = Clock::now();
-  for (std::int64_t step = 1; step <= total_steps; ++step) {
-    theta = std::min(settings.theta_max,
-                     settings.theta_start + static_cast<double>(step) * settings.tilt_rate);
+  auto episode_clock = Clock::now();
+  for (std::int64_t step = start.step + 1; step <= total_steps; ++step) {
+    theta = theta_at(settings, step);
     world.set_gravity(tilted_gravity(theta));
     const StepReport report = world.step();
     const double energy = world.kinetic_energy() / free_grains;
     onset.observe(theta, step, energy);
-    if (onset.in_episode() && !was_in_episode) episode_start = Clock::now();
+    if (onset.in_episode() && !was_in_episode) episode_clock = Clock::now();
     was_in_episode = onset.in_episode();
-    if (checkpoint && !onset.confirmed() && (!onset.in_episode() || step == total_steps)) {
+    if (episode_start && !onset.confirmed() && (!onset.in_episode() || step == total_steps)) {
       // A precursor that died, or an episode still unresolved at theta_max (its steps are then
       // in the window): its steps are part of the bed's history before theta_c, so they are
       // run again at the tolerance. Nothing of this step was recorded yet.
-      world = std::move(checkpoint->world);
-      onset = checkpoint->onset;
-      step = checkpoint->step;
-      result.series.resize(checkpoint->series_size);
-      recent.resize(checkpoint->recent_size);
-      result.unconverged_steps = checkpoint->unconverged_steps;
-      result.max_penetration = checkpoint->max_penetration;
+      world = std::move(episode_start->world);
+      onset = episode_start->onset;
+      step = episode_start->step;
+      result.series.resize(episode_start->series_size);
+      recent.resize(episode_start->snapshot_count);
+      result.unconverged_steps = episode_start->unconverged_steps;
+      result.max_penetration = episode_start->max_penetration;
       result.tilt_steps = step;
-      checkpoint.reset();
+      episode_start.reset();
       was_in_episode = true;  // the episode goes on, from its start again
       rerunning = true;
       ++result.episodes_rerun;
@@ -396,10 +412,6 @@ Result<TiltResult> run_tilt(const TiltSettings& settings, const BedState& bed,
     if (step % snapshot_interval == 0) recent.push_back(world.snapshot(theta));
     const double oldest = onset.earliest_theta_c(theta) - settings.window - 1e-9;
     while (!recent.empty() && recent.front().theta_degrees < oldest) recent.pop_front();
-    if (observer.should_stop && observer.should_stop()) {
-      stopped = true;
-      break;
-    }
     if (observer.on_progress && step % observer.progress_every == 0) {
       progress.step = step;
       progress.theta = theta;
@@ -411,20 +423,29 @@ Result<TiltResult> run_tilt(const TiltSettings& settings, const BedState& bed,
     result.tilt_steps = step;
     if (onset.finished(step)) break;
 
-    if (!loosen_episodes) continue;
-    if (rerunning) {
-      rerunning = onset.in_episode();
-    } else if (!checkpoint && onset.in_episode()) {
-      // While the episode lasts no snapshot is dropped (the oldest kept is set by its start),
-      // so going back truncates the snapshots, like the series.
-      checkpoint.emplace(Checkpoint{world.clone(), onset, step, result.series.size(), recent.size(),
-                                    result.unconverged_steps, result.max_penetration});
-      // In range: validate() bounds episode_tolerance as the world bounds its tolerance.
-      (void)world.set_solver_tolerance(settings.episode_tolerance);
+    if (loosen_episodes) {
+      if (rerunning) {
+        rerunning = onset.in_episode();
+      } else if (!episode_start && onset.in_episode()) {
+        // While the episode lasts no snapshot is dropped (the oldest kept is set by its start),
+        // so going back truncates the snapshots, like the series.
+        episode_start.emplace(EpisodeStart{world.clone(), onset, step, result.series.size(),
+                                           recent.size(), result.unconverged_steps,
+                                           result.max_penetration});
+        // In range: validate() bounds episode_tolerance as the world bounds its tolerance.
+        (void)world.set_solver_tolerance(settings.episode_tolerance);
+      }
+    }
+    if (observer.checkpoint_due && observer.on_checkpoint && observer.checkpoint_due()) {
+      observer.on_checkpoint(checkpoint(step));
+    }
+    if (observer.should_stop && observer.should_stop()) {
+      stopped = true;
+      break;
     }
   }
-  result.tilt_seconds = seconds_since(tilt_start);
-  if (onset.confirmed()) result.avalanche_seconds = seconds_since(episode_start);
+  result.tilt_seconds = start.tilt_seconds + seconds_since(tilt_start);
+  if (onset.confirmed()) result.avalanche_seconds = seconds_since(episode_clock);
   if (stopped) return Status::failure("run", "cancelled");
 
   result.avalanched = onset.confirmed();
@@ -450,6 +471,85 @@ Result<TiltResult> run_tilt(const TiltSettings& settings, const BedState& bed,
     observer.on_progress(progress);
   }
   return result;
+}
+
+}  // namespace
+
+Result<TiltResult> run_tilt(const TiltSettings& settings, const BedState& bed,
+                            const TiltObserver& observer) {
+  Status status = validate(settings);
+  if (bed.disks.empty()) status.add("bed", "is empty");
+  if (!status.ok()) return status;
+  Result<World> created = world_from_bed(
+      experiment_world(settings, settings.world.friction, settings.theta_start), bed);
+  if (!created.ok()) return created.status();
+  World& world = created.value();
+  const int free_grains = count_free(bed.disks);
+  if (free_grains == 0) return Status::failure("bed", "has no free grain");
+
+  // The bed was rained with the preparation friction (and no tilt), or comes from elsewhere:
+  // let it find its rest under the run's friction and initial slope first, by the rain's
+  // own rest criterion.
+  const auto relax_start = Clock::now();
+  TiltProgress progress;
+  progress.phase = TiltPhase::relax;
+  progress.theta = settings.theta_start;
+  progress.fraction = 0.1;
+  const SettleProgress relax_progress =
+      settle_progress(observer, progress, [](const StepReport&) { return 0.1; });
+  const SettleOutcome relaxed = settle(world, free_grains, settings.bed, relax_progress);
+  if (relaxed.stopped) return Status::failure("run", "cancelled");
+  if (!relaxed.settled) {
+    return Status::failure("max_settle_time",
+                           unsettled_message(relaxed.final_energy, settings.bed,
+                                             "the bed, relaxed under the run's friction,"));
+  }
+  TiltCheckpoint start;
+  start.bed = bed.report;
+  start.relax_steps = relaxed.steps;
+  start.relax_seconds = seconds_since(relax_start);
+  return tilt(settings, std::move(world), free_grains, std::move(start), std::nullopt, observer);
+}
+
+Result<TiltResult> resume_tilt(const TiltSettings& settings, TiltCheckpoint checkpoint,
+                               const TiltObserver& observer) {
+  Status status = validate(settings);
+  if (!status.ok()) return status;
+  const WorldSettings world_settings =
+      experiment_world(settings, settings.world.friction, settings.theta_start);
+  const auto total_steps = static_cast<std::int64_t>(
+      std::ceil((settings.theta_max - settings.theta_start) / settings.tilt_rate - 1e-9));
+  if (checkpoint.step < 0 || checkpoint.step > total_steps) {
+    return Status::failure("checkpoint", "its step is outside the tilt of these settings");
+  }
+  const int free_grains = count_free(checkpoint.world.disks);
+  if (free_grains == 0) return Status::failure("checkpoint", "its bed has no free grain");
+  // Any failure here is the checkpoint's (a damaged or foreign file): said under its name, so
+  // that the caller can tell it from a failure of the run and start from the bed instead.
+  const auto refused = [](const Status& why) {
+    return Status::failure("checkpoint", "its world cannot be restored: " + why.to_string());
+  };
+  Result<World> world = World::restore(world_settings, checkpoint.world);
+  if (!world.ok()) return refused(world.status());
+  std::optional<EpisodeStart> episode_start;
+  if (checkpoint.episode_start) {
+    const TiltCheckpoint::EpisodeStart& saved = *checkpoint.episode_start;
+    if (saved.step < 0 || saved.step > checkpoint.step || saved.series_size < 0 ||
+        saved.series_size > static_cast<std::int64_t>(checkpoint.series.size()) ||
+        saved.snapshot_count < 0 ||
+        saved.snapshot_count > static_cast<std::int64_t>(checkpoint.snapshots.size())) {
+      return Status::failure("checkpoint", "its episode does not fit its series");
+    }
+    Result<World> episode_world = World::restore(world_settings, saved.world);
+    if (!episode_world.ok()) return refused(episode_world.status());
+    episode_start.emplace(EpisodeStart{
+        std::move(episode_world).value(),
+        OnsetDetector(settings.onset, settings.world.time_step, saved.onset), saved.step,
+        static_cast<std::size_t>(saved.series_size), static_cast<std::size_t>(saved.snapshot_count),
+        saved.unconverged_steps, saved.max_penetration});
+  }
+  return tilt(settings, std::move(world).value(), free_grains, std::move(checkpoint),
+              std::move(episode_start), observer);
 }
 
 }  // namespace nscd

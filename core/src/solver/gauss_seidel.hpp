@@ -110,6 +110,9 @@ class GaussSeidelSolver {
   GaussSeidelSolver& operator=(const GaussSeidelSolver&) = delete;
 
   void set_tolerance(double tolerance) { settings_.tolerance = tolerance; }
+  /// The generator of the shuffled order, saved and restored with a checkpoint.
+  std::uint64_t random_state() const { return random_.state(); }
+  void set_random_state(std::uint64_t state) { random_ = Random(state); }
 
   /// Applies the contacts' current impulses (warm start) to the states.
   static void apply_impulses(std::span<const ContactConstraint> contacts,

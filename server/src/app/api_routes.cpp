@@ -61,18 +61,23 @@ json run_to_json(const RunRecord& run) {
     links["network"] = self + "/network";
     links["data"] = self + "/data.h5";
   }
-  return {{"id", run.id},
-          {"name", run.name},
-          {"status", std::string(storage::to_string(run.status))},
-          {"params", std::move(params)},
-          {"created_at", storage::format_rfc3339(run.created_ms)},
-          {"started_at", optional_time(run.started_ms)},
-          {"finished_at", optional_time(run.finished_ms)},
-          {"progress", std::move(progress)},
-          {"result", std::move(result)},
-          {"error", run.error.empty() ? json(nullptr) : json(run.error)},
-          {"attempts", run.attempts},
-          {"links", std::move(links)}};
+  return {
+      {"id", run.id},
+      {"name", run.name},
+      {"status", std::string(storage::to_string(run.status))},
+      {"params", std::move(params)},
+      {"created_at", storage::format_rfc3339(run.created_ms)},
+      {"started_at", optional_time(run.started_ms)},
+      {"finished_at", optional_time(run.finished_ms)},
+      {"progress", std::move(progress)},
+      {"result", std::move(result)},
+      {"error", run.error.empty() ? json(nullptr) : json(run.error)},
+      {"attempts", run.attempts},
+      {"checkpoint",
+       {{"resumes", run.resumes},
+        {"resumed_from_step", run.resumed_from_step ? json(*run.resumed_from_step) : json(nullptr)},
+        {"refused", run.checkpoint_note.empty() ? json(nullptr) : json(run.checkpoint_note)}}},
+      {"links", std::move(links)}};
 }
 
 // The run of the path, or the response that explains why there is none.
@@ -344,7 +349,10 @@ Response handle_cancel(const ApiContext& context, const Request& request) {
   if (auto denied = check_token(context, request)) return *denied;
   const std::string& id = request.path_params.at(0);
   const Transition outcome = context.store->cancel(id);
-  if (outcome == Transition::done) context.executor->cancel(id);
+  if (outcome == Transition::done) {
+    context.executor->cancel(id);
+    remove_run_files(context, id);
+  }
   if (outcome == Transition::not_found) return problem(404, "no run '" + id + "'");
   if (outcome == Transition::error) return problem(503, "the database failed");
   Lookup lookup = find_run(context, request);
@@ -372,9 +380,7 @@ Response handle_delete(const ApiContext& context, const Request& request) {
   if (outcome == Transition::conflict) {
     return problem(409, "run '" + id + "' is not finished; cancel it first");
   }
-  const std::filesystem::path file = jobs::run_file_path(context.runs_dir, id);
-  std::error_code error;
-  std::filesystem::remove(file, error);
+  remove_run_files(context, id);
   context.textures->erase(id);
   Response response;
   response.status = 204;

@@ -17,7 +17,7 @@ namespace {
 
 constexpr const char* kUsage =
     "usage: granular-server [--host H] [--port P] [--data DIR] [--web DIR] [--workers N]\n"
-    "                       [--threads-per-run N]\n"
+    "                       [--threads-per-run N] [--checkpoint-interval S]\n"
     "                       [--queue-limit N] [--token T] [--reads open|token]\n"
     "                       [--executor pool|slurm] [--slurm-partition P] [--slurm-account A]\n"
     "                       [--slurm-time T] [--slurm-mem M] [--slurm-program FILE]\n"
@@ -26,7 +26,7 @@ constexpr const char* kUsage =
     "Serves the REST API of granular-texture (POST /runs, GET /runs/{id}/texture, ...) and\n"
     "the static web page, and runs the queued tilt experiments on worker threads. Prints\n"
     "'listening on http://HOST:PORT' once it accepts connections. SIGTERM or SIGINT stop it;\n"
-    "runs in progress are queued again and restart from the beginning at the next start.\n"
+    "runs in progress write a checkpoint, are queued again and resume at the next start.\n"
     "\n"
     "Each flag can also be set by an environment variable (the flag wins):\n"
     "  --host H          GRANULAR_HOST         address to bind (default 127.0.0.1)\n"
@@ -37,6 +37,9 @@ constexpr const char* kUsage =
     "  --threads-per-run N  GRANULAR_THREADS_PER_RUN  threads stepping one run, 1 to 64\n"
     "                                          (default: the cores over the workers); the\n"
     "                                          results are the same bits on any number\n"
+    "  --checkpoint-interval S  GRANULAR_CHECKPOINT_INTERVAL  seconds of wall time between\n"
+    "                                          two checkpoints of a run's tilt, 1 to 86400\n"
+    "                                          (default 60): a crash loses at most that much\n"
     "  --queue-limit N   GRANULAR_QUEUE_LIMIT  queued runs before POST /runs answers 429\n"
     "                                          (default 64)\n"
     "  --token T         GRANULAR_TOKEN        if set, POST and DELETE need\n"
@@ -73,6 +76,7 @@ constexpr Flag kFlags[] = {
     {"token", "GRANULAR_TOKEN"},
     {"reads", "GRANULAR_READS"},
     {"threads-per-run", "GRANULAR_THREADS_PER_RUN"},
+    {"checkpoint-interval", "GRANULAR_CHECKPOINT_INTERVAL"},
     {"executor", "GRANULAR_EXECUTOR"},
     {"slurm-partition", "GRANULAR_SLURM_PARTITION"},
     {"slurm-account", "GRANULAR_SLURM_ACCOUNT"},
@@ -113,6 +117,11 @@ Status apply(ServerConfig& config, const std::string& name, const std::string& v
     return integer(config.workers, 0, 256);
   } else if (name == "threads-per-run") {
     return integer(config.threads_per_run, 1, 64);
+  } else if (name == "checkpoint-interval") {
+    int seconds = 0;
+    Status parsed = integer(seconds, 1, 86400);
+    config.checkpoint_interval = std::chrono::seconds(seconds);
+    return parsed;
   } else if (name == "queue-limit") {
     return integer(config.queue_limit, 1, 1000000);
   } else if (name == "token") {
@@ -259,6 +268,7 @@ Status Application::start() {
   if (config_.executor == "slurm") {
     jobs::SlurmOptions options = config_.slurm;
     options.cpus_per_run = config_.threads_per_run > 0 ? config_.threads_per_run : 1;
+    options.checkpoint_interval = config_.checkpoint_interval;
     options.data_dir = config_.data_dir;
     if (options.granular_program.empty()) {
       // The `granular` installed beside this server.
@@ -275,6 +285,7 @@ Status Application::start() {
     options.runs_dir = config_.data_dir / "runs";
     options.beds_dir = config_.data_dir / "beds";
     options.progress_interval = config_.progress_interval;
+    options.checkpoint_interval = config_.checkpoint_interval;
     options.log = config_.log;
     options.on_run_finished = finished;
     executor_ = std::make_unique<jobs::WorkerPool>(*store_, std::move(options));

@@ -48,6 +48,8 @@ struct ServerConfig {
   /// clients and the others wait in its queue (p99 of seconds under 32 connections with 8).
   int http_threads = 48;
   std::chrono::milliseconds progress_interval{1000};
+  /// Wall time between two checkpoints of a run's tilt (--checkpoint-interval).
+  std::chrono::milliseconds checkpoint_interval{60000};
   /// "pool" (the worker threads) or "slurm" (SlurmExecutor, with the options below; its
   /// data_dir, log and cpus_per_run are the server's).
   std::string executor = "pool";

@@ -12,6 +12,7 @@
 #include "jobs/experiment.hpp"
 #include "nscd/api/errors.hpp"
 #include "nscd/api/hash.hpp"
+#include "storage/checkpoint_file.hpp"
 #include "storage/run_file.hpp"
 
 namespace nscd::app {
@@ -71,6 +72,13 @@ std::string new_resource_id() {
   char text[17];
   std::snprintf(text, sizeof text, "%016llx", static_cast<unsigned long long>(value));
   return text;
+}
+
+void remove_run_files(const ApiContext& context, const std::string& id) {
+  const std::filesystem::path file = jobs::run_file_path(context.runs_dir, id);
+  std::error_code error;
+  std::filesystem::remove(file, error);
+  std::filesystem::remove(storage::checkpoint_path(file), error);
 }
 
 std::optional<Response> check_token(const ApiContext& context, const Request& request) {

@@ -27,6 +27,9 @@ http::Response json_ok(const nlohmann::json& body, int status = 200);
 std::string lower(std::string_view text);
 /// 16 hex digits from a random source: ids are unguessable and carry no meaning.
 std::string new_resource_id();
+/// Removes a run's file and its checkpoint: the run was deleted, or cancelled (it will not
+/// resume; a worker running it removes them too once the cancellation is recorded).
+void remove_run_files(const ApiContext& context, const std::string& id);
 /// nullopt when the request may go on; else the 401 to answer.
 std::optional<http::Response> check_token(const ApiContext& context, const http::Request& request);
 /// Unknown query parameters are errors, like unknown body fields (SPEC section 4).

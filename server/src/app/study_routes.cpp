@@ -293,7 +293,10 @@ Response handle_cancel_study(const ApiContext& context, const Request& request) 
     if (storage::is_finished(member.run.status)) continue;
     // A run that finished meanwhile keeps its state (conflict).
     const Transition outcome = context.store->cancel(member.run.id);
-    if (outcome == Transition::done) context.executor->cancel(member.run.id);
+    if (outcome == Transition::done) {
+      context.executor->cancel(member.run.id);
+      remove_run_files(context, member.run.id);
+    }
     if (outcome == Transition::error) return problem(503, "the database failed");
   }
   StudyLookup cancelled = find_study(context, id);
@@ -312,8 +315,7 @@ Response handle_delete_study(const ApiContext& context, const Request& request) 
     return problem(409, "study '" + id + "' has queued or running runs; cancel it first");
   }
   for (const std::string& run_id : removed) {
-    std::error_code error;
-    std::filesystem::remove(jobs::run_file_path(context.runs_dir, run_id), error);
+    remove_run_files(context, run_id);
     context.textures->erase(run_id);
   }
   Response response;

@@ -1,6 +1,7 @@
 // granular: one tilt experiment without the server (SPEC section 6).
 //   granular run [params.json] --out run.h5 [--texture texture.json] [--bed FILE]
 //                [--bed-cache DIR] [--result result.json] [--progress progress.json]
+//                [--resume [--checkpoint-every S]]
 //   granular bed [params.json] --out bed.json|bed.h5 [--bed-cache DIR]
 //   granular analyse FILE.h5 [--texture texture.json] (cli/analyse_command.hpp)
 // Same parameters, defaults and validation as POST /runs. Progress goes to stderr, one line
@@ -12,6 +13,8 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <csignal>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -29,6 +32,7 @@
 #include "jobs/experiment.hpp"
 #include "nscd/api/bed_document.hpp"
 #include "nscd/api/run_params.hpp"
+#include "storage/checkpoint_file.hpp"
 #include "storage/run_file.hpp"
 
 namespace {
@@ -36,6 +40,7 @@ namespace {
 constexpr const char* kUsage =
     "usage: granular run [params.json] --out run.h5 [--texture texture.json] [--bed FILE]\n"
     "                    [--bed-cache DIR] [--no-bed-cache] [--result FILE] [--progress FILE]\n"
+    "                    [--resume [--checkpoint-every S]]\n"
     "       granular bed [params.json] --out bed.json|bed.h5 [--bed-cache DIR] [--no-bed-cache]\n"
     "       granular analyse FILE.h5 [--texture OUT.json] [options: granular analyse --help]\n"
     "       granular --help\n"
@@ -63,7 +68,12 @@ constexpr const char* kUsage =
     "                    cores); the result is the same bits on any number\n"
     "  --result FILE     run: write the run's result (the `result` of GET /runs/{id}) there\n"
     "  --progress FILE   run: keep {phase, fraction, step, theta} there, rewritten every second\n"
-    "                    or so (the server's Slurm executor follows its jobs through it)\n";
+    "                    or so (the server's Slurm executor follows its jobs through it)\n"
+    "  --resume          run: keep a checkpoint beside --out (run.h5: run.checkpoint.h5) and\n"
+    "                    go on from it if it is there, with the bits of an uninterrupted run;\n"
+    "                    SIGTERM or SIGINT then writes one and exits with status 3 (a Slurm\n"
+    "                    requeue resumes there). The checkpoint goes once the run file is written\n"
+    "  --checkpoint-every S  run --resume: seconds of wall time between checkpoints (default 60)\n";
 
 int default_threads() {
   return static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 64u));
@@ -78,7 +88,16 @@ struct Options {
   int threads = default_threads();
   std::optional<std::string> result;
   std::optional<std::string> progress;
+  bool resume = false;
+  double checkpoint_every = 60.0;
 };
+
+// Raised by SIGTERM and SIGINT under --resume: the run writes a checkpoint and stops.
+volatile std::sig_atomic_t stop_signal = 0;
+
+void request_stop(int signal) {
+  stop_signal = signal;
+}
 
 int fail(const std::string& message, int code) {
   std::fprintf(stderr, "granular: %s\n", message.c_str());
@@ -251,6 +270,16 @@ int main(int argc, char** argv) {
     } else if (arg == "--result" && !bed_command) {
       if (!value(text)) return fail("--result needs a file", 2);
       options.result = text;
+    } else if (arg == "--resume" && !bed_command) {
+      options.resume = true;
+    } else if (arg == "--checkpoint-every" && !bed_command) {
+      char* end = nullptr;
+      if (!value(text)) return fail("--checkpoint-every needs a number of seconds", 2);
+      options.checkpoint_every = std::strtod(text.c_str(), &end);
+      if (end == text.c_str() || *end != '\0' || !(options.checkpoint_every >= 0.1) ||
+          !(options.checkpoint_every <= 86400.0)) {
+        return fail("--checkpoint-every must be a number of seconds in [0.1, 86400]", 2);
+      }
     } else if (arg == "--progress" && !bed_command) {
       if (!value(text)) return fail("--progress needs a file", 2);
       options.progress = text;
@@ -334,24 +363,57 @@ int main(int argc, char** argv) {
   nscd::TiltObserver observer;
   observer.progress_every = 50;
   auto last_progress = std::chrono::steady_clock::time_point{};
+  std::optional<std::int64_t> resumed_from_step;  // told to the Slurm executor by --progress
   observer.on_progress = [&](const nscd::TiltProgress& p) {
     printer(p);
     const auto now = std::chrono::steady_clock::now();
     if (!options.progress || now - last_progress < std::chrono::seconds(1)) return;
     last_progress = now;
-    const nlohmann::json progress = {{"phase", std::string(nscd::to_string(p.phase))},
-                                     {"fraction", p.fraction},
-                                     {"step", p.step},
-                                     {"theta", p.theta}};
+    nlohmann::json progress = {{"phase", std::string(nscd::to_string(p.phase))},
+                               {"fraction", p.fraction},
+                               {"step", p.step},
+                               {"theta", p.theta}};
+    if (resumed_from_step) progress["resumed_from_step"] = *resumed_from_step;
     // A reader sees the last whole document; a failed write only delays the next one.
     (void)nscd::jobs::write_text_atomically(*options.progress, progress.dump() + "\n");
   };
+
+  if (options.resume) {
+    setup.checkpoint_file = nscd::storage::checkpoint_path(options.out);
+    setup.checkpoint_interval = std::chrono::milliseconds(
+        static_cast<std::int64_t>(std::llround(options.checkpoint_every * 1000.0)));
+    setup.checkpoint_now = [] { return stop_signal != 0; };
+    observer.should_stop = [] { return stop_signal != 0; };
+    setup.on_resume = [&setup, &resumed_from_step](std::int64_t step) {
+      resumed_from_step = step;
+      std::fprintf(stderr, "granular: resumed from %s after tilt step %lld\n",
+                   setup.checkpoint_file.c_str(), static_cast<long long>(step));
+    };
+    setup.on_checkpoint_refused = [&setup](const std::string& why) {
+      std::fprintf(stderr, "granular: checkpoint %s refused (%s); starting from the bed\n",
+                   setup.checkpoint_file.c_str(), why.c_str());
+    };
+    std::signal(SIGTERM, request_stop);
+    std::signal(SIGINT, request_stop);
+  }
 
   const auto run_start = std::chrono::steady_clock::now();
   nscd::Result<nscd::jobs::ExperimentOutcome> outcome =
       bed ? nscd::jobs::run_experiment(params.value(), *bed, setup, observer)
           : nscd::jobs::run_experiment(params.value(), setup, observer);
+  if (stop_signal != 0) {
+    std::fprintf(
+        stderr, "granular: stopped by signal %d; %s\n", static_cast<int>(stop_signal),
+        std::filesystem::exists(setup.checkpoint_file)
+            ? ("run again with --resume to go on from " + setup.checkpoint_file.string()).c_str()
+            : "no checkpoint was written yet (it is written during the tilt)");
+    return 3;
+  }
   if (!outcome.ok()) return fail(outcome.status().to_string(), 1);
+  if (options.resume) {
+    std::error_code error;
+    std::filesystem::remove(setup.checkpoint_file, error);
+  }
 
   const nscd::jobs::ExperimentOutcome& o = outcome.value();
   const nscd::TiltResult& r = o.result;

@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdint>
@@ -15,6 +16,7 @@
 
 #include "nscd/api/hash.hpp"
 #include "nscd/api/texture_json.hpp"
+#include "storage/checkpoint_file.hpp"
 #include "storage/run_file.hpp"
 
 namespace nscd::jobs {
@@ -26,20 +28,100 @@ double seconds_since(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
 
-// The tilt, the texture analysis and the run file, from the bed in hand.
-Result<ExperimentOutcome> tilt_and_record(const api::RunParams& params,
-                                          const TiltSettings& settings, const BedState& bed,
-                                          ExperimentOutcome outcome, double bed_seconds,
-                                          const ExperimentSetup& setup,
-                                          const TiltObserver& observer) {
-  TiltSettings threaded = settings;
-  threaded.world.threads = setup.threads;
-  Result<TiltResult> tilted = run_tilt(threaded, bed, observer);
-  if (!tilted.ok()) return tilted.status();
-  outcome.result = std::move(tilted).value();
-  outcome.result.bed_seconds = bed_seconds;
-  outcome.tilt_rate_per_time = physical_tilt_rate(settings);
+// The checkpoints of one attempt of a run (ExperimentSetup::checkpoint_file): it decides when
+// one is due and writes it on a thread of its own, so that the tilt waits only for the copy
+// of its state. One write at a time: a checkpoint falls due only once the last is written,
+// except the one asked for by checkpoint_now, which waits for it and is written at once.
+class CheckpointWriter {
+ public:
+  CheckpointWriter(const ExperimentSetup& setup, std::string params_json, std::string outcome_json)
+      : setup_(setup),
+        params_json_(std::move(params_json)),
+        outcome_json_(std::move(outcome_json)),
+        last_(Clock::now()) {}
+  CheckpointWriter(const CheckpointWriter&) = delete;
+  CheckpointWriter& operator=(const CheckpointWriter&) = delete;
+  ~CheckpointWriter() { finish(); }
 
+  /// `observer` with checkpoints added (none without a checkpoint file).
+  TiltObserver observe(const TiltObserver& observer) {
+    TiltObserver observed = observer;
+    if (setup_.checkpoint_file.empty()) return observed;
+    observed.checkpoint_due = [this] { return due(); };
+    observed.on_checkpoint = [this](TiltCheckpoint&& checkpoint) { write(std::move(checkpoint)); };
+    return observed;
+  }
+
+  /// Waits for the write under way; returns the costs of every write.
+  const CheckpointCosts& finish() {
+    if (pending_.joinable()) pending_.join();
+    return costs_;
+  }
+
+ private:
+  bool due() {
+    urgent_ = setup_.checkpoint_now && setup_.checkpoint_now();
+    // The urgent one once per attempt; last_ is read only once the writer is done with it.
+    const bool wait = urgent_ ? written_urgently_
+                              : busy_.load() || Clock::now() - last_ < setup_.checkpoint_interval;
+    if (wait) return false;
+    asked_ = Clock::now();
+    return true;
+  }
+
+  void write(TiltCheckpoint&& checkpoint) {
+    costs_.max_capture_seconds = std::max(costs_.max_capture_seconds, seconds_since(asked_));
+    storage::CheckpointContent content{params_json_, program_version(), outcome_json_,
+                                       std::move(checkpoint)};
+    if (pending_.joinable()) pending_.join();
+    if (urgent_) {
+      written_urgently_ = true;
+      save(content);
+      return;
+    }
+    busy_ = true;
+    pending_ = std::thread([this, content = std::move(content)] { save(content); });
+  }
+
+  // On the writer's thread, or on the tilt's for an urgent one (never both at once).
+  void save(const storage::CheckpointContent& content) {
+    const auto start = Clock::now();
+    const Status status = storage::write_checkpoint_file(setup_.checkpoint_file, content);
+    const double seconds = seconds_since(start);
+    costs_.max_write_seconds = std::max(costs_.max_write_seconds, seconds);
+    if (status.ok()) {
+      ++costs_.written;
+      std::error_code error;
+      costs_.last_bytes = std::filesystem::file_size(setup_.checkpoint_file, error);
+    } else {
+      ++costs_.failed;
+    }
+    last_ = Clock::now();
+    busy_ = false;
+  }
+
+  const ExperimentSetup& setup_;
+  const std::string params_json_;
+  const std::string outcome_json_;
+  std::thread pending_;
+  std::atomic<bool> busy_{false};
+  Clock::time_point last_;  // when the last write ended (or the attempt began)
+  Clock::time_point asked_;
+  bool urgent_ = false;
+  bool written_urgently_ = false;
+  CheckpointCosts costs_;
+};
+
+// What a resumed attempt needs of the first one besides the tilt's state.
+std::string outcome_json(const ExperimentOutcome& outcome, double bed_seconds) {
+  return nlohmann::json{{"bed_from_cache", outcome.bed_from_cache}, {"bed_seconds", bed_seconds}}
+      .dump();
+}
+
+// The texture analysis and the run file, from a finished tilt.
+Result<ExperimentOutcome> analyse_and_record(const api::RunParams& params,
+                                             ExperimentOutcome outcome,
+                                             const ExperimentSetup& setup) {
   const auto analysis_start = Clock::now();
   Result<TextureReport> texture =
       analyse_texture(outcome.result.snapshots, outcome.result.theta_c, outcome.result.window_low,
@@ -60,6 +142,110 @@ Result<ExperimentOutcome> tilt_and_record(const api::RunParams& params,
   if (!status.ok()) return status;
   outcome.write_seconds = seconds_since(write_start);
   return outcome;
+}
+
+// A finished tilt into the outcome, then the analysis and the run file.
+Result<ExperimentOutcome> record_tilt(const api::RunParams& params, const TiltSettings& settings,
+                                      Result<TiltResult> tilted, ExperimentOutcome outcome,
+                                      double bed_seconds, const ExperimentSetup& setup) {
+  if (!tilted.ok()) return tilted.status();
+  outcome.result = std::move(tilted).value();
+  outcome.result.bed_seconds = bed_seconds;
+  outcome.tilt_rate_per_time = physical_tilt_rate(settings);
+  return analyse_and_record(params, std::move(outcome), setup);
+}
+
+// The tilt, the texture analysis and the run file, from the bed in hand.
+Result<ExperimentOutcome> tilt_and_record(const api::RunParams& params,
+                                          const TiltSettings& settings, const BedState& bed,
+                                          ExperimentOutcome outcome, double bed_seconds,
+                                          const ExperimentSetup& setup,
+                                          const TiltObserver& observer) {
+  TiltSettings threaded = settings;
+  threaded.world.threads = setup.threads;
+  CheckpointWriter checkpoints(setup, api::to_json(params).dump(),
+                               outcome_json(outcome, bed_seconds));
+  Result<TiltResult> tilted = run_tilt(threaded, bed, checkpoints.observe(observer));
+  outcome.checkpoints = checkpoints.finish();
+  return record_tilt(params, settings, std::move(tilted), std::move(outcome), bed_seconds, setup);
+}
+
+// The checkpoint of setup.checkpoint_file if there is one this run may resume from. One that
+// cannot be read or was written for other parameters is refused (said, and removed).
+std::optional<storage::CheckpointContent> usable_checkpoint(const api::RunParams& params,
+                                                            const ExperimentSetup& setup) {
+  std::error_code error;
+  if (setup.checkpoint_file.empty() || !std::filesystem::exists(setup.checkpoint_file, error)) {
+    return std::nullopt;
+  }
+  Result<storage::CheckpointContent> read = storage::read_checkpoint_file(setup.checkpoint_file);
+  std::string refusal;
+  if (!read.ok()) {
+    refusal = read.status().errors().front().message;
+  } else if (read.value().params_json != api::to_json(params).dump()) {
+    refusal = "the checkpoint was written for other parameters";
+  } else if (!nlohmann::json::accept(read.value().outcome_json)) {
+    refusal = "the checkpoint's outcome_json is damaged";
+  }
+  if (refusal.empty()) return std::move(read).value();
+  std::filesystem::remove(setup.checkpoint_file, error);
+  if (setup.on_checkpoint_refused) setup.on_checkpoint_refused(refusal);
+  return std::nullopt;
+}
+
+// The tilt resumed from `checkpoint`, then the analysis and the run file. A failure under the
+// field "checkpoint" means that the checkpoint did not fit: nothing was run.
+Result<ExperimentOutcome> resume_and_record(const api::RunParams& params,
+                                            const TiltSettings& settings,
+                                            storage::CheckpointContent checkpoint,
+                                            const ExperimentSetup& setup,
+                                            const TiltObserver& observer) {
+  const nlohmann::json first = nlohmann::json::parse(checkpoint.outcome_json);
+  ExperimentOutcome outcome;
+  outcome.bed_from_cache = first.value("bed_from_cache", false);
+  const double bed_seconds = first.value("bed_seconds", 0.0);
+  outcome.resumed_from_step = checkpoint.tilt.step;
+  TiltSettings threaded = settings;
+  threaded.world.threads = setup.threads;
+  CheckpointWriter checkpoints(setup, checkpoint.params_json, checkpoint.outcome_json);
+  const std::int64_t step = checkpoint.tilt.step;
+  bool announced = false;
+  TiltObserver observed = checkpoints.observe(observer);
+  // Said once the checkpoint has been accepted and the first step is under way.
+  const auto should_stop = observer.should_stop;
+  observed.should_stop = [&] {
+    if (!announced) {
+      announced = true;
+      if (setup.on_resume) setup.on_resume(step);
+    }
+    return should_stop && should_stop();
+  };
+  Result<TiltResult> tilted = resume_tilt(threaded, std::move(checkpoint.tilt), observed);
+  outcome.checkpoints = checkpoints.finish();
+  return record_tilt(params, settings, std::move(tilted), std::move(outcome), bed_seconds, setup);
+}
+
+bool checkpoint_refused(const Status& status) {
+  return !status.ok() && status.errors().front().field == "checkpoint";
+}
+
+// Resumes from the run's checkpoint when it has a usable one; nullopt when it has none or it
+// was refused (then said through setup.on_checkpoint_refused): start from the bed.
+std::optional<Result<ExperimentOutcome>> try_resume(const api::RunParams& params,
+                                                    const TiltSettings& settings,
+                                                    const ExperimentSetup& setup,
+                                                    const TiltObserver& observer) {
+  std::optional<storage::CheckpointContent> checkpoint = usable_checkpoint(params, setup);
+  if (!checkpoint) return std::nullopt;
+  Result<ExperimentOutcome> resumed =
+      resume_and_record(params, settings, std::move(*checkpoint), setup, observer);
+  if (!checkpoint_refused(resumed.status())) return resumed;
+  std::error_code error;
+  std::filesystem::remove(setup.checkpoint_file, error);
+  if (setup.on_checkpoint_refused) {
+    setup.on_checkpoint_refused(resumed.status().errors().front().message);
+  }
+  return std::nullopt;
 }
 
 std::filesystem::path summary_path(const std::filesystem::path& dir, const std::string& id) {
@@ -121,6 +307,14 @@ nlohmann::json run_result_json(const ExperimentOutcome& outcome, double wall_sec
       {"avalanche_seconds", r.avalanche_seconds},
       {"analysis_seconds", outcome.analysis_seconds},
       {"write_seconds", outcome.write_seconds},
+      {"resumed_from_step", outcome.resumed_from_step ? nlohmann::json(*outcome.resumed_from_step)
+                                                      : nlohmann::json(nullptr)},
+      {"checkpoints",
+       {{"written", outcome.checkpoints.written},
+        {"failed", outcome.checkpoints.failed},
+        {"max_capture_seconds", outcome.checkpoints.max_capture_seconds},
+        {"max_write_seconds", outcome.checkpoints.max_write_seconds},
+        {"last_bytes", outcome.checkpoints.last_bytes}}},
       {"program_version", program_version()},
   };
 }
@@ -205,9 +399,13 @@ Result<ExperimentOutcome> run_experiment(const api::RunParams& params, const Exp
     const auto start = Clock::now();
     Result<api::ImportedBed> uploaded = load_uploaded_bed(setup.uploaded_beds, params.bed);
     if (!uploaded.ok()) return uploaded.status();
-    return tilt_and_record(params, tilt_settings_for(params, uploaded.value()),
-                           uploaded.value().bed, std::move(outcome), seconds_since(start), setup,
-                           observer);
+    const TiltSettings settings = tilt_settings_for(params, uploaded.value());
+    if (auto resumed = try_resume(params, settings, setup, observer)) return std::move(*resumed);
+    return tilt_and_record(params, settings, uploaded.value().bed, std::move(outcome),
+                           seconds_since(start), setup, observer);
+  }
+  if (auto resumed = try_resume(params, api::to_tilt_settings(params), setup, observer)) {
+    return std::move(*resumed);
   }
   Result<RainedBed> rained = rained_bed(params, setup.bed_cache, setup.threads, observer);
   if (!rained.ok()) return rained.status();
@@ -224,8 +422,9 @@ Result<ExperimentOutcome> run_experiment(const api::RunParams& params, const api
   if (params.bed != bed.id) {
     return Status::failure("bed", "must be the id of the bed given, " + bed.id);
   }
-  return tilt_and_record(params, tilt_settings_for(params, bed), bed.bed, ExperimentOutcome{}, 0.0,
-                         setup, observer);
+  const TiltSettings settings = tilt_settings_for(params, bed);
+  if (auto resumed = try_resume(params, settings, setup, observer)) return std::move(*resumed);
+  return tilt_and_record(params, settings, bed.bed, ExperimentOutcome{}, 0.0, setup, observer);
 }
 
 TiltSettings tilt_settings_for(const api::RunParams& params, const api::ImportedBed& bed) {

@@ -9,7 +9,10 @@
 // written in that order, each atomically; a bed exists once its summary does.
 #pragma once
 
+#include <chrono>
+#include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -31,6 +34,31 @@ struct ExperimentSetup {
   /// Threads that step the run's world together (WorldSettings::threads): speed only, the
   /// result is the same bits on any number.
   int threads = 1;
+  /// The run's checkpoint (storage/checkpoint_file.hpp); empty: none. A checkpoint found there
+  /// that was written for the same parameters is resumed from (one that cannot be read, or
+  /// of other parameters, is removed and the run starts from its bed); the tilt writes one
+  /// every `checkpoint_interval` of wall time, in the background. The file stays when the run
+  /// ends: the caller removes it once the run's final state is recorded.
+  std::filesystem::path checkpoint_file = {};
+  std::chrono::milliseconds checkpoint_interval{60000};
+  /// Polled every tilt step: true when the run is about to be stopped to go on later (a
+  /// shutdown, a requeue): a checkpoint is written at once, before should_stop ends the run.
+  std::function<bool()> checkpoint_now = {};
+  /// The run resumes after tilt step `step` of its checkpoint.
+  std::function<void(std::int64_t step)> on_resume = {};
+  /// The checkpoint was refused, for `why`; the run starts from its bed.
+  std::function<void(const std::string& why)> on_checkpoint_refused = {};
+};
+
+/// What the checkpoints of one attempt cost (ExperimentSetup::checkpoint_file).
+struct CheckpointCosts {
+  int written = 0;
+  int failed = 0;  ///< writes that failed (a full disk): the run goes on, the last one stays
+  /// The longest time the tilt waited for a copy of its state, s (the write itself runs on
+  /// another thread, except the last one at a shutdown).
+  double max_capture_seconds = 0.0;
+  double max_write_seconds = 0.0;
+  std::uintmax_t last_bytes = 0;  ///< size of the last checkpoint file
 };
 
 struct ExperimentOutcome {
@@ -41,6 +69,9 @@ struct ExperimentOutcome {
   double tilt_rate_per_time = 0.0;  ///< degrees per sqrt(D/g): tilt_rate / time_step
   double analysis_seconds = 0.0;
   double write_seconds = 0.0;
+  /// The tilt step of the checkpoint this attempt resumed from; nullopt: from the bed.
+  std::optional<std::int64_t> resumed_from_step;
+  CheckpointCosts checkpoints;
 };
 
 /// The run file of a run id: <runs_dir>/<id>.h5.

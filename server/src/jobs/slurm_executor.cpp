@@ -1,5 +1,6 @@
 #include "jobs/slurm_executor.hpp"
 
+#include <cstdio>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -7,6 +8,7 @@
 #include <utility>
 
 #include "jobs/experiment.hpp"
+#include "storage/checkpoint_file.hpp"
 #include "storage/run_file.hpp"
 
 namespace nscd::jobs {
@@ -116,6 +118,9 @@ bool is_transient_slurm_error(const std::string& message) {
 std::vector<std::string> sbatch_command(const SlurmOptions& options, const std::string& run_id) {
   const std::filesystem::path dir = options.data_dir / "slurm" / run_id;
   const std::string threads = std::to_string(options.cpus_per_run);
+  char checkpoint_every[32];
+  std::snprintf(checkpoint_every, sizeof checkpoint_every, "%g",
+                std::chrono::duration<double>(options.checkpoint_interval).count());
   const std::string script =
       "exec " + shell_quote(options.granular_program.string()) + " run " +
       shell_quote((dir / "params.json").string()) + " --out " +
@@ -123,7 +128,10 @@ std::vector<std::string> sbatch_command(const SlurmOptions& options, const std::
       shell_quote((dir / "texture.json").string()) + " --result " +
       shell_quote((dir / "result.json").string()) + " --progress " +
       shell_quote((dir / "progress.json").string()) + " --bed-cache " +
-      shell_quote((options.data_dir / "beds").string()) + " --threads " + threads;
+      shell_quote((options.data_dir / "beds").string()) + " --threads " + threads +
+      // A requeued job (a node lost, a preemption, scontrol requeue) goes on from its
+      // checkpoint: Slurm's SIGTERM makes it write one first.
+      " --resume --checkpoint-every " + checkpoint_every;
   std::vector<std::string> argv = {"sbatch",
                                    "--parsable",
                                    "--job-name=" + slurm_job_name(run_id),
@@ -132,7 +140,7 @@ std::vector<std::string> sbatch_command(const SlurmOptions& options, const std::
                                    "--error=" + (dir / "job.err").string(),
                                    "--cpus-per-task=" + threads,
                                    "--ntasks=1",
-                                   "--no-requeue"};
+                                   "--requeue"};
   if (!options.partition.empty()) argv.push_back("--partition=" + options.partition);
   if (!options.account.empty()) argv.push_back("--account=" + options.account);
   if (!options.time_limit.empty()) argv.push_back("--time=" + options.time_limit);
@@ -322,6 +330,15 @@ void SlurmExecutor::follow_submitted(const std::vector<SlurmJob>& jobs) {
       const std::optional<std::string> text = read_file(job_dir(run.id) / "progress.json");
       const nlohmann::json progress =
           text ? nlohmann::json::parse(*text, nullptr, false) : nlohmann::json();
+      if (progress.is_object() && progress.contains("resumed_from_step") &&
+          progress["resumed_from_step"].is_number_integer() &&
+          run.resumed_from_step != progress["resumed_from_step"].get<std::int64_t>() &&
+          run.status == storage::RunStatus::running) {
+        const auto step = progress["resumed_from_step"].get<std::int64_t>();
+        (void)store_.record_resume(run.id, step);
+        log("run " + run.id + " resumed from its checkpoint after tilt step " +
+            std::to_string(step) + " (Slurm job " + job->id + ")");
+      }
       if (progress.is_object()) {
         const storage::Transition written = store_.update_progress(
             run.id, {progress.value("phase", ""), progress.value("fraction", 0.0),
@@ -381,6 +398,7 @@ void SlurmExecutor::fail(const storage::RunRecord& run, const std::string& error
   if (store_.mark_failed(run.id, error) != storage::Transition::done) return;
   std::error_code ignored;
   std::filesystem::remove(run_file(run.id), ignored);
+  std::filesystem::remove(storage::checkpoint_path(run_file(run.id)), ignored);
   log("run " + run.id + " failed: " + error);
   if (options_.on_run_finished) options_.on_run_finished(run.id);
 }

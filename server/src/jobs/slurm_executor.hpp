@@ -12,6 +12,9 @@
 //   CANCELLED (not by us), ...                    code and the end of the job's stderr
 //   unknown to Slurm (aged out)                   succeeded if the run file is valid, else failed
 //
+// Jobs are submitted with --requeue and run `granular run --resume`: a requeued job resumes
+// from the run's checkpoint (recorded from progress.json's resumed_from_step).
+//
 // Exactly once: the run's job is named granular-<run id>, and a marker file is written before
 // sbatch; a run with a marker but no recorded job (the server died between the two) is first
 // looked for among Slurm's jobs by that name. After a restart the server follows the jobs it
@@ -51,6 +54,8 @@ struct SlurmOptions {
   std::filesystem::path data_dir;
   std::chrono::milliseconds poll_interval{2000};
   std::chrono::milliseconds command_timeout{30000};
+  /// granular run --checkpoint-every: a requeued job resumes from its checkpoint.
+  std::chrono::milliseconds checkpoint_interval{60000};
   std::function<void(const std::string&)> log;
   std::function<void(const std::string&)> on_run_finished;
 };

@@ -5,11 +5,13 @@
 #include <exception>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <string_view>
 #include <system_error>
 #include <utility>
 
 #include "jobs/experiment.hpp"
 #include "nscd/api/run_params.hpp"
+#include "storage/checkpoint_file.hpp"
 #include "storage/run_file.hpp"
 
 namespace nscd::jobs {
@@ -21,6 +23,14 @@ void remove_run_file(const std::filesystem::path& file) {
   std::error_code error;
   std::filesystem::remove(file, error);
 }
+
+// A run that has ended (succeeded, failed, cancelled) will not resume.
+void remove_checkpoint(const std::filesystem::path& run_file) {
+  std::error_code error;
+  std::filesystem::remove(storage::checkpoint_path(run_file), error);
+}
+
+constexpr std::string_view kCheckpointSuffix = ".checkpoint.h5";
 
 }  // namespace
 
@@ -58,16 +68,26 @@ void WorkerPool::remove_orphan_run_files() {
   // DELETE removes the row, then the file: a kill between the two leaves a file of no run.
   std::error_code error;
   int removed = 0;
+  int checkpoints = 0;
   for (const auto& entry : std::filesystem::directory_iterator(options_.runs_dir, error)) {
     const std::filesystem::path& file = entry.path();
     if (file.extension() != ".h5") continue;
-    const Result<std::optional<storage::RunRecord>> run = store_.get(file.stem().string());
-    if (run.ok() && !run.value()) {
-      std::error_code ignored;
-      if (std::filesystem::remove(file, ignored)) ++removed;
-    }
+    const std::string name = file.filename().string();
+    const bool checkpoint =
+        name.size() > kCheckpointSuffix.size() && name.ends_with(kCheckpointSuffix);
+    const std::string id =
+        checkpoint ? name.substr(0, name.size() - kCheckpointSuffix.size()) : file.stem().string();
+    const Result<std::optional<storage::RunRecord>> run = store_.get(id);
+    if (!run.ok()) continue;
+    // A checkpoint outlives its run's final state only by a kill between the two.
+    const bool stale = !run.value() || (checkpoint && storage::is_finished(run.value()->status));
+    std::error_code ignored;
+    if (stale && std::filesystem::remove(file, ignored)) ++(checkpoint ? checkpoints : removed);
   }
   if (removed > 0) log(std::to_string(removed) + " run file(s) of deleted runs removed");
+  if (checkpoints > 0) {
+    log(std::to_string(checkpoints) + " checkpoint(s) of deleted or finished runs removed");
+  }
 }
 
 bool WorkerPool::recover_interrupted() {
@@ -201,6 +221,17 @@ void WorkerPool::execute(const storage::RunRecord& run, Active& active) {
   setup.bed_cache = options_.beds_dir;
   if (!options_.beds_dir.empty()) setup.uploaded_beds = uploaded_beds_dir(options_.beds_dir);
   setup.run_file = run_file_path(options_.runs_dir, run.id);
+  setup.checkpoint_file = storage::checkpoint_path(setup.run_file);
+  setup.checkpoint_interval = options_.checkpoint_interval;
+  setup.checkpoint_now = [this] { return stopping_.load(std::memory_order_relaxed); };
+  setup.on_resume = [&](std::int64_t step) {
+    (void)store_.record_resume(run.id, step);
+    log("run " + run.id + " resumed from its checkpoint after tilt step " + std::to_string(step));
+  };
+  setup.on_checkpoint_refused = [&](const std::string& why) {
+    (void)store_.record_checkpoint_note(run.id, why);
+    log("run " + run.id + ": checkpoint refused (" + why + "); it starts from its bed");
+  };
   log("run " + run.id + " started (attempt " + std::to_string(run.attempts) + ")");
 
   auto should_stop = [&] {
@@ -260,6 +291,7 @@ void WorkerPool::execute(const storage::RunRecord& run, Active& active) {
       // Already cancelled by the caller; idempotent.
       commit(run.id, "the cancellation", [&] { return store_.cancel(run.id); });
       remove_run_file(setup.run_file);
+      remove_checkpoint(setup.run_file);
       log("run " + run.id + " cancelled");
       finished(run.id);
     } else if (stopping_) {
@@ -269,6 +301,7 @@ void WorkerPool::execute(const storage::RunRecord& run, Active& active) {
       const std::string error = outcome->status().to_string();
       commit(run.id, "the failure", [&] { return store_.mark_failed(run.id, error); });
       remove_run_file(setup.run_file);
+      remove_checkpoint(setup.run_file);
       log("run " + run.id + " failed: " + error);
       finished(run.id);
     }
@@ -282,6 +315,7 @@ void WorkerPool::execute(const storage::RunRecord& run, Active& active) {
   const storage::Transition marked =
       commit(run.id, "the success", [&] { return store_.mark_succeeded(run.id, result, etag); });
   if (marked == storage::Transition::error) return;  // stopping: the next start runs it again
+  remove_checkpoint(setup.run_file);
   if (marked != storage::Transition::done) {
     remove_run_file(setup.run_file);
     log("run " + run.id + " finished but was cancelled meanwhile; its file is removed");

@@ -14,8 +14,13 @@
 //   can be written (the server serves a full disk); a final state the store cannot record is
 //   retried every second; temporary files that a killed process left, and run files of
 //   deleted runs, are removed at start().
-// - stop(): running experiments are asked to stop and their runs go back to queued (not
-//   cancelled), so the next start runs them again from the beginning (no checkpoint).
+// - Checkpoints: a run in its tilt writes <runs_dir>/<id>.checkpoint.h5 every
+//   `checkpoint_interval` (jobs/experiment.hpp); a run claimed again after a kill or a
+//   restart resumes from it, and the store records it (resumes, resumed_from_step, or why the
+//   checkpoint was refused). The checkpoint goes once the run's final state is recorded; those
+//   of deleted or finished runs that a kill left are removed at start().
+// - stop(): running experiments write a checkpoint (in their tilt) and stop, and their runs go
+//   back to queued (not cancelled), so the next start resumes them.
 // - Beds: two runs with the same bed_cache_key do not rain it twice at once: the second waits
 //   until the first has written the bed to the cache (the lock is released when the first run
 //   leaves the bed phase), then finds it there.
@@ -44,6 +49,8 @@ struct WorkerOptions {
   std::filesystem::path runs_dir;  ///< run files: <runs_dir>/<id>.h5
   std::filesystem::path beds_dir;  ///< shared bed cache; empty: none
   std::chrono::milliseconds progress_interval{1000};
+  /// Wall time between two checkpoints of a run's tilt.
+  std::chrono::milliseconds checkpoint_interval{60000};
   /// How often an idle worker looks at the store even without notify().
   std::chrono::milliseconds poll_interval{1000};
   std::function<void(const std::string&)> log;
@@ -78,7 +85,7 @@ class WorkerPool final : public Executor {
 
   void work();
   /// Removes the run files whose run is not in the store (deleted, the process killed before
-  /// the file went).
+  /// the file went), and the checkpoints of runs deleted or finished.
   void remove_orphan_run_files();
   /// Queues again the runs a killed process left running; false (logged) while the database
   /// cannot be written (a full disk): the workers claim nothing until it has succeeded once.

@@ -7,180 +7,28 @@
 #include <signal.h>
 #include <unistd.h>
 
-#include <atomic>
 #include <cerrno>
-#include <charconv>
 #include <cmath>
-#include <cstdio>
-#include <limits>
 #include <mutex>
 #include <system_error>
-#include <thread>
+
+#include "storage/hdf5_io.hpp"
 
 namespace nscd::storage {
+
+using hdf5::hdf5_mutex;
+using hdf5::Id;
+using hdf5::open_file;
+using hdf5::read_attribute;
+using hdf5::read_doubles;
+using hdf5::read_ints;
+using hdf5::read_text;
+using hdf5::Writer;
+
 namespace {
-
-// The HDF5 library may be built without thread safety: every call of this module holds it.
-std::mutex& hdf5_mutex() {
-  static std::mutex mutex;
-  return mutex;
-}
-
-void silence_hdf5_errors() {
-  static std::once_flag once;
-  std::call_once(once, [] { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); });
-}
-
-// An HDF5 identifier closed on scope exit.
-class Id {
- public:
-  Id(hid_t id, herr_t (*close)(hid_t)) : id_(id), close_(close) {}
-  Id(const Id&) = delete;
-  Id& operator=(const Id&) = delete;
-  Id(Id&& other) noexcept : id_(other.id_), close_(other.close_) { other.id_ = -1; }
-  Id& operator=(Id&&) = delete;
-  ~Id() {
-    if (id_ >= 0) close_(id_);
-  }
-  hid_t get() const { return id_; }
-  bool ok() const { return id_ >= 0; }
-
- private:
-  hid_t id_;
-  herr_t (*close_)(hid_t);
-};
 
 double or_nan(const std::optional<double>& value) {
   return value.value_or(std::nan(""));
-}
-
-class Writer {
- public:
-  bool ok = true;
-
-  Id group(hid_t parent, const char* name) {
-    Id id(H5Gcreate2(parent, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
-    ok = ok && id.ok();
-    return id;
-  }
-
-  template <class T>
-  void dataset(hid_t parent, const char* name, hid_t type, const T* data, hsize_t rows,
-               hsize_t columns = 1) {
-    const hsize_t dims[2] = {rows, columns};
-    Id space(H5Screate_simple(columns == 1 ? 1 : 2, dims, nullptr), H5Sclose);
-    Id set(H5Dcreate2(parent, name, type, space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
-           H5Dclose);
-    ok = ok && space.ok() && set.ok();
-    if (ok && rows * columns > 0) {
-      ok = H5Dwrite(set.get(), type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data) >= 0;
-    }
-  }
-  void doubles(hid_t parent, const char* name, const std::vector<double>& values,
-               hsize_t columns = 1) {
-    dataset(parent, name, H5T_NATIVE_DOUBLE, values.data(), values.size() / columns, columns);
-  }
-  void ints(hid_t parent, const char* name, const std::vector<std::int64_t>& values,
-            hsize_t columns = 1) {
-    dataset(parent, name, H5T_NATIVE_INT64, values.data(), values.size() / columns, columns);
-  }
-
-  void attribute(hid_t object, const char* name, double value) {
-    scalar_attribute(object, name, H5T_NATIVE_DOUBLE, &value);
-  }
-  void attribute(hid_t object, const char* name, std::int64_t value) {
-    scalar_attribute(object, name, H5T_NATIVE_INT64, &value);
-  }
-  void attribute(hid_t object, const char* name, const std::string& value) {
-    Id type(H5Tcopy(H5T_C_S1), H5Tclose);
-    ok = ok && type.ok() && H5Tset_size(type.get(), std::max<std::size_t>(1, value.size())) >= 0;
-    ok = ok && H5Tset_cset(type.get(), H5T_CSET_UTF8) >= 0;
-    std::string padded = value.empty() ? std::string(1, '\0') : value;
-    scalar_attribute(object, name, type.get(), padded.data());
-  }
-
-  // A string too large for an attribute's 64 KiB limit: a scalar dataset of a fixed string.
-  void text_dataset(hid_t parent, const char* name, const std::string& value) {
-    Id type(H5Tcopy(H5T_C_S1), H5Tclose);
-    ok = ok && type.ok() && H5Tset_size(type.get(), std::max<std::size_t>(1, value.size())) >= 0;
-    ok = ok && H5Tset_cset(type.get(), H5T_CSET_UTF8) >= 0;
-    Id space(H5Screate(H5S_SCALAR), H5Sclose);
-    Id set(H5Dcreate2(parent, name, type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
-           H5Dclose);
-    ok = ok && set.ok();
-    std::string padded = value.empty() ? std::string(1, '\0') : value;
-    if (ok) ok = H5Dwrite(set.get(), type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, padded.data()) >= 0;
-  }
-
- private:
-  void scalar_attribute(hid_t object, const char* name, hid_t type, const void* value) {
-    Id space(H5Screate(H5S_SCALAR), H5Sclose);
-    Id attribute(H5Acreate2(object, name, type, space.get(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
-    ok = ok && attribute.ok() && H5Awrite(attribute.get(), type, value) >= 0;
-  }
-};
-
-void write_series(Writer& w, hid_t file, std::span<const SeriesPoint> series) {
-  Id group = w.group(file, "series");
-  std::vector<std::int64_t> step, contacts, iterations, converged;
-  std::vector<double> theta, mean_eta, energy, residual, penetration;
-  for (const SeriesPoint& p : series) {
-    step.push_back(p.step);
-    theta.push_back(p.theta);
-    mean_eta.push_back(p.mean_eta);
-    energy.push_back(p.kinetic_energy);
-    contacts.push_back(p.contacts);
-    iterations.push_back(p.sweeps);
-    residual.push_back(p.residual);
-    converged.push_back(p.converged ? 1 : 0);
-    penetration.push_back(p.penetration);
-  }
-  w.ints(group.get(), "step", step);
-  w.doubles(group.get(), "theta", theta);
-  w.doubles(group.get(), "mean_eta", mean_eta);
-  w.doubles(group.get(), "kinetic_energy", energy);
-  w.ints(group.get(), "contacts", contacts);
-  w.ints(group.get(), "iterations", iterations);
-  w.doubles(group.get(), "residual", residual);
-  w.ints(group.get(), "converged", converged);
-  w.doubles(group.get(), "penetration", penetration);
-}
-
-void write_snapshot(Writer& w, hid_t parent, const Snapshot& snapshot) {
-  char name[32];
-  std::snprintf(name, sizeof name, "%06lld", static_cast<long long>(snapshot.step));
-  Id group = w.group(parent, name);
-  w.attribute(group.get(), "theta", snapshot.theta_degrees);
-  w.attribute(group.get(), "step", static_cast<std::int64_t>(snapshot.step));
-  w.attribute(group.get(), "width", snapshot.width);
-  w.attribute(group.get(), "friction", snapshot.friction);
-  std::vector<double> position, radius;
-  std::vector<std::uint8_t> fixed;
-  for (const GrainRecord& g : snapshot.grains) {
-    position.push_back(g.position.x());
-    position.push_back(g.position.y());
-    radius.push_back(g.radius);
-    fixed.push_back(g.fixed ? 1 : 0);
-  }
-  w.doubles(group.get(), "grain_position", position, 2);
-  w.doubles(group.get(), "grain_radius", radius);
-  w.dataset(group.get(), "grain_fixed", H5T_NATIVE_UINT8, fixed.data(), fixed.size());
-  std::vector<std::int32_t> grains;
-  std::vector<double> normal, force, point;
-  for (const ContactRecord& c : snapshot.contacts) {
-    grains.push_back(c.a);
-    grains.push_back(c.b);
-    normal.push_back(c.normal.x());
-    normal.push_back(c.normal.y());
-    force.push_back(c.normal_force);
-    force.push_back(c.tangential_force);
-    point.push_back(c.point.x());
-    point.push_back(c.point.y());
-  }
-  w.dataset(group.get(), "contact_grains", H5T_NATIVE_INT32, grains.data(), grains.size() / 2, 2);
-  w.doubles(group.get(), "contact_normal", normal, 2);
-  w.doubles(group.get(), "contact_force", force, 2);
-  w.doubles(group.get(), "contact_point", point, 2);
 }
 
 void write_principal(Writer& w, hid_t object, const char* prefix,
@@ -241,156 +89,44 @@ void write_texture(Writer& w, hid_t file, const TextureReport& t, const std::str
   w.text_dataset(g, "document", document);
 }
 
-// Unique per writer (process, thread, call), so that two writers of one bed file (the CLI
-// and a server sharing a cache, or two workers) never truncate each other's partial file.
-std::filesystem::path temporary_name(const std::filesystem::path& path) {
-  static std::atomic<std::uint64_t> counter{0};
-  const auto thread = std::hash<std::thread::id>{}(std::this_thread::get_id());
-  return path.string() + "." + std::to_string(::getpid()) + "-" + std::to_string(thread % 100000) +
-         "-" + std::to_string(counter++) + ".partial";
-}
-
-// Free space below which a failed write is blamed on a full disk: a run file takes megabytes.
-constexpr std::uintmax_t kFullDiskBytes = 16u << 20;
-
-// The writer's process id in a temporary name made by temporary_name(); 0 if it is not one.
-pid_t writer_of(const std::string& file_name) {
-  constexpr std::string_view kSuffix = ".partial";
-  if (file_name.size() <= kSuffix.size() ||
-      file_name.compare(file_name.size() - kSuffix.size(), kSuffix.size(), kSuffix) != 0) {
-    return 0;
-  }
-  const std::string stem = file_name.substr(0, file_name.size() - kSuffix.size());
-  const std::size_t dot = stem.rfind('.');
-  if (dot == std::string::npos) return 0;
-  long pid = 0;
-  const char* first = stem.data() + dot + 1;
-  const auto [end, error] = std::from_chars(first, stem.data() + stem.size(), pid);
-  if (error != std::errc() || end == first || *end != '-' || pid <= 0) return 0;
-  return static_cast<pid_t>(pid);
-}
-
-Status finish_atomically(bool ok, const std::filesystem::path& temporary,
-                         const std::filesystem::path& path, const char* what) {
-  std::error_code error;
-  if (!ok) {
-    std::filesystem::remove(temporary, error);
-    // HDF5 does not pass errno on: tell a full disk by the space left next to the file.
-    const auto space = std::filesystem::space(path.parent_path(), error);
-    std::string why = "(not writable?)";
-    if (!error) {
-      why = "(";
-      why += std::to_string(space.available / 1024);
-      why += space.available < kFullDiskBytes ? " KiB free: the disk is full)"
-                                              : " KiB free on its disk; not writable?)";
-    }
-    return Status::failure("storage", std::string("could not write the ") + what + " file " +
-                                          path.filename().string() + " " + why);
-  }
-  std::filesystem::rename(temporary, path, error);
-  if (error) {
-    std::filesystem::remove(temporary, error);
-    return Status::failure("storage", std::string("could not move the ") + what +
-                                          " file into place: " + error.message());
-  }
-  return {};
-}
-
-// Reading helpers.
-// Reads a whole dataset of any shape, converted by HDF5 to the type of `out`.
-template <class T>
-bool read_values(hid_t parent, const char* name, hid_t memory_type, std::vector<T>& out) {
-  Id set(H5Dopen2(parent, name, H5P_DEFAULT), H5Dclose);
-  if (!set.ok()) return false;
-  Id space(H5Dget_space(set.get()), H5Sclose);
-  const hssize_t count = H5Sget_simple_extent_npoints(space.get());
-  if (count < 0) return false;
-  out.resize(static_cast<std::size_t>(count));
-  return count == 0 ||
-         H5Dread(set.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) >= 0;
-}
-
-bool read_doubles(hid_t parent, const char* name, std::vector<double>& out) {
-  return read_values(parent, name, H5T_NATIVE_DOUBLE, out);
-}
-
-bool read_ints(hid_t parent, const char* name, std::vector<std::int64_t>& out) {
-  return read_values(parent, name, H5T_NATIVE_INT64, out);
-}
-
-bool read_attribute(hid_t object, const char* name, double& out) {
-  Id attribute(H5Aopen(object, name, H5P_DEFAULT), H5Aclose);
-  return attribute.ok() && H5Aread(attribute.get(), H5T_NATIVE_DOUBLE, &out) >= 0;
-}
-
-bool read_text(hid_t object, const char* name, bool dataset, std::string& out) {
-  Id handle(dataset ? H5Dopen2(object, name, H5P_DEFAULT) : H5Aopen(object, name, H5P_DEFAULT),
-            dataset ? H5Dclose : H5Aclose);
-  if (!handle.ok()) return false;
-  Id type(dataset ? H5Dget_type(handle.get()) : H5Aget_type(handle.get()), H5Tclose);
-  const std::size_t size = H5Tget_size(type.get());
-  if (size == 0) return false;
-  out.assign(size, '\0');
-  const herr_t status =
-      dataset ? H5Dread(handle.get(), type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data())
-              : H5Aread(handle.get(), type.get(), out.data());
-  while (!out.empty() && out.back() == '\0') out.pop_back();
-  return status >= 0;
-}
-
-Result<Id> open_file(const std::filesystem::path& path) {
-  Id file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
-  if (!file.ok()) return Status::failure("storage", "cannot open " + path.filename().string());
-  return file;
-}
-
 }  // namespace
 
 Status write_run_file(const std::filesystem::path& path, const RunFileContent& content) {
-  std::lock_guard lock(hdf5_mutex());
-  silence_hdf5_errors();
-  const std::filesystem::path temporary = temporary_name(path);
-  Writer w;
-  {
-    Id file(H5Fcreate(temporary.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
-    w.ok = file.ok();
-    if (w.ok) {
-      w.attribute(file.get(), "params_json", content.params_json);
-      // Each parameter also as its own root attribute, for h5py users.
-      const nlohmann::json params = nlohmann::json::parse(content.params_json, nullptr, false);
-      if (params.is_object()) {
-        for (const auto& [name, value] : params.items()) {
-          if (value.is_number_integer()) {
-            w.attribute(file.get(), name.c_str(), value.get<std::int64_t>());
-          } else if (value.is_number()) {
-            w.attribute(file.get(), name.c_str(), value.get<double>());
-          } else if (value.is_string()) {
-            w.attribute(file.get(), name.c_str(), value.get<std::string>());
-          } else if (value.is_boolean()) {
-            w.attribute(file.get(), name.c_str(), static_cast<std::int64_t>(value.get<bool>()));
-          }
+  return hdf5::write_atomically(path, "run", [&](Writer& w, hid_t file) {
+    w.attribute(file, "params_json", content.params_json);
+    // Each parameter also as its own root attribute, for h5py users.
+    const nlohmann::json params = nlohmann::json::parse(content.params_json, nullptr, false);
+    if (params.is_object()) {
+      for (const auto& [name, value] : params.items()) {
+        if (value.is_number_integer()) {
+          w.attribute(file, name.c_str(), value.get<std::int64_t>());
+        } else if (value.is_number()) {
+          w.attribute(file, name.c_str(), value.get<double>());
+        } else if (value.is_string()) {
+          w.attribute(file, name.c_str(), value.get<std::string>());
+        } else if (value.is_boolean()) {
+          w.attribute(file, name.c_str(), static_cast<std::int64_t>(value.get<bool>()));
         }
       }
-      w.attribute(file.get(), "program_version", content.program_version);
-      if (content.result != nullptr) {
-        const TiltResult& r = *content.result;
-        w.attribute(file.get(), "theta_c", or_nan(r.theta_c));
-        w.attribute(file.get(), "avalanched", static_cast<std::int64_t>(r.avalanched));
-        w.attribute(file.get(), "bed_height", r.bed.height);
-        w.attribute(file.get(), "bed_solid_fraction", r.bed.solid_fraction);
-        w.attribute(file.get(), "unconverged_steps", r.unconverged_steps);
-        w.attribute(file.get(), "max_penetration", r.max_penetration);
-        write_series(w, file.get(), r.series);
-        Id snapshots = w.group(file.get(), "snapshots");
-        for (const Snapshot& snapshot : r.snapshots) write_snapshot(w, snapshots.get(), snapshot);
-      }
-      if (content.texture != nullptr) {
-        write_texture(w, file.get(), *content.texture, content.texture_json);
-      }
-      w.ok = w.ok && H5Fflush(file.get(), H5F_SCOPE_GLOBAL) >= 0;
     }
-  }
-  return finish_atomically(w.ok, temporary, path, "run");
+    w.attribute(file, "program_version", content.program_version);
+    if (content.result != nullptr) {
+      const TiltResult& r = *content.result;
+      w.attribute(file, "theta_c", or_nan(r.theta_c));
+      w.attribute(file, "avalanched", static_cast<std::int64_t>(r.avalanched));
+      w.attribute(file, "bed_height", r.bed.height);
+      w.attribute(file, "bed_solid_fraction", r.bed.solid_fraction);
+      w.attribute(file, "unconverged_steps", r.unconverged_steps);
+      w.attribute(file, "max_penetration", r.max_penetration);
+      hdf5::write_series(w, file, r.series);
+      Id snapshots = w.group(file, "snapshots");
+      for (const Snapshot& snapshot : r.snapshots)
+        hdf5::write_snapshot(w, snapshots.get(), snapshot);
+    }
+    if (content.texture != nullptr) {
+      write_texture(w, file, *content.texture, content.texture_json);
+    }
+  });
 }
 
 namespace {
@@ -409,49 +145,6 @@ Result<std::vector<std::string>> snapshot_names(hid_t group) {
     names.emplace_back(name);
   }
   return names;
-}
-
-Result<Snapshot> read_snapshot_group(hid_t snapshots, const std::string& name) {
-  Id one(H5Gopen2(snapshots, name.c_str(), H5P_DEFAULT), H5Gclose);
-  Snapshot snapshot;
-  double step = 0.0;
-  std::vector<double> position, radius, normal, force, point;
-  std::vector<std::int64_t> fixed, grains;
-  // The width and the friction are the file's root attributes in files of other codes (SPEC
-  // section 5 puts only theta and step on a snapshot); this program writes them on each too.
-  Id root(one.ok() ? H5Gopen2(one.get(), "/", H5P_DEFAULT) : H5I_INVALID_HID, H5Gclose);
-  const auto own_or_root = [&](const char* attribute, double& out) {
-    return read_attribute(one.get(), attribute, out) ||
-           (root.ok() && read_attribute(root.get(), attribute, out));
-  };
-  const bool ok = one.ok() && read_attribute(one.get(), "theta", snapshot.theta_degrees) &&
-                  own_or_root("width", snapshot.width) &&
-                  own_or_root("friction", snapshot.friction) &&
-                  read_attribute(one.get(), "step", step) &&
-                  read_doubles(one.get(), "grain_position", position) &&
-                  read_doubles(one.get(), "grain_radius", radius) &&
-                  read_ints(one.get(), "grain_fixed", fixed) &&
-                  read_ints(one.get(), "contact_grains", grains) &&
-                  read_doubles(one.get(), "contact_normal", normal) &&
-                  read_doubles(one.get(), "contact_force", force) &&
-                  read_doubles(one.get(), "contact_point", point);
-  if (!ok || position.size() != 2 * radius.size() || fixed.size() != radius.size() ||
-      normal.size() != grains.size() || force.size() != grains.size() ||
-      point.size() != grains.size()) {
-    return Status::failure("storage", "bad snapshot " + name);
-  }
-  snapshot.step = static_cast<std::int64_t>(step);
-  for (std::size_t i = 0; i < radius.size(); ++i) {
-    snapshot.grains.push_back(
-        {Vec2(position[2 * i], position[2 * i + 1]), radius[i], fixed[i] != 0});
-  }
-  for (std::size_t c = 0; c < grains.size() / 2; ++c) {
-    snapshot.contacts.push_back(
-        {static_cast<std::int32_t>(grains[2 * c]), static_cast<std::int32_t>(grains[2 * c + 1]),
-         Vec2(point[2 * c], point[2 * c + 1]), Vec2(normal[2 * c], normal[2 * c + 1]), force[2 * c],
-         force[2 * c + 1]});
-  }
-  return snapshot;
 }
 
 // A run file opened with its /snapshots group and the names of its snapshots; the caller
@@ -476,13 +169,13 @@ Result<SnapshotsGroup> open_snapshots(const std::filesystem::path& path) {
 
 Result<std::vector<Snapshot>> read_snapshots(const std::filesystem::path& path) {
   std::lock_guard lock(hdf5_mutex());
-  silence_hdf5_errors();
+  hdf5::silence_errors();
   Result<SnapshotsGroup> opened = open_snapshots(path);
   if (!opened.ok()) return opened.status();
   const Id& group = opened.value().group;
   std::vector<Snapshot> snapshots;
   for (const std::string& name : opened.value().names) {
-    Result<Snapshot> snapshot = read_snapshot_group(group.get(), name);
+    Result<Snapshot> snapshot = hdf5::read_snapshot_group(group.get(), name);
     if (!snapshot.ok()) return snapshot.status();
     snapshots.push_back(std::move(snapshot).value());
   }
@@ -491,7 +184,7 @@ Result<std::vector<Snapshot>> read_snapshots(const std::filesystem::path& path) 
 
 Result<std::vector<SnapshotEntry>> list_snapshots(const std::filesystem::path& path) {
   std::lock_guard lock(hdf5_mutex());
-  silence_hdf5_errors();
+  hdf5::silence_errors();
   Result<SnapshotsGroup> opened = open_snapshots(path);
   if (!opened.ok()) return opened.status();
   const Id& group = opened.value().group;
@@ -512,7 +205,7 @@ Result<std::vector<SnapshotEntry>> list_snapshots(const std::filesystem::path& p
 
 Result<Snapshot> read_snapshot(const std::filesystem::path& path, std::int64_t step) {
   std::lock_guard lock(hdf5_mutex());
-  silence_hdf5_errors();
+  hdf5::silence_errors();
   Result<SnapshotsGroup> opened = open_snapshots(path);
   if (!opened.ok()) return opened.status();
   const Id& group = opened.value().group;
@@ -521,54 +214,22 @@ Result<Snapshot> read_snapshot(const std::filesystem::path& path, std::int64_t s
   if (H5Lexists(group.get(), name, H5P_DEFAULT) <= 0) {
     return Status::failure("step", "no snapshot at step " + std::to_string(step));
   }
-  return read_snapshot_group(group.get(), name);
+  return hdf5::read_snapshot_group(group.get(), name);
 }
 
 Result<std::vector<SeriesPoint>> read_series(const std::filesystem::path& path) {
   std::lock_guard lock(hdf5_mutex());
-  silence_hdf5_errors();
+  hdf5::silence_errors();
   Result<Id> file = open_file(path);
   if (!file.ok()) return file.status();
   Id group(H5Gopen2(file.value().get(), "series", H5P_DEFAULT), H5Gclose);
-  std::vector<std::int64_t> step, contacts, iterations, converged;
-  std::vector<double> theta, mean_eta, energy, residual, penetration;
-  const bool ok = group.ok() && read_ints(group.get(), "step", step) &&
-                  read_doubles(group.get(), "theta", theta) &&
-                  read_doubles(group.get(), "mean_eta", mean_eta) &&
-                  read_doubles(group.get(), "kinetic_energy", energy) &&
-                  read_ints(group.get(), "contacts", contacts) &&
-                  read_ints(group.get(), "iterations", iterations) &&
-                  read_doubles(group.get(), "residual", residual);
-  const std::size_t n = step.size();
-  // The solver's record came later than the series, and other codes may not write it: a
-  // file without it reads as converged steps of unknown penetration.
-  if (!read_ints(group.get(), "converged", converged)) converged.assign(n, 1);
-  if (!read_doubles(group.get(), "penetration", penetration)) {
-    penetration.assign(n, std::numeric_limits<double>::quiet_NaN());
-  }
-  if (!ok || theta.size() != n || mean_eta.size() != n || energy.size() != n ||
-      contacts.size() != n || iterations.size() != n || residual.size() != n ||
-      converged.size() != n || penetration.size() != n) {
-    return Status::failure("storage", "bad /series in the file");
-  }
-  std::vector<SeriesPoint> series(n);
-  for (std::size_t k = 0; k < n; ++k) {
-    series[k] = {step[k],
-                 theta[k],
-                 mean_eta[k],
-                 energy[k],
-                 static_cast<std::int32_t>(contacts[k]),
-                 static_cast<std::int32_t>(iterations[k]),
-                 residual[k],
-                 converged[k] != 0,
-                 penetration[k]};
-  }
-  return series;
+  if (!group.ok()) return Status::failure("storage", "bad /series in the file");
+  return hdf5::read_series_group(group.get());
 }
 
 Result<double> read_root_attribute(const std::filesystem::path& path, const char* name) {
   std::lock_guard lock(hdf5_mutex());
-  silence_hdf5_errors();
+  hdf5::silence_errors();
   Result<Id> file = open_file(path);
   if (!file.ok()) return file.status();
   double value = 0.0;
@@ -580,7 +241,7 @@ Result<double> read_root_attribute(const std::filesystem::path& path, const char
 
 Result<std::string> read_texture_json(const std::filesystem::path& path) {
   std::lock_guard lock(hdf5_mutex());
-  silence_hdf5_errors();
+  hdf5::silence_errors();
   Result<Id> file = open_file(path);
   if (!file.ok()) return file.status();
   Id group(H5Gopen2(file.value().get(), "texture", H5P_DEFAULT), H5Gclose);
@@ -593,40 +254,29 @@ Result<std::string> read_texture_json(const std::filesystem::path& path) {
 
 Status write_bed_file(const std::filesystem::path& path, const BedState& bed,
                       const std::string& key) {
-  std::lock_guard lock(hdf5_mutex());
-  silence_hdf5_errors();
-  const std::filesystem::path temporary = temporary_name(path);
-  Writer w;
-  {
-    Id file(H5Fcreate(temporary.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
-    w.ok = file.ok();
-    if (w.ok) {
-      const hid_t f = file.get();
-      w.attribute(f, "key", key);
-      w.attribute(f, "free_grains", static_cast<std::int64_t>(bed.report.free_grains));
-      w.attribute(f, "base_grains", static_cast<std::int64_t>(bed.report.base_grains));
-      w.attribute(f, "height", bed.report.height);
-      w.attribute(f, "solid_fraction", bed.report.solid_fraction);
-      w.attribute(f, "settle_steps", bed.report.settle_steps);
-      w.attribute(f, "final_energy", bed.report.final_energy);
-      std::vector<double> state;  // x, y, r, vx, vy, w per disk
-      std::vector<std::uint8_t> fixed;
-      for (const DiskDef& d : bed.disks) {
-        state.insert(state.end(), {d.position.x(), d.position.y(), d.radius, d.velocity.x(),
-                                   d.velocity.y(), d.angular_velocity});
-        fixed.push_back(d.fixed ? 1 : 0);
-      }
-      w.doubles(f, "disks", state, 6);
-      w.dataset(f, "fixed", H5T_NATIVE_UINT8, fixed.data(), fixed.size());
-      w.ok = w.ok && H5Fflush(f, H5F_SCOPE_GLOBAL) >= 0;
+  return hdf5::write_atomically(path, "bed", [&](Writer& w, hid_t f) {
+    w.attribute(f, "key", key);
+    w.attribute(f, "free_grains", static_cast<std::int64_t>(bed.report.free_grains));
+    w.attribute(f, "base_grains", static_cast<std::int64_t>(bed.report.base_grains));
+    w.attribute(f, "height", bed.report.height);
+    w.attribute(f, "solid_fraction", bed.report.solid_fraction);
+    w.attribute(f, "settle_steps", bed.report.settle_steps);
+    w.attribute(f, "final_energy", bed.report.final_energy);
+    std::vector<double> state;  // x, y, r, vx, vy, w per disk
+    std::vector<std::uint8_t> fixed;
+    for (const DiskDef& d : bed.disks) {
+      state.insert(state.end(), {d.position.x(), d.position.y(), d.radius, d.velocity.x(),
+                                 d.velocity.y(), d.angular_velocity});
+      fixed.push_back(d.fixed ? 1 : 0);
     }
-  }
-  return finish_atomically(w.ok, temporary, path, "bed");
+    w.doubles(f, "disks", state, 6);
+    w.dataset(f, "fixed", H5T_NATIVE_UINT8, fixed.data(), fixed.size());
+  });
 }
 
 Result<BedState> read_bed_file(const std::filesystem::path& path, const std::string& key) {
   std::lock_guard lock(hdf5_mutex());
-  silence_hdf5_errors();
+  hdf5::silence_errors();
   std::error_code error;
   if (!std::filesystem::exists(path, error)) return Status::failure("storage", "no cached bed");
   Result<Id> file = open_file(path);
@@ -692,7 +342,7 @@ bool read_root_dataset(hid_t file, const char* name, hid_t memory_type, std::vec
 // Other objects in the file are ignored.
 Result<nlohmann::json> read_bed_hdf5(const std::filesystem::path& path) {
   std::lock_guard lock(hdf5_mutex());
-  silence_hdf5_errors();
+  hdf5::silence_errors();
   Id file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
   if (!file.ok()) return Status::failure("", "cannot open " + path.string() + " as an HDF5 file");
   nlohmann::json document = nlohmann::json::object();
@@ -740,7 +390,7 @@ Result<nlohmann::json> read_bed_hdf5(const std::filesystem::path& path) {
 
 bool write_bed_hdf5(const std::filesystem::path& path, const BedState& bed, double width) {
   std::lock_guard lock(hdf5_mutex());
-  silence_hdf5_errors();
+  hdf5::silence_errors();
   const std::string temporary = path.string() + ".partial";
   bool ok = false;
   {
@@ -787,7 +437,7 @@ int remove_abandoned_partials(const std::filesystem::path& directory) {
   std::error_code error;
   int removed = 0;
   for (const auto& entry : std::filesystem::directory_iterator(directory, error)) {
-    const pid_t writer = writer_of(entry.path().filename().string());
+    const pid_t writer = hdf5::writer_of(entry.path().filename().string());
     if (writer == 0) continue;
     // Called before this process writes, a file named with our own pid is a dead
     // predecessor's (a restarted container's server is pid 1 again); another live process

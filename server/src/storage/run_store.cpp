@@ -23,7 +23,7 @@ using sqlite::Value;
 
 // The schema, one step per entry: entry i takes the file from version i to version i + 1.
 // Never edit a shipped entry; append a new one.
-constexpr std::array<const char*, 4> kMigrations = {
+constexpr std::array<const char*, 5> kMigrations = {
     R"sql(
 CREATE TABLE runs (
   seq INTEGER PRIMARY KEY AUTOINCREMENT,
@@ -84,6 +84,13 @@ CREATE TABLE idempotency_keys (
   PRIMARY KEY (scope, key)
 );
 CREATE INDEX idempotency_keys_created ON idempotency_keys (created_ms);
+)sql",
+    // Checkpoints: how many times a run resumed, from which tilt step the last time, and why
+    // a checkpoint was refused (the run then started from its bed).
+    R"sql(
+ALTER TABLE runs ADD COLUMN resumes INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE runs ADD COLUMN resumed_from_step INTEGER;
+ALTER TABLE runs ADD COLUMN checkpoint_note TEXT NOT NULL DEFAULT '';
 )sql",
 };
 
@@ -480,6 +487,18 @@ Transition RunStore::mark_started(const std::string& id) {
       "UPDATE runs SET status = 'running', started_ms = ?2, attempts = attempts + 1, "
       "progress_ms = ?2 WHERE id = ?1 AND status = 'queued' AND executor_job != '';",
       id, {}, true);
+}
+
+Transition RunStore::record_resume(const std::string& id, std::int64_t step) {
+  return transition(
+      "UPDATE runs SET resumes = resumes + 1, resumed_from_step = CAST(?2 AS INTEGER) "
+      "WHERE id = ?1 AND status = 'running';",
+      id, {std::to_string(step)}, false);
+}
+
+Transition RunStore::record_checkpoint_note(const std::string& id, const std::string& note) {
+  return transition("UPDATE runs SET checkpoint_note = ?2 WHERE id = ?1 AND status = 'running';",
+                    id, {note}, false);
 }
 
 Transition RunStore::remove(const std::string& id) {

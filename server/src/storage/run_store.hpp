@@ -59,6 +59,11 @@ struct RunRecord {
   /// The batch job that runs it under an external executor (a Slurm job id); empty under the
   /// worker pool, and until it is submitted.
   std::string executor_job;
+  /// Times it resumed from a checkpoint, and after which tilt step the last time.
+  int resumes = 0;
+  std::optional<std::int64_t> resumed_from_step;
+  /// Why its last checkpoint was refused (it then started from its bed); empty when none was.
+  std::string checkpoint_note;
 };
 
 struct RunPage {
@@ -211,6 +216,10 @@ class RunStore {
   Transition mark_started(const std::string& id);
   /// The runs whose job is submitted and not finished: queued or running with a job.
   Result<std::vector<RunRecord>> submitted_runs();
+  /// A running run resumed from its checkpoint after tilt step `step`.
+  Transition record_resume(const std::string& id, std::int64_t step);
+  /// A running run's checkpoint was refused, for `note`.
+  Transition record_checkpoint_note(const std::string& id, const std::string& note);
   /// Deletes a finished run's row (succeeded, failed or cancelled only); a run of a study is
   /// deleted with its study only (conflict).
   Transition remove(const std::string& id);

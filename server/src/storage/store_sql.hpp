@@ -76,10 +76,13 @@ inline bool exec(sqlite3* db, const char* sql) {
   return sqlite3_exec(db, sql, nullptr, nullptr, nullptr) == SQLITE_OK;
 }
 
+// The columns read_record reads, in its order; a query may select more after them, from
+// kColumnCount on.
+inline constexpr int kColumnCount = 20;
 inline constexpr const char* kColumns =
     "seq, id, name, status, params_json, created_ms, started_ms, finished_ms, progress_phase, "
     "progress_fraction, progress_step, progress_theta, result_json, error, texture_etag, "
-    "attempts, executor_job";
+    "attempts, executor_job, resumes, resumed_from_step, checkpoint_note";
 
 inline RunRecord read_record(const Statement& s) {
   RunRecord r;
@@ -100,6 +103,9 @@ inline RunRecord read_record(const Statement& s) {
   r.texture_etag = s.text(14);
   r.attempts = static_cast<int>(s.integer(15));
   r.executor_job = s.text(16);
+  r.resumes = static_cast<int>(s.integer(17));
+  if (!s.is_null(18)) r.resumed_from_step = s.integer(18);
+  r.checkpoint_note = s.text(19);
   return r;
 }
 

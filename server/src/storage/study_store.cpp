@@ -178,8 +178,8 @@ Result<std::vector<StudyMember>> RunStore::study_members(const std::string& id) 
   while ((rc = select.step()) == SQLITE_ROW) {
     StudyMember member;
     member.run = read_record(select);
-    member.position = static_cast<int>(select.integer(17));
-    member.point_json = select.text(18);
+    member.position = static_cast<int>(select.integer(sqlite::kColumnCount));
+    member.point_json = select.text(sqlite::kColumnCount + 1);
     members.push_back(std::move(member));
   }
   if (rc != SQLITE_DONE) return database_error(reader_, "read the study's runs");

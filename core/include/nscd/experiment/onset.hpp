@@ -39,36 +39,43 @@ struct Precursor {
   double peak_energy = 0.0;  ///< the largest E of the episode, m g D
 };
 
+/// What the detector has seen so far: with the settings, all it needs to go on (a checkpoint).
+struct OnsetState {
+  bool in_episode = false;
+  Precursor episode;  ///< the current (or the avalanche's) episode
+  std::int64_t episode_step = -1;
+  std::int64_t flowing_since = -1;  ///< step where E last rose above flow_energy; -1: below
+  bool confirmed = false;
+  std::int64_t confirmed_step = -1;
+  std::vector<Precursor> precursors;
+};
+
 class OnsetDetector {
  public:
-  /// `time_step` is the time between two observations, in sqrt(D/g).
-  OnsetDetector(const OnsetSettings& settings, double time_step);
+  /// `time_step` is the time between two observations, in sqrt(D/g); `state` what an earlier
+  /// detector had seen (OnsetDetector::state), to go on from there.
+  OnsetDetector(const OnsetSettings& settings, double time_step, OnsetState state = {});
 
   /// One step: the slope, the step's index (consecutive) and the mean energy per free grain.
   void observe(double theta, std::int64_t step, double energy);
 
-  bool confirmed() const { return confirmed_; }
+  bool confirmed() const { return state_.confirmed; }
   /// The energy is above OnsetSettings::energy: an episode of motion is under way.
-  bool in_episode() const { return in_episode_; }
+  bool in_episode() const { return state_.in_episode; }
   /// The run may stop: confirmed run_past_time ago.
   bool finished(std::int64_t step) const;
   /// The start of the avalanche's episode (meaningful once confirmed).
-  double theta_c() const { return episode_.theta_start; }
-  std::int64_t onset_step() const { return episode_step_; }
+  double theta_c() const { return state_.episode.theta_start; }
+  std::int64_t onset_step() const { return state_.episode_step; }
   /// The smallest theta_c still possible at slope `theta`: the current episode's start.
   double earliest_theta_c(double theta) const;
-  const std::vector<Precursor>& precursors() const { return precursors_; }
+  const std::vector<Precursor>& precursors() const { return state_.precursors; }
+  const OnsetState& state() const { return state_; }
 
  private:
   OnsetSettings settings_;
   double time_step_;
-  bool in_episode_ = false;
-  Precursor episode_;
-  std::int64_t episode_step_ = -1;
-  std::int64_t flowing_since_ = -1;
-  bool confirmed_ = false;
-  std::int64_t confirmed_step_ = -1;
-  std::vector<Precursor> precursors_;
+  OnsetState state_;
 };
 
 }  // namespace nscd

@@ -19,6 +19,7 @@
 #include "nscd/snapshot.hpp"
 #include "nscd/status.hpp"
 #include "nscd/types.hpp"
+#include "nscd/world.hpp"
 
 namespace nscd {
 
@@ -93,11 +94,49 @@ struct TiltProgress {
   double mean_energy = 0.0;
 };
 
+/// The whole state of a tilt between two of its steps: resume_tilt goes on from it with the
+/// bits of the run that was not interrupted (series, snapshots, texture).
+struct TiltCheckpoint {
+  std::int64_t step = 0;  ///< tilt steps completed
+  BedReport bed;
+  WorldState world;
+  OnsetState onset;
+  std::vector<SeriesPoint> series;
+  /// The snapshots kept so far: those that may still fall in the window below theta_c.
+  std::vector<Snapshot> snapshots;
+  std::int64_t relax_steps = 0;
+  std::int64_t unconverged_steps = 0;
+  int episodes_rerun = 0;
+  double max_penetration = 0.0;
+  bool was_in_episode = false;
+  /// The episode under way runs at the tolerance (it is the rerun of one that died).
+  bool rerunning = false;
+  /// Wall time spent so far, carried into the result's timings.
+  double relax_seconds = 0.0;
+  double tilt_seconds = 0.0;
+  /// While an episode runs at the episode tolerance: the run as it was at the episode's start,
+  /// to go back to if the episode dies (TiltSettings::episode_tolerance).
+  struct EpisodeStart {
+    WorldState world;
+    OnsetState onset;
+    std::int64_t step = 0;
+    std::int64_t series_size = 0;
+    std::int64_t snapshot_count = 0;
+    std::int64_t unconverged_steps = 0;
+    double max_penetration = 0.0;
+  };
+  std::optional<EpisodeStart> episode_start;
+};
+
 struct TiltObserver {
   int progress_every = 200;  ///< steps between two progress calls
   std::function<void(const TiltProgress&)> on_progress;
   /// Polled every step; returning true stops the run, which then reports a failure.
   std::function<bool()> should_stop;
+  /// Polled after every tilt step, before should_stop; when it returns true, on_checkpoint
+  /// receives the state the run could resume from (resume_tilt). Both unset: no checkpoints.
+  std::function<bool()> checkpoint_due;
+  std::function<void(TiltCheckpoint&&)> on_checkpoint;
 };
 
 struct TiltResult {
@@ -136,5 +175,12 @@ Result<BedState> import_bed(std::vector<DiskDef> disks, double width);
 /// Runs the experiment from a prepared bed (from prepare_tilt_bed, import_bed or a cache).
 Result<TiltResult> run_tilt(const TiltSettings& settings, const BedState& bed,
                             const TiltObserver& observer = {});
+
+/// Goes on with the experiment from a checkpoint that run_tilt (or resume_tilt) gave with the
+/// same settings: the result has the bits of the run that was not interrupted, only the
+/// timings differ. Any number of threads. A checkpoint that does not fit the settings or does
+/// not hold together fails under the field "checkpoint" before any step.
+Result<TiltResult> resume_tilt(const TiltSettings& settings, TiltCheckpoint checkpoint,
+                               const TiltObserver& observer = {});
 
 }  // namespace nscd

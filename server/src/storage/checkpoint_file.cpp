@@ -1,0 +1,361 @@
+#include "storage/checkpoint_file.hpp"
+
+#include <hdf5.h>
+
+#include <cstdio>
+#include <mutex>
+#include <utility>
+#include <vector>
+
+#include "storage/hdf5_io.hpp"
+
+namespace nscd::storage {
+
+using hdf5::Id;
+using hdf5::read_attribute;
+using hdf5::read_doubles;
+using hdf5::read_ints;
+using hdf5::Writer;
+
+namespace {
+
+constexpr const char* kFormat = "granular-texture checkpoint";
+
+std::vector<double> flatten(const std::vector<Vec2>& points) {
+  std::vector<double> values;
+  values.reserve(2 * points.size());
+  for (const Vec2& p : points) values.insert(values.end(), {p.x(), p.y()});
+  return values;
+}
+
+std::vector<Vec2> pairs_of(const std::vector<double>& values) {
+  std::vector<Vec2> points;
+  points.reserve(values.size() / 2);
+  for (std::size_t i = 0; i + 1 < values.size(); i += 2) {
+    points.emplace_back(values[i], values[i + 1]);
+  }
+  return points;
+}
+
+void write_world(Writer& w, hid_t parent, const WorldState& state) {
+  Id group = w.group(parent, "world");
+  const hid_t g = group.get();
+  w.attribute(g, "step_count", state.step_count);
+  w.attribute(g, "gravity_x", state.gravity.x());
+  w.attribute(g, "gravity_y", state.gravity.y());
+  w.attribute(g, "friction", state.friction);
+  w.attribute(g, "solver_tolerance", state.solver_tolerance);
+  w.attribute(g, "steps_since_rebuild", std::int64_t{state.steps_since_rebuild});
+  w.attribute(g, "candidates_stale", std::int64_t{state.candidates_stale});
+  w.attribute(g, "strip_count", std::int64_t{state.strip_count});
+  w.attribute(g, "solver_random_state", state.solver_random_state);
+
+  std::vector<Vec2> position, velocity;
+  std::vector<double> radius, spin;
+  std::vector<std::int64_t> fixed;
+  for (const DiskDef& d : state.disks) {
+    position.push_back(d.position);
+    velocity.push_back(d.velocity);
+    radius.push_back(d.radius);
+    spin.push_back(d.angular_velocity);
+    fixed.push_back(d.fixed ? 1 : 0);
+  }
+  w.doubles(g, "position", flatten(position), 2);
+  w.doubles(g, "velocity", flatten(velocity), 2);
+  w.doubles(g, "radius", radius);
+  w.doubles(g, "angular_velocity", spin);
+  w.ints(g, "fixed", fixed);
+  w.doubles(g, "predicted", flatten(state.predicted), 2);
+  w.doubles(g, "angle", state.angle);
+  w.doubles(g, "positions_at_rebuild", flatten(state.positions_at_rebuild), 2);
+  w.ints(g, "strip_of_body",
+         std::vector<std::int64_t>(state.strip_of_body.begin(), state.strip_of_body.end()));
+
+  std::vector<Vec2> wall_point, wall_normal;
+  for (const WallDef& wall : state.walls) {
+    wall_point.push_back(wall.point);
+    wall_normal.push_back(wall.normal);
+  }
+  w.doubles(g, "wall_point", flatten(wall_point), 2);
+  w.doubles(g, "wall_normal", flatten(wall_normal), 2);
+
+  std::vector<std::int64_t> pair;  // a, other, wall
+  std::vector<double> impulse;     // r_n, r_t
+  for (const WorldState::Candidate& c : state.candidates) {
+    pair.insert(pair.end(), {c.a, c.other, c.wall ? 1 : 0});
+    impulse.insert(impulse.end(), {c.rn, c.rt});
+  }
+  w.ints(g, "candidate_pair", pair, 3);
+  w.doubles(g, "candidate_impulse", impulse, 2);
+}
+
+Result<WorldState> read_world(hid_t parent) {
+  Id group(H5Gopen2(parent, "world", H5P_DEFAULT), H5Gclose);
+  if (!group.ok()) return Status::failure("checkpoint", "it has no world group");
+  const hid_t g = group.get();
+  WorldState state;
+  double gravity_x = 0.0, gravity_y = 0.0;
+  std::int64_t steps_since_rebuild = 0, stale = 0, strip_count = 0;
+  std::vector<double> position, velocity, radius, spin, predicted, rebuild, wall_point, wall_normal,
+      impulse;
+  std::vector<std::int64_t> fixed, strips, pair;
+  const bool ok =
+      read_attribute(g, "step_count", state.step_count) &&
+      read_attribute(g, "gravity_x", gravity_x) && read_attribute(g, "gravity_y", gravity_y) &&
+      read_attribute(g, "friction", state.friction) &&
+      read_attribute(g, "solver_tolerance", state.solver_tolerance) &&
+      read_attribute(g, "steps_since_rebuild", steps_since_rebuild) &&
+      read_attribute(g, "candidates_stale", stale) &&
+      read_attribute(g, "strip_count", strip_count) &&
+      read_attribute(g, "solver_random_state", state.solver_random_state) &&
+      read_doubles(g, "position", position) && read_doubles(g, "velocity", velocity) &&
+      read_doubles(g, "radius", radius) && read_doubles(g, "angular_velocity", spin) &&
+      read_ints(g, "fixed", fixed) && read_doubles(g, "predicted", predicted) &&
+      read_doubles(g, "angle", state.angle) && read_doubles(g, "positions_at_rebuild", rebuild) &&
+      read_ints(g, "strip_of_body", strips) && read_doubles(g, "wall_point", wall_point) &&
+      read_doubles(g, "wall_normal", wall_normal) && read_ints(g, "candidate_pair", pair) &&
+      read_doubles(g, "candidate_impulse", impulse);
+  const std::size_t n = radius.size();
+  if (!ok || position.size() != 2 * n || velocity.size() != 2 * n || spin.size() != n ||
+      fixed.size() != n || wall_point.size() != wall_normal.size() || pair.size() % 3 != 0 ||
+      impulse.size() != 2 * (pair.size() / 3) || strip_count < 1 || strip_count > 64) {
+    return Status::failure("checkpoint", "its world group is damaged");
+  }
+  state.gravity = Vec2(gravity_x, gravity_y);
+  state.steps_since_rebuild = static_cast<std::int32_t>(steps_since_rebuild);
+  state.candidates_stale = stale != 0;
+  state.strip_count = static_cast<std::int32_t>(strip_count);
+  for (std::size_t i = 0; i < n; ++i) {
+    state.disks.push_back({Vec2(position[2 * i], position[2 * i + 1]), radius[i],
+                           Vec2(velocity[2 * i], velocity[2 * i + 1]), spin[i], fixed[i] != 0});
+  }
+  state.predicted = pairs_of(predicted);
+  state.positions_at_rebuild = pairs_of(rebuild);
+  state.strip_of_body.assign(strips.begin(), strips.end());
+  const std::vector<Vec2> points = pairs_of(wall_point);
+  const std::vector<Vec2> normals = pairs_of(wall_normal);
+  for (std::size_t k = 0; k < points.size(); ++k) state.walls.push_back({points[k], normals[k]});
+  for (std::size_t c = 0; c < pair.size() / 3; ++c) {
+    state.candidates.push_back({static_cast<std::int32_t>(pair[3 * c]),
+                                static_cast<std::int32_t>(pair[3 * c + 1]), pair[3 * c + 2] != 0,
+                                impulse[2 * c], impulse[2 * c + 1]});
+  }
+  // World::restore checks that the arrays agree and every index is in range.
+  return state;
+}
+
+void write_onset(Writer& w, hid_t parent, const OnsetState& onset) {
+  Id group = w.group(parent, "onset");
+  const hid_t g = group.get();
+  w.attribute(g, "in_episode", std::int64_t{onset.in_episode});
+  w.attribute(g, "episode_theta_start", onset.episode.theta_start);
+  w.attribute(g, "episode_theta_end", onset.episode.theta_end);
+  w.attribute(g, "episode_theta_peak", onset.episode.theta_peak);
+  w.attribute(g, "episode_peak_energy", onset.episode.peak_energy);
+  w.attribute(g, "episode_step", onset.episode_step);
+  w.attribute(g, "flowing_since", onset.flowing_since);
+  w.attribute(g, "confirmed", std::int64_t{onset.confirmed});
+  w.attribute(g, "confirmed_step", onset.confirmed_step);
+  std::vector<double> precursors;
+  for (const Precursor& p : onset.precursors) {
+    precursors.insert(precursors.end(), {p.theta_start, p.theta_end, p.theta_peak, p.peak_energy});
+  }
+  w.doubles(g, "precursors", precursors, 4);
+}
+
+Result<OnsetState> read_onset(hid_t parent) {
+  Id group(H5Gopen2(parent, "onset", H5P_DEFAULT), H5Gclose);
+  if (!group.ok()) return Status::failure("checkpoint", "it has no onset group");
+  const hid_t g = group.get();
+  OnsetState onset;
+  std::int64_t in_episode = 0, confirmed = 0;
+  std::vector<double> precursors;
+  const bool ok = read_attribute(g, "in_episode", in_episode) &&
+                  read_attribute(g, "episode_theta_start", onset.episode.theta_start) &&
+                  read_attribute(g, "episode_theta_end", onset.episode.theta_end) &&
+                  read_attribute(g, "episode_theta_peak", onset.episode.theta_peak) &&
+                  read_attribute(g, "episode_peak_energy", onset.episode.peak_energy) &&
+                  read_attribute(g, "episode_step", onset.episode_step) &&
+                  read_attribute(g, "flowing_since", onset.flowing_since) &&
+                  read_attribute(g, "confirmed", confirmed) &&
+                  read_attribute(g, "confirmed_step", onset.confirmed_step) &&
+                  read_doubles(g, "precursors", precursors);
+  if (!ok || precursors.size() % 4 != 0) {
+    return Status::failure("checkpoint", "its onset group is damaged");
+  }
+  onset.in_episode = in_episode != 0;
+  onset.confirmed = confirmed != 0;
+  for (std::size_t k = 0; k < precursors.size(); k += 4) {
+    onset.precursors.push_back(
+        {precursors[k], precursors[k + 1], precursors[k + 2], precursors[k + 3]});
+  }
+  return onset;
+}
+
+void write_tilt(Writer& w, hid_t file, const TiltCheckpoint& tilt) {
+  w.attribute(file, "step", tilt.step);
+  w.attribute(file, "relax_steps", tilt.relax_steps);
+  w.attribute(file, "unconverged_steps", tilt.unconverged_steps);
+  w.attribute(file, "episodes_rerun", std::int64_t{tilt.episodes_rerun});
+  w.attribute(file, "max_penetration", tilt.max_penetration);
+  w.attribute(file, "was_in_episode", std::int64_t{tilt.was_in_episode});
+  w.attribute(file, "rerunning", std::int64_t{tilt.rerunning});
+  w.attribute(file, "relax_seconds", tilt.relax_seconds);
+  w.attribute(file, "tilt_seconds", tilt.tilt_seconds);
+  const BedReport& bed = tilt.bed;
+  w.attribute(file, "bed_free_grains", std::int64_t{bed.free_grains});
+  w.attribute(file, "bed_base_grains", std::int64_t{bed.base_grains});
+  w.attribute(file, "bed_height", bed.height);
+  w.attribute(file, "bed_solid_fraction", bed.solid_fraction);
+  w.attribute(file, "bed_settle_steps", bed.settle_steps);
+  w.attribute(file, "bed_settled", std::int64_t{bed.settled});
+  w.attribute(file, "bed_final_energy", bed.final_energy);
+  write_world(w, file, tilt.world);
+  write_onset(w, file, tilt.onset);
+  hdf5::write_series(w, file, tilt.series);
+  Id snapshots = w.group(file, "snapshots");
+  for (const Snapshot& snapshot : tilt.snapshots) {
+    hdf5::write_snapshot(w, snapshots.get(), snapshot);
+  }
+  if (tilt.episode_start) {
+    const TiltCheckpoint::EpisodeStart& episode = *tilt.episode_start;
+    Id group = w.group(file, "episode_start");
+    w.attribute(group.get(), "step", episode.step);
+    w.attribute(group.get(), "series_size", episode.series_size);
+    w.attribute(group.get(), "snapshot_count", episode.snapshot_count);
+    w.attribute(group.get(), "unconverged_steps", episode.unconverged_steps);
+    w.attribute(group.get(), "max_penetration", episode.max_penetration);
+    write_world(w, group.get(), episode.world);
+    write_onset(w, group.get(), episode.onset);
+  }
+}
+
+Status read_tilt(hid_t file, TiltCheckpoint& tilt) {
+  std::int64_t episodes_rerun = 0, was_in_episode = 0, rerunning = 0;
+  std::int64_t free_grains = 0, base_grains = 0, settled = 0;
+  BedReport& bed = tilt.bed;
+  const bool ok = read_attribute(file, "step", tilt.step) &&
+                  read_attribute(file, "relax_steps", tilt.relax_steps) &&
+                  read_attribute(file, "unconverged_steps", tilt.unconverged_steps) &&
+                  read_attribute(file, "episodes_rerun", episodes_rerun) &&
+                  read_attribute(file, "max_penetration", tilt.max_penetration) &&
+                  read_attribute(file, "was_in_episode", was_in_episode) &&
+                  read_attribute(file, "rerunning", rerunning) &&
+                  read_attribute(file, "relax_seconds", tilt.relax_seconds) &&
+                  read_attribute(file, "tilt_seconds", tilt.tilt_seconds) &&
+                  read_attribute(file, "bed_free_grains", free_grains) &&
+                  read_attribute(file, "bed_base_grains", base_grains) &&
+                  read_attribute(file, "bed_height", bed.height) &&
+                  read_attribute(file, "bed_solid_fraction", bed.solid_fraction) &&
+                  read_attribute(file, "bed_settle_steps", bed.settle_steps) &&
+                  read_attribute(file, "bed_settled", settled) &&
+                  read_attribute(file, "bed_final_energy", bed.final_energy);
+  if (!ok) return Status::failure("checkpoint", "its attributes are damaged");
+  tilt.episodes_rerun = static_cast<int>(episodes_rerun);
+  tilt.was_in_episode = was_in_episode != 0;
+  tilt.rerunning = rerunning != 0;
+  bed.free_grains = static_cast<int>(free_grains);
+  bed.base_grains = static_cast<int>(base_grains);
+  bed.settled = settled != 0;
+
+  Result<WorldState> world = read_world(file);
+  if (!world.ok()) return world.status();
+  tilt.world = std::move(world).value();
+  Result<OnsetState> onset = read_onset(file);
+  if (!onset.ok()) return onset.status();
+  tilt.onset = std::move(onset).value();
+  Id series(H5Gopen2(file, "series", H5P_DEFAULT), H5Gclose);
+  if (!series.ok()) return Status::failure("checkpoint", "it has no series");
+  Result<std::vector<SeriesPoint>> points = hdf5::read_series_group(series.get());
+  if (!points.ok()) return Status::failure("checkpoint", "its series is damaged");
+  tilt.series = std::move(points).value();
+
+  Id snapshots(H5Gopen2(file, "snapshots", H5P_DEFAULT), H5Gclose);
+  H5G_info_t info;
+  if (!snapshots.ok() || H5Gget_info(snapshots.get(), &info) < 0) {
+    return Status::failure("checkpoint", "it has no snapshots group");
+  }
+  for (hsize_t k = 0; k < info.nlinks; ++k) {
+    char name[64];
+    if (H5Lget_name_by_idx(snapshots.get(), ".", H5_INDEX_NAME, H5_ITER_INC, k, name, sizeof name,
+                           H5P_DEFAULT) < 0) {
+      return Status::failure("checkpoint", "its snapshots are damaged");
+    }
+    Result<Snapshot> snapshot = hdf5::read_snapshot_group(snapshots.get(), name);
+    if (!snapshot.ok()) return Status::failure("checkpoint", "its snapshots are damaged");
+    tilt.snapshots.push_back(std::move(snapshot).value());
+  }
+
+  if (H5Lexists(file, "episode_start", H5P_DEFAULT) > 0) {
+    Id group(H5Gopen2(file, "episode_start", H5P_DEFAULT), H5Gclose);
+    TiltCheckpoint::EpisodeStart episode;
+    const bool episode_ok =
+        group.ok() && read_attribute(group.get(), "step", episode.step) &&
+        read_attribute(group.get(), "series_size", episode.series_size) &&
+        read_attribute(group.get(), "snapshot_count", episode.snapshot_count) &&
+        read_attribute(group.get(), "unconverged_steps", episode.unconverged_steps) &&
+        read_attribute(group.get(), "max_penetration", episode.max_penetration);
+    if (!episode_ok) return Status::failure("checkpoint", "its episode start is damaged");
+    Result<WorldState> episode_world = read_world(group.get());
+    if (!episode_world.ok()) return episode_world.status();
+    episode.world = std::move(episode_world).value();
+    Result<OnsetState> episode_onset = read_onset(group.get());
+    if (!episode_onset.ok()) return episode_onset.status();
+    episode.onset = std::move(episode_onset).value();
+    tilt.episode_start = std::move(episode);
+  }
+  return {};
+}
+
+}  // namespace
+
+std::filesystem::path checkpoint_path(const std::filesystem::path& run_file) {
+  return run_file.parent_path() / (run_file.stem().string() + ".checkpoint.h5");
+}
+
+Status write_checkpoint_file(const std::filesystem::path& path, const CheckpointContent& content) {
+  return hdf5::write_atomically(path, "checkpoint", [&](Writer& w, hid_t file) {
+    w.attribute(file, "format", std::string(kFormat));
+    w.attribute(file, "format_version", std::int64_t{kCheckpointFormatVersion});
+    w.attribute(file, "params_json", content.params_json);
+    w.attribute(file, "program_version", content.program_version);
+    w.attribute(file, "outcome_json", content.outcome_json);
+    write_tilt(w, file, content.tilt);
+  });
+}
+
+Result<CheckpointContent> read_checkpoint_file(const std::filesystem::path& path) {
+  std::lock_guard lock(hdf5::hdf5_mutex());
+  hdf5::silence_errors();
+  Id file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
+  if (!file.ok()) {
+    return Status::failure(
+        "checkpoint", path.filename().string() + " cannot be opened as an HDF5 file (truncated?)");
+  }
+  const hid_t f = file.get();
+  std::string format;
+  std::int64_t version = 0;
+  if (!hdf5::read_text(f, "format", false, format) || format != kFormat) {
+    return Status::failure("checkpoint",
+                           path.filename().string() + " is not a checkpoint of this program");
+  }
+  if (!read_attribute(f, "format_version", version) || version != kCheckpointFormatVersion) {
+    return Status::failure("checkpoint", path.filename().string() + " has format version " +
+                                             std::to_string(version) + "; this program reads " +
+                                             std::to_string(kCheckpointFormatVersion));
+  }
+  CheckpointContent content;
+  if (!hdf5::read_text(f, "params_json", false, content.params_json) ||
+      !hdf5::read_text(f, "program_version", false, content.program_version) ||
+      !hdf5::read_text(f, "outcome_json", false, content.outcome_json)) {
+    return Status::failure("checkpoint", path.filename().string() + " is damaged");
+  }
+  Status status = read_tilt(f, content.tilt);
+  if (!status.ok()) {
+    return Status::failure("checkpoint",
+                           path.filename().string() + ": " + status.errors().front().message);
+  }
+  return content;
+}
+
+}  // namespace nscd::storage

@@ -1,0 +1,45 @@
+// The checkpoint of a run: one HDF5 file beside its run file, <id>.checkpoint.h5, holding the
+// whole TiltCheckpoint (core/include/nscd/experiment/tilt.hpp) a run resumes from with the
+// bits it would have had without interruption. Layout, format version 1:
+//   /            attributes format = "granular-texture checkpoint", format_version, params_json
+//                (the run's parameters: a checkpoint of other parameters is refused),
+//                program_version, outcome_json (what the job layer keeps: the bed's origin),
+//                step, the tilt's counters and timings, the bed's report
+//   /world       the WorldState: body, wall and candidate arrays, its scalars as attributes
+//   /onset       the OnsetState: attributes, and precursors (P x 4)
+//   /series      as in a run file;  /snapshots/<NNNNNN>  the snapshots kept so far, likewise
+//   /episode_start  (while an episode runs loosely) its world and onset groups, attributes
+// Written under a temporary name and renamed over the previous checkpoint, which stays whole
+// until the new one is complete: a kill in the middle of a write leaves the last good one.
+#pragma once
+
+#include <filesystem>
+#include <string>
+
+#include "nscd/experiment/tilt.hpp"
+#include "nscd/status.hpp"
+
+namespace nscd::storage {
+
+/// The format version this program writes and reads; another is refused.
+inline constexpr int kCheckpointFormatVersion = 1;
+
+struct CheckpointContent {
+  std::string params_json;  ///< the run's parameters, as api::to_json(params).dump() gives them
+  std::string program_version;
+  std::string outcome_json;  ///< the job layer's own state (a JSON object)
+  TiltCheckpoint tilt;
+};
+
+/// The checkpoint beside a run file: <folder>/<stem>.checkpoint.h5 (<id>.checkpoint.h5 on the
+/// server).
+std::filesystem::path checkpoint_path(const std::filesystem::path& run_file);
+
+Status write_checkpoint_file(const std::filesystem::path& path, const CheckpointContent& content);
+
+/// Fails, with a message that says why, on a missing, truncated, damaged or foreign file and
+/// on one of another format version. It does not check the parameters: the caller compares
+/// params_json with the run's.
+Result<CheckpointContent> read_checkpoint_file(const std::filesystem::path& path);
+
+}  // namespace nscd::storage

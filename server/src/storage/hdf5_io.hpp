@@ -1,0 +1,159 @@
+// The HDF5 plumbing shared by the files of storage/ (run files, beds, checkpoints): scoped
+// identifiers, a writer that remembers the first failure, the series and snapshot groups of
+// SPEC section 5, and the atomic write (a temporary name renamed into place).
+// Every call into HDF5 holds hdf5_mutex(): the library may be built without thread safety.
+#pragma once
+
+#include <hdf5.h>
+
+#include <sys/types.h>
+
+#include <algorithm>
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <mutex>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "nscd/experiment/tilt.hpp"
+#include "nscd/snapshot.hpp"
+#include "nscd/status.hpp"
+
+namespace nscd::storage::hdf5 {
+
+std::mutex& hdf5_mutex();
+/// HDF5 prints its error stack by default; this module reports errors itself.
+void silence_errors();
+
+// An HDF5 identifier closed on scope exit.
+class Id {
+ public:
+  Id(hid_t id, herr_t (*close)(hid_t)) : id_(id), close_(close) {}
+  Id(const Id&) = delete;
+  Id& operator=(const Id&) = delete;
+  Id(Id&& other) noexcept : id_(other.id_), close_(other.close_) { other.id_ = -1; }
+  Id& operator=(Id&&) = delete;
+  ~Id() {
+    if (id_ >= 0) close_(id_);
+  }
+  hid_t get() const { return id_; }
+  bool ok() const { return id_ >= 0; }
+
+ private:
+  hid_t id_;
+  herr_t (*close_)(hid_t);
+};
+
+class Writer {
+ public:
+  bool ok = true;
+
+  Id group(hid_t parent, const char* name) {
+    Id id(H5Gcreate2(parent, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
+    ok = ok && id.ok();
+    return id;
+  }
+
+  template <class T>
+  void dataset(hid_t parent, const char* name, hid_t type, const T* data, hsize_t rows,
+               hsize_t columns = 1) {
+    const hsize_t dims[2] = {rows, columns};
+    Id space(H5Screate_simple(columns == 1 ? 1 : 2, dims, nullptr), H5Sclose);
+    Id set(H5Dcreate2(parent, name, type, space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+           H5Dclose);
+    ok = ok && space.ok() && set.ok();
+    if (ok && rows * columns > 0) {
+      ok = H5Dwrite(set.get(), type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data) >= 0;
+    }
+  }
+  void doubles(hid_t parent, const char* name, const std::vector<double>& values,
+               hsize_t columns = 1) {
+    dataset(parent, name, H5T_NATIVE_DOUBLE, values.data(), values.size() / columns, columns);
+  }
+  void ints(hid_t parent, const char* name, const std::vector<std::int64_t>& values,
+            hsize_t columns = 1) {
+    dataset(parent, name, H5T_NATIVE_INT64, values.data(), values.size() / columns, columns);
+  }
+
+  void attribute(hid_t object, const char* name, double value) {
+    scalar_attribute(object, name, H5T_NATIVE_DOUBLE, &value);
+  }
+  void attribute(hid_t object, const char* name, std::int64_t value) {
+    scalar_attribute(object, name, H5T_NATIVE_INT64, &value);
+  }
+  void attribute(hid_t object, const char* name, std::uint64_t value) {
+    scalar_attribute(object, name, H5T_NATIVE_UINT64, &value);
+  }
+  void attribute(hid_t object, const char* name, const std::string& value) {
+    Id type(H5Tcopy(H5T_C_S1), H5Tclose);
+    ok = ok && type.ok() && H5Tset_size(type.get(), std::max<std::size_t>(1, value.size())) >= 0;
+    ok = ok && H5Tset_cset(type.get(), H5T_CSET_UTF8) >= 0;
+    std::string padded = value.empty() ? std::string(1, '\0') : value;
+    scalar_attribute(object, name, type.get(), padded.data());
+  }
+
+  // A string too large for an attribute's 64 KiB limit: a scalar dataset of a fixed string.
+  void text_dataset(hid_t parent, const char* name, const std::string& value) {
+    Id type(H5Tcopy(H5T_C_S1), H5Tclose);
+    ok = ok && type.ok() && H5Tset_size(type.get(), std::max<std::size_t>(1, value.size())) >= 0;
+    ok = ok && H5Tset_cset(type.get(), H5T_CSET_UTF8) >= 0;
+    Id space(H5Screate(H5S_SCALAR), H5Sclose);
+    Id set(H5Dcreate2(parent, name, type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+           H5Dclose);
+    ok = ok && set.ok();
+    std::string padded = value.empty() ? std::string(1, '\0') : value;
+    if (ok) ok = H5Dwrite(set.get(), type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, padded.data()) >= 0;
+  }
+
+ private:
+  void scalar_attribute(hid_t object, const char* name, hid_t type, const void* value) {
+    Id space(H5Screate(H5S_SCALAR), H5Sclose);
+    Id attribute(H5Acreate2(object, name, type, space.get(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
+    ok = ok && attribute.ok() && H5Awrite(attribute.get(), type, value) >= 0;
+  }
+};
+
+void write_series(Writer& w, hid_t file, std::span<const SeriesPoint> series);
+/// One snapshot as the group /snapshots/<NNNNNN> of `parent`.
+void write_snapshot(Writer& w, hid_t parent, const Snapshot& snapshot);
+
+/// A name unique to this writer beside `path`, <path>.<pid>-<thread>-<n>.partial.
+std::filesystem::path temporary_name(const std::filesystem::path& path);
+/// The writer's process id in a name made by temporary_name(); 0 if it is not one.
+pid_t writer_of(const std::string& file_name);
+/// Renames `temporary` to `path` if `ok`, else removes it and explains (a full disk is named).
+Status finish_atomically(bool ok, const std::filesystem::path& temporary,
+                         const std::filesystem::path& path, const char* what);
+/// Writes the HDF5 file `path` (the `what` file, for the message) with `fill`, under a
+/// temporary name renamed into place once it is complete and flushed; holds hdf5_mutex().
+Status write_atomically(const std::filesystem::path& path, const char* what,
+                        const std::function<void(Writer& w, hid_t file)>& fill);
+
+// Reads a whole dataset of any shape, converted by HDF5 to the type of `out`.
+template <class T>
+bool read_values(hid_t parent, const char* name, hid_t memory_type, std::vector<T>& out) {
+  Id set(H5Dopen2(parent, name, H5P_DEFAULT), H5Dclose);
+  if (!set.ok()) return false;
+  Id space(H5Dget_space(set.get()), H5Sclose);
+  const hssize_t count = H5Sget_simple_extent_npoints(space.get());
+  if (count < 0) return false;
+  out.resize(static_cast<std::size_t>(count));
+  return count == 0 ||
+         H5Dread(set.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) >= 0;
+}
+
+bool read_doubles(hid_t parent, const char* name, std::vector<double>& out);
+bool read_ints(hid_t parent, const char* name, std::vector<std::int64_t>& out);
+bool read_attribute(hid_t object, const char* name, double& out);
+bool read_attribute(hid_t object, const char* name, std::int64_t& out);
+bool read_attribute(hid_t object, const char* name, std::uint64_t& out);
+bool read_text(hid_t object, const char* name, bool dataset, std::string& out);
+Result<Id> open_file(const std::filesystem::path& path);
+/// The snapshot group `name` of `snapshots` (written by write_snapshot, or by another code).
+Result<Snapshot> read_snapshot_group(hid_t snapshots, const std::string& name);
+/// The series group written by write_series.
+Result<std::vector<SeriesPoint>> read_series_group(hid_t group);
+
+}  // namespace nscd::storage::hdf5
