@@ -7,6 +7,7 @@
 //   BM_Detection          one rebuild of the candidate list by the cell list, 8000 disks
 //   BM_Step/T             one full step of the settled 8000-grain bed on T threads
 //   BM_StepScale/N/T      one step of beds of N grains, the same depth, wider, on T threads
+//   BM_CheckpointCapture  the tilt's wait for the copy of its state at a checkpoint, 8000 grains
 // ns per contact update and per grain are printed as inverted rates ("9.3n" = 9.3 ns), over
 // wall time (the threads' work is not the main thread's CPU time).
 // The 8000-grain deposit (W = 200 D) and a 2000-grain one (W = 50 D) are rained once per
@@ -15,6 +16,7 @@
 
 #include <unistd.h>
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <fstream>
 #include <memory>
@@ -23,6 +25,7 @@
 #include "collision/cell_list.hpp"
 #include "contact/contact_set.hpp"
 #include "nscd/experiment/bed.hpp"
+#include "nscd/experiment/tilt.hpp"
 #include "nscd/world.hpp"
 #include "solver/batch_sweep.hpp"
 #include "solver/gauss_seidel.hpp"
@@ -309,6 +312,56 @@ BENCHMARK(BM_StepScale)
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond)
     ->Iterations(50);
+
+// The tilt's wait for a checkpoint (TiltObserver::on_checkpoint, issue 13): the copy of its
+// whole state on the paper-size bed, from the poll that found it due to the call that gets it
+// (the HDF5 write then runs on another thread). The tilt is resumed from a checkpoint that
+// holds what one at the onset does: the settled deposit, 30 snapshots of the window and a
+// series of 22,000 steps; it then takes a checkpoint after each of 20 steps.
+void BM_CheckpointCapture(benchmark::State& state) {
+  nscd::TiltSettings settings;
+  settings.bed.width = paper_deposit().width;
+  settings.bed.grains = 8000;
+  settings.world.time_step = kTimeStep;
+  const std::unique_ptr<nscd::World> world = settled_world(paper_deposit(), 1);
+  nscd::TiltCheckpoint start;
+  start.step = 22000;
+  start.world = world->save_state();
+  start.series.assign(22000, nscd::SeriesPoint{});
+  for (int k = 0; k < 30; ++k) {
+    start.snapshots.push_back(std::make_shared<const nscd::Snapshot>(world->snapshot(20.0)));
+  }
+  settings.theta_max =
+      settings.theta_start + static_cast<double>(start.step + 20) * settings.tilt_rate;
+  using Clock = std::chrono::steady_clock;
+  double longest = 0.0;
+  for (auto _ : state) {
+    Clock::time_point asked;
+    double total = 0.0;
+    int captures = 0;
+    nscd::TiltObserver observer;
+    observer.checkpoint_due = [&] {
+      asked = Clock::now();
+      return true;
+    };
+    observer.on_checkpoint = [&](nscd::TiltCheckpoint&&) {
+      const double seconds = std::chrono::duration<double>(Clock::now() - asked).count();
+      total += seconds;
+      longest = std::max(longest, seconds);
+      ++captures;
+    };
+    if (!nscd::resume_tilt(settings, start, observer).ok()) state.SkipWithError("tilt failed");
+    state.SetIterationTime(total / std::max(1, captures));
+  }
+  state.counters["longest_ms"] = longest * 1e3;
+  state.counters["contacts"] = static_cast<double>(start.snapshots.front()->contacts.size());
+}
+BENCHMARK(BM_CheckpointCapture)
+    ->UseManualTime()
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1)
+    ->Repetitions(3)
+    ->ReportAggregatesOnly(true);
 
 }  // namespace
 

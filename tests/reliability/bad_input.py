@@ -5,7 +5,8 @@ connection. Never a 5xx, a 2xx/3xx, a crash or a hang; the server's memory stays
 run is created, and a normal run still succeeds afterwards.
 
     bad_input.py --server PATH/granular-server [--count N] [--seed S] [--threads T]
-                 [--only INDEX] [--rss-growth-mib M] [--malloc-arena-max N] [--verbose]
+                 [--only INDEX] [--way both|open|half-closed] [--valid N]
+                 [--rss-growth-mib M] [--malloc-arena-max N] [--verbose]
 
 Defaults: 10,000 requests, seed 1, 6 threads (about 20 s in a release build, 10 s of which
 are the read timeouts of the slow cases). Each exchange is generated from
@@ -16,6 +17,27 @@ after the other on a kept-alive connection (each judged), 8 % are 2..8 requests 
 one write: httplib 0.11 reads up to 4 KiB ahead into a buffer it drops after each request,
 so only the first answer is judged against its request; the others that come back must
 still be 4xx problems, and the requests lost are counted ("left unanswered by httplib").
+
+Two ways of sending (issue 13): the even exchange indices keep the write side open until the
+answer is in, as before; the odd ones are half-closed: the client shuts down its write side
+(shutdown(SHUT_WR), a FIN) once its request is written, as `nc -N` and HTTP/1.0 scripts do
+(sendall, shutdown, read). A kept-alive sequence half-closes after its last request, a
+pipeline after its one write; the slow cases alternate too (half-closed, the server sees the
+end of the request at once instead of waiting until its read timeout). The bytes sent are the
+same either way, so --only INDEX replays an exchange its way; --way open or half-closed sends
+every exchange one way. The ways run one after the other, each its half of --count, and the
+runs are listed after each (none may appear). Then --valid (50) valid tiny POST /runs, in three
+framings (HTTP/1.1, with Connection: close, HTTP/1.0), and as many valid GETs, each on a fresh
+connection, are sent each way: every one must be answered (202, 200), and the runs that appear
+must be exactly those of the 202s (they are cancelled afterwards). The suite prints a Markdown
+table of both ways: requests sent, answered, closed by a limit, left by httplib in pipelines,
+without an answer (failures), runs without their 202. httplib 0.11 dropped most answers to a
+half-closed client (it took the FIN for a dead peer just before writing; 592 of 600 raw GET
+and POST /runs went unanswered), and each POST /runs among them queued a run its client never
+learned of; the server now serves its connections through a stream of its own
+(server/src/http/http_server.cpp). Against the old server this suite fails at once: 54 of
+the first 164 half-closed requests had no answer, and 50 of 50 valid half-closed POST /runs
+made a run without a 202.
 
 An answer is accepted when its status is 400..499, its Content-Type is
 application/problem+json, and its body is a JSON object whose "status" is the HTTP status and
@@ -71,7 +93,8 @@ path, an invalid body) and the check is that the malformed part does no harm:
   section 3 allows), so those lines name an unknown path.
 A 1xx interim answer (100 Continue) is skipped. Answers observed: every request of every
 category is answered with a 4xx problem except the slow ones, of which a line without its
-newline is closed at the read timeout without an answer.
+newline is closed at the read timeout without an answer. Half-closed, every slow case is
+answered 400 at once: the server sees the end of the request.
 
 Memory: VmRSS is sampled after 10 % of the exchanges (every category has been served by then)
 and at the end; it may grow by at most --rss-growth-mib (64 MiB). The server runs with
@@ -901,7 +924,9 @@ def parse_answer(buffer, head, eof):
 
 
 class Connection:
-    """A raw socket that sends while it reads (the server may answer before the body is in)."""
+    """A raw socket that sends while it reads (the server may answer before the body is in).
+    With `half_close`, exchange() shuts down the write side (shutdown(SHUT_WR), a FIN) once all
+    of `data` is sent, as `nc -N` and many HTTP/1.0 scripts do; the answer is still read."""
 
     def __init__(self, port, timeout):
         self.sock = socket.create_connection(("127.0.0.1", port), timeout=timeout)
@@ -910,10 +935,11 @@ class Connection:
         self.eof = None  # None, "closed" or "reset"
         self.timeout = timeout
 
-    def exchange(self, data, heads, settle=None):
+    def exchange(self, data, heads, settle=None, half_close=False):
         """Sends `data`, reads len(heads) answers. Returns (answers, end): end is "ok", "closed",
         "reset" or "timeout" (fewer answers than asked), or "idle" when `settle` is given and
-        nothing came for `settle` seconds after the first answer."""
+        nothing came for `settle` seconds after the first answer. `half_close`: shut down the
+        write side once `data` is sent (no more requests can follow on this connection)."""
         answers = []
         sent = 0
         can_send = True
@@ -963,6 +989,12 @@ class Connection:
                     pass
                 except (BrokenPipeError, ConnectionResetError):
                     can_send = False  # the server stopped reading; its answer may be in
+                if half_close and sent == len(data):
+                    try:
+                        self.sock.shutdown(socket.SHUT_WR)
+                    except OSError:
+                        pass  # reset meanwhile: the answer, if any, is still read
+                    can_send = False
 
     def close(self):
         try:
@@ -1008,6 +1040,38 @@ def judge(case, answer):
     return None
 
 
+# The two ways a request is sent: the write side kept open until the answer is in (as a
+# browser does), or half-closed, shutdown(SHUT_WR) once the request is written (`nc -N`,
+# HTTP/1.0 scripts: sendall, shutdown, read). httplib 0.11 dropped most answers to the second.
+WAYS = ("open", "half-closed")
+WAY_TITLES = {"open": "write side kept open", "half-closed": "half-closed (SHUT_WR)"}
+
+
+def way_of(choice, index):
+    """How exchange `index` is sent: `choice` is --way; "both" alternates by the index (even:
+    kept open, odd: half-closed), so --only INDEX replays an exchange the same way."""
+    if choice != "both":
+        return choice
+    return WAYS[index % 2]
+
+
+class WayTally:
+    """What the requests sent one way got."""
+
+    def __init__(self):
+        self.requests = 0
+        self.exchanges = 0
+        self.answered = 0
+        self.statuses = collections.Counter()
+        self.per_category = collections.Counter()
+        self.closed = collections.Counter()  # per category: closed by a limit (accepted)
+        self.unanswered = 0  # closed, reset or timed out where no closing is accepted
+        self.pipeline_lost = 0  # pipelined requests after the first left unanswered by httplib
+        self.slow_times = []
+        self.new_runs = set()  # runs that appeared while this way's requests were sent
+        self.accepted = set()  # ids of the 202s received
+
+
 class Tally:
     def __init__(self):
         self.lock = threading.Lock()
@@ -1021,16 +1085,17 @@ class Tally:
         self.kept_alive = 0
         self.failures = []
         self.slowest = 0.0
+        self.ways = {way: WayTally() for way in WAYS}
 
     def fail(self, text):
         with self.lock:
             self.failures.append(text)
 
 
-def describe(case, seed, index, sub, end=None, answer=None, problem=None):
-    text = "category %s, seed %d, index %d%s: %s\n    request: %r" % (
-        case.category, seed, index, "" if sub is None else ".%d" % sub, problem or end,
-        case.data[:200])
+def describe(case, seed, index, sub, end=None, answer=None, problem=None, way="open"):
+    text = "category %s, seed %d, index %d%s, %s: %s\n    request: %r" % (
+        case.category, seed, index, "" if sub is None else ".%d" % sub, WAY_TITLES[way],
+        problem or end, case.data[:200])
     if answer is not None:
         text += "\n    answer: " + answer.describe()
     elif end is not None:
@@ -1038,26 +1103,39 @@ def describe(case, seed, index, sub, end=None, answer=None, problem=None):
     return text
 
 
-def record(tally, case, seed, index, sub, answer, end):
+def record(tally, case, seed, index, sub, answer, end, way):
     """Counts one request's outcome; returns False if it failed."""
+    counts = tally.ways[way]
     with tally.lock:
         tally.requests += 1
         tally.per_category[case.category] += 1
+        counts.requests += 1
+        counts.per_category[case.category] += 1
         if answer is not None:
             tally.statuses[answer.status] += 1
-        elif end in ("closed", "reset"):
+            counts.answered += 1
+            counts.statuses[answer.status] += 1
+            if answer.status == 202:
+                try:
+                    counts.accepted.add(json.loads(answer.body)["id"])
+                except (ValueError, KeyError, TypeError):
+                    pass
+        elif end in ("closed", "reset") and case.closed_ok:
             tally.closed[case.category] += 1
+            counts.closed[case.category] += 1
+        elif end in ("closed", "reset", "timeout"):
+            counts.unanswered += 1
     if answer is not None:
         problem = judge(case, answer)
         if problem:
-            tally.fail(describe(case, seed, index, sub, answer=answer, problem=problem))
+            tally.fail(describe(case, seed, index, sub, answer=answer, problem=problem, way=way))
             return False
         return True
     if end in ("closed", "reset") and case.closed_ok:
         return True
     problem = {"timeout": "no answer within %.0f s (a hang)" % TIMEOUT}.get(
         end, "the connection was %s without an answer" % end)
-    tally.fail(describe(case, seed, index, sub, end=end, problem=problem))
+    tally.fail(describe(case, seed, index, sub, end=end, problem=problem, way=way))
     return False
 
 
@@ -1065,34 +1143,38 @@ def case_rng(seed, index, kind="x"):
     return random.Random("%d:%s:%d" % (seed, kind, index))
 
 
-def run_exchange(port, generator, seed, index, tally):
+def run_exchange(port, generator, seed, index, tally, way):
     """One exchange: usually one request on a fresh connection; sometimes 2..8 pipelined or
-    sent one after the other on a kept-alive connection."""
+    sent one after the other on a kept-alive connection. `way`: "half-closed" shuts down the
+    write side after the last request of each connection (the only one, or all of a pipeline,
+    or the last of a kept-alive sequence); the bytes sent are the same either way."""
     rng = case_rng(seed, index)
     style = rng.random()
     started = time.monotonic()
+    half_close = way == "half-closed"
     try:
         if style < 0.85:
             case = generator.one(rng)
             connection = Connection(port, TIMEOUT)
             try:
-                answers, end = connection.exchange(case.data, [case.head])
+                answers, end = connection.exchange(case.data, [case.head], half_close=half_close)
             except BadResponse as error:
                 answers, end = [], "a malformed answer: %s" % error
             finally:
                 connection.close()
-            record(tally, case, seed, index, None, answers[0] if answers else None, end)
+            record(tally, case, seed, index, None, answers[0] if answers else None, end, way)
         elif style < 0.93:
-            pipeline(port, generator, rng, seed, index, tally)
+            pipeline(port, generator, rng, seed, index, tally, way)
         else:
-            kept_alive(port, generator, rng, seed, index, tally)
+            kept_alive(port, generator, rng, seed, index, tally, way)
     finally:
         with tally.lock:
             tally.exchanges += 1
+            tally.ways[way].exchanges += 1
             tally.slowest = max(tally.slowest, time.monotonic() - started)
 
 
-def kept_alive(port, generator, rng, seed, index, tally):
+def kept_alive(port, generator, rng, seed, index, tally, way):
     """2..8 requests one after the other on one connection (a new one after a close)."""
     cases = [generator.pipelinable(rng) for _ in range(rng.randint(2, 8))]
     with tally.lock:
@@ -1100,11 +1182,13 @@ def kept_alive(port, generator, rng, seed, index, tally):
     connection = Connection(port, TIMEOUT)
     try:
         for sub, case in enumerate(cases):
+            last = sub == len(cases) - 1
             try:
-                got, end = connection.exchange(case.data, [case.head])
+                got, end = connection.exchange(case.data, [case.head],
+                                               half_close=last and way == "half-closed")
             except BadResponse as error:
                 got, end = [], "a malformed answer: %s" % error
-            if not record(tally, case, seed, index, sub, got[0] if got else None, end):
+            if not record(tally, case, seed, index, sub, got[0] if got else None, end, way):
                 return
             if not got or (got[0].header("connection") or "").lower() == "close":
                 connection.close()
@@ -1117,7 +1201,7 @@ def kept_alive(port, generator, rng, seed, index, tally):
 ANY_4XX = Case("pipelined", b"", expect=None)
 
 
-def pipeline(port, generator, rng, seed, index, tally):
+def pipeline(port, generator, rng, seed, index, tally, way):
     """2..8 requests in one write. httplib 0.11 reads up to 4 KiB ahead into a buffer that it
     drops after each request, so only the first answer is certain: it is judged against its
     request, and whatever else comes back must be 4xx problems too (requests lost in the drop
@@ -1129,45 +1213,55 @@ def pipeline(port, generator, rng, seed, index, tally):
     try:
         try:
             answers, end = connection.exchange(b"".join(c.data for c in cases),
-                                               [c.head for c in cases], settle=0.25)
+                                               [c.head for c in cases], settle=0.25,
+                                               half_close=way == "half-closed")
         except BadResponse as error:
             answers, end = [], "a malformed answer: %s" % error
     finally:
         connection.close()
-    if not record(tally, cases[0], seed, index, 0, answers[0] if answers else None, end):
+    if not record(tally, cases[0], seed, index, 0, answers[0] if answers else None, end, way):
         return
+    counts = tally.ways[way]
     for sub, case in enumerate(cases[1:], 1):
         with tally.lock:
             tally.requests += 1
             tally.per_category[case.category] += 1
+            counts.requests += 1
+            counts.per_category[case.category] += 1
     for sub, answer in enumerate(answers[1:], 1):
         with tally.lock:
             tally.statuses[answer.status] += 1
+            counts.answered += 1
+            counts.statuses[answer.status] += 1
         problem = judge(ANY_4XX, answer)
         if problem:
             tally.fail(describe(cases[min(sub, len(cases) - 1)], seed, index, sub,
-                                answer=answer, problem="pipelined: " + problem))
+                                answer=answer, problem="pipelined: " + problem, way=way))
             return
     with tally.lock:
         tally.pipeline_lost += max(0, len(cases) - len(answers))
+        counts.pipeline_lost += max(0, len(cases) - len(answers))
 
 
-def run_slow(port, generator, seed, index, tally, out):
+def run_slow(port, generator, seed, index, tally, way):
+    """A slow case; half-closed, the server sees the end of the request at once instead of
+    waiting for the rest until its read timeout."""
     rng = case_rng(seed, index, "slow")
     case = generator.slow(rng)
     started = time.monotonic()
     connection = Connection(port, TIMEOUT)
     try:
-        answers, end = connection.exchange(case.data, [False])
+        answers, end = connection.exchange(case.data, [False], half_close=way == "half-closed")
     except BadResponse as error:
         answers, end = [], "a malformed answer: %s" % error
     finally:
         connection.close()
     elapsed = time.monotonic() - started
-    out.append(elapsed)
-    if record(tally, case, seed, index, None, answers[0] if answers else None, end) and \
+    with tally.lock:
+        tally.ways[way].slow_times.append(elapsed)
+    if record(tally, case, seed, index, None, answers[0] if answers else None, end, way) and \
             elapsed > SLOW_LIMIT:
-        tally.fail(describe(case, seed, index, None, end=end,
+        tally.fail(describe(case, seed, index, None, end=end, way=way,
                             problem="ended after %.1f s, beyond %.0f s" % (elapsed, SLOW_LIMIT)))
 
 
@@ -1214,6 +1308,11 @@ def parse_args():
                         help="MALLOC_ARENA_MAX of the server (0: glibc's default)")
     parser.add_argument("--run-timeout", type=float, default=300.0,
                         help="seconds for the final tiny run")
+    parser.add_argument("--way", choices=("both",) + WAYS, default="both",
+                        help="how the requests are sent: both (even indices with the write "
+                             "side kept open, odd ones half-closed), open or half-closed")
+    parser.add_argument("--valid", type=int, default=50,
+                        help="valid POST /runs, and as many GETs, sent each way at the end")
     parser.add_argument("--verbose", action="store_true")
     return parser.parse_args()
 
@@ -1238,6 +1337,135 @@ def main():
     check(not reports, "the server log has sanitizer reports:\n  " + "\n  ".join(reports[:20]))
 
 
+def send_way(args, server, generator, tally, way, share, warm):
+    """`share` requests sent `way`: its slow cases all at once in their own threads (they
+    overlap the rest), the other exchanges from --threads threads."""
+    step, first = (2, WAYS.index(way)) if args.way == "both" else (1, 0)
+    slow_count = max(6, args.count // 1000)
+    slow_threads = [threading.Thread(target=run_slow, daemon=True,
+                                     args=(server.port, generator, args.seed, j, tally, way))
+                    for j in range(slow_count) if way_of(args.way, j) == way]
+    for thread in slow_threads:
+        thread.start()
+
+    counts = tally.ways[way]
+    next_position = [0]
+    index_lock = threading.Lock()
+    warm_at = args.count // 10
+    started = time.monotonic()
+
+    def worker():
+        while True:
+            with index_lock:
+                if counts.requests >= share or len(tally.failures) >= 50:
+                    return
+                index = first + step * next_position[0]
+                next_position[0] += 1
+            run_exchange(server.port, generator, args.seed, index, tally, way)
+            if warm["rss"] is None and tally.requests >= warm_at:
+                with index_lock:
+                    if warm["rss"] is None:
+                        warm["rss"] = server.memory_kib()
+            if args.verbose and index % 1000 < step:
+                log("  %s: %d requests, %.1f s" % (way, counts.requests,
+                                                   time.monotonic() - started))
+
+    threads = [threading.Thread(target=worker, daemon=True) for _ in range(args.threads)]
+    for thread in threads:
+        thread.start()
+    for thread in threads + slow_threads:
+        thread.join()
+    return len(slow_threads)
+
+
+def valid_post(way, index):
+    """A valid tiny run, named after its way and index, in one of three framings."""
+    body = dumps(dict(harness.TINY_RUN, name="valid %s %d" % (way, index)))
+    headers = [(b"Content-Type", b"application/json")]
+    if index % 3 == 0:
+        return request("POST", "/runs", headers, body)
+    if index % 3 == 1:
+        return request("POST", "/runs", headers, body, close=True)
+    return request("POST", "/runs", headers, body, version=b"HTTP/1.0")
+
+
+def valid_get(index, accepted):
+    targets = ["/healthz", "/runs?limit=5", "/params", "/"]
+    if accepted:
+        targets.append("/runs/" + accepted[index % len(accepted)])
+    return request("GET", targets[index % len(targets)],
+                   close=index % 2 == 1 or None)
+
+
+def send_valid(args, server, client, way):
+    """--valid valid POST /runs, then as many valid GETs, each on a fresh connection sent
+    `way`: each must be answered (202 with its run, 200), and the runs that appear must be
+    exactly those of the 202s. The runs are then cancelled."""
+    outcome = {"sent": collections.Counter(), "answered": collections.Counter(),
+               "ok": collections.Counter(), "unanswered": collections.Counter(),
+               "failures": [], "accepted": set()}
+    lock = threading.Lock()
+    before = {run["id"] for run in harness.all_runs(client)}
+
+    def send(kind, data, expected):
+        connection = Connection(server.port, TIMEOUT)
+        try:
+            answers, end = connection.exchange(data, [False], half_close=way == "half-closed")
+        except BadResponse as error:
+            answers, end = [], "a malformed answer: %s" % error
+        finally:
+            connection.close()
+        with lock:
+            outcome["sent"][kind] += 1
+            if not answers:
+                outcome["unanswered"][kind] += 1
+                outcome["failures"].append("valid %s, %s: no answer (%s)\n    request: %r" % (
+                    kind, WAY_TITLES[way], end, data[:200]))
+                return
+            answer = answers[0]
+            outcome["answered"][kind] += 1
+            if answer.status != expected:
+                outcome["failures"].append("valid %s, %s: status %d, expected %d\n    "
+                                           "request: %r\n    answer: %s" % (
+                                               kind, WAY_TITLES[way], answer.status, expected,
+                                               data[:200], answer.describe()))
+                return
+            outcome["ok"][kind] += 1
+            if kind == "POST /runs":
+                outcome["accepted"].add(json.loads(answer.body)["id"])
+
+    def in_threads(jobs):
+        jobs = list(jobs)
+        pending = collections.deque(jobs)
+
+        def worker():
+            while True:
+                with lock:
+                    if not pending:
+                        return
+                    job = pending.popleft()
+                send(*job)
+
+        threads = [threading.Thread(target=worker, daemon=True) for _ in range(args.threads)]
+        for thread in threads:
+            thread.start()
+        for thread in threads:
+            thread.join()
+
+    in_threads(("POST /runs", valid_post(way, i), 202) for i in range(args.valid))
+    accepted = sorted(outcome["accepted"])
+    in_threads(("GET", valid_get(i, accepted), 200) for i in range(args.valid))
+    client.close()
+    after = {run["id"] for run in harness.all_runs(client)}
+    outcome["new_runs"] = after - before
+    for run_id in sorted(outcome["new_runs"]):
+        cancel = client.request("POST", "/runs/%s/cancel" % run_id)
+        check(cancel.status in (200, 409), "cancel %s: %d %r" % (run_id, cancel.status,
+                                                                 cancel.body[:200]))
+    harness.wait_terminal(client, sorted(outcome["new_runs"]), args.run_timeout)
+    return outcome
+
+
 def suite(args, server):
     client = server.client(timeout=30)
     schema = Schema(client.get_json("/params"))
@@ -1245,62 +1473,45 @@ def suite(args, server):
     run_id = "%016x" % random.Random(args.seed).getrandbits(64)
     generator = Generator(schema, limit, run_id)
     tally = Tally()
-    log("body limit %d bytes; %d fields; seed %d; %d requests on %d threads" %
-        (limit, len(schema.names), args.seed, args.count, args.threads))
+    ways = list(WAYS) if args.way == "both" else [args.way]
+    log("body limit %d bytes; %d fields; seed %d; %d requests on %d threads, %s" %
+        (limit, len(schema.names), args.seed, args.count, args.threads,
+         "half of them half-closed (the odd indices)" if args.way == "both"
+         else "all " + WAY_TITLES[args.way]))
 
     if args.only is not None or args.only_slow is not None:
         if args.only_slow is not None:
             args.only = args.only_slow
-            run_slow(server.port, generator, args.seed, args.only_slow, tally, [])
+            way = way_of(args.way, args.only_slow)
+            run_slow(server.port, generator, args.seed, args.only_slow, tally, way)
         else:
-            run_exchange(server.port, generator, args.seed, args.only, tally)
+            way = way_of(args.way, args.only)
+            run_exchange(server.port, generator, args.seed, args.only, tally, way)
         for failure in tally.failures:
             log("FAILED " + failure)
-        check(not tally.failures, "exchange %d failed" % args.only)
-        log("exchange %d: %d request(s), statuses %s, closed %s" % (
-            args.only, tally.requests, dict(tally.statuses), dict(tally.closed)))
+        check(not tally.failures, "exchange %d (%s) failed" % (args.only, WAY_TITLES[way]))
+        log("exchange %d (%s): %d request(s), statuses %s, closed %s" % (
+            args.only, WAY_TITLES[way], tally.requests, dict(tally.statuses),
+            dict(tally.closed)))
         return
 
     started = time.monotonic()
-    # The slow ones first, all at once in their own threads: they overlap the rest.
-    slow_count = max(6, args.count // 1000)
-    slow_times = []
-    slow_threads = [threading.Thread(target=run_slow, daemon=True,
-                                     args=(server.port, generator, args.seed, j, tally,
-                                           slow_times))
-                    for j in range(slow_count)]
-    for thread in slow_threads:
-        thread.start()
-
-    next_index = [0]
-    index_lock = threading.Lock()
     warm = {"rss": None}
-    warm_at = args.count // 10
-
-    def worker():
-        while True:
-            with index_lock:
-                if tally.requests >= args.count or len(tally.failures) >= 50:
-                    return
-                index = next_index[0]
-                next_index[0] += 1
-            run_exchange(server.port, generator, args.seed, index, tally)
-            if warm["rss"] is None and tally.requests >= warm_at:
-                with index_lock:
-                    if warm["rss"] is None:
-                        warm["rss"] = server.memory_kib()
-            if args.verbose and index % 1000 == 0:
-                log("  %d requests, %.1f s" % (tally.requests, time.monotonic() - started))
-
-    threads = [threading.Thread(target=worker, daemon=True) for _ in range(args.threads)]
-    for thread in threads:
-        thread.start()
-    for thread in threads + slow_threads:
-        thread.join()
+    slow_count = 0
+    runs_before = {run["id"] for run in harness.all_runs(client)}
+    for position, way in enumerate(ways):
+        # One way after the other, each its share of the requests, so that a run that appears
+        # (none may) is known by the way of the requests that made it.
+        share = args.count // len(ways) + (1 if position < args.count % len(ways) else 0)
+        slow_count += send_way(args, server, generator, tally, way, share, warm)
+        check(server.alive(), "the server died (exit code %s); see %s" %
+              (server.process.poll(), server.log_path))
+        client.close()
+        runs_after = {run["id"] for run in harness.all_runs(client)}
+        tally.ways[way].new_runs = runs_after - runs_before
+        runs_before = runs_after
     elapsed = time.monotonic() - started
 
-    check(server.alive(), "the server died (exit code %s); see %s" %
-          (server.process.poll(), server.log_path))
     rss_end, hwm_end = server.memory_kib()
     rss_warm = (warm["rss"] or (rss_end, hwm_end))[0]
 
@@ -1312,17 +1523,28 @@ def suite(args, server):
     log("bad input, seed %d: %d requests in %d exchanges (%d pipelined, %d kept-alive), "
         "%.1f s" % (args.seed, tally.requests, tally.exchanges + slow_count, tally.pipelined,
                     tally.kept_alive, elapsed))
-    log("  per category:")
+    log("  per category:         all%s" % "".join("   %-17s" % way for way in ways))
     for category, count in sorted(tally.per_category.items()):
-        closed = tally.closed.get(category, 0)
-        log("    %-17s %6d%s" % (category, count, "   (%d closed by a limit)" % closed
-                                  if closed else ""))
+        columns = ""
+        for way in ways:
+            counts = tally.ways[way]
+            closed = counts.closed.get(category, 0)
+            columns += "   %6d %10s" % (counts.per_category.get(category, 0),
+                                        "(%d closed)" % closed if closed else "")
+        log("    %-17s %6d%s" % (category, count, columns))
     log("  answers by status: " + ", ".join("%d: %d" % item
                                             for item in sorted(tally.statuses.items())))
     log("  closed by a limit: %d; pipelined requests left unanswered by httplib: %d" %
         (sum(tally.closed.values()), tally.pipeline_lost))
-    log("  slow cases: %d, ended after %.1f..%.1f s; slowest other exchange %.2f s" % (
-        slow_count, min(slow_times or [0]), max(slow_times or [0]), tally.slowest))
+    for way in ways:
+        counts = tally.ways[way]
+        log("  %s: answers by status: %s" % (WAY_TITLES[way], ", ".join(
+            "%d: %d" % item for item in sorted(counts.statuses.items()))))
+        if counts.slow_times:
+            log("  %s: %d slow cases, ended after %.1f..%.1f s" % (
+                WAY_TITLES[way], len(counts.slow_times), min(counts.slow_times),
+                max(counts.slow_times)))
+    log("  slowest other exchange %.2f s" % tally.slowest)
     log("  server RSS: %.1f MiB after warm-up, %.1f MiB at the end (growth %+.1f MiB, bound "
         "%.0f); peak (VmHWM) %.1f MiB" % (rss_warm / 1024, rss_end / 1024,
                                           (rss_end - rss_warm) / 1024, args.rss_growth_mib,
@@ -1332,14 +1554,54 @@ def suite(args, server):
         match = re.search(r": status (\d)\d\d, not 4xx", text)
         return {"5": 0, "2": 1, "3": 1}.get(match.group(1), 2) if match else 3
 
+    def report_failures(failures, name):
+        for failure in failures[:20]:
+            log("FAILED " + failure)
+        if len(failures) > 20:
+            path = os.path.join(os.path.dirname(server.data), name)
+            with open(path, "w") as f:
+                f.write("\n".join(failures) + "\n")
+            log("... and %d more failures, all in %s" % (len(failures) - 20, path))
+
+    def figures(valid):
+        """The table of both ways, in Markdown (for docs/reliability.md)."""
+        log("")
+        log("| requests | sent | answered | closed by a limit | pipelined, left by httplib "
+            "| no answer (failures) | runs without their 202 |")
+        log("|---|---|---|---|---|---|---|")
+        for way in ways:
+            counts = tally.ways[way]
+            log("| bad input, %s | %s | %s | %s | %s | %s | %s |" % (
+                WAY_TITLES[way], f"{counts.requests:,}", f"{counts.answered:,}",
+                f"{sum(counts.closed.values()):,}", f"{counts.pipeline_lost:,}",
+                f"{counts.unanswered:,}", len(counts.new_runs - counts.accepted)))
+        for way, outcome in valid:
+            log("| valid POST /runs + GET, %s | %d + %d | %d + %d | - | - | %d | %d |" % (
+                WAY_TITLES[way], outcome["sent"]["POST /runs"], outcome["sent"]["GET"],
+                outcome["answered"]["POST /runs"], outcome["answered"]["GET"],
+                sum(outcome["unanswered"].values()),
+                len(outcome["new_runs"] - outcome["accepted"])))
+        log("")
+
     failures = sorted(tally.failures, key=severity)
-    for failure in failures[:20]:
-        log("FAILED " + failure)
-    if len(failures) > 20:
-        path = os.path.join(os.path.dirname(server.data), "failures.txt")
-        with open(path, "w") as f:
-            f.write("\n".join(failures) + "\n")
-        log("... and %d more failures, all in %s" % (len(failures) - 20, path))
+    report_failures(failures, "failures.txt")
+
+    # Valid requests, each way: each must be answered, and no run may exist without its 202.
+    # Sent even when bad input failed, so that the table below is complete.
+    valid = []
+    for way in ways if args.valid > 0 and health.status == 200 else []:
+        outcome = send_valid(args, server, client, way)
+        valid.append((way, outcome))
+        log("  valid, %s: %d POST /runs, %d answered 202; %d GETs, %d answered 200; "
+            "runs that appeared %d, without their 202 %d, 202s without a run %d" % (
+                WAY_TITLES[way], outcome["sent"]["POST /runs"],
+                outcome["ok"]["POST /runs"], outcome["sent"]["GET"],
+                outcome["ok"]["GET"], len(outcome["new_runs"]),
+                len(outcome["new_runs"] - outcome["accepted"]),
+                len(outcome["accepted"] - outcome["new_runs"])))
+    figures(valid)
+    for way, outcome in valid:
+        report_failures(outcome["failures"], "valid-failures-%s.txt" % way)
 
     check(not tally.failures, "%d request(s) got an unacceptable answer" % len(tally.failures))
     check(tally.requests >= args.count, "only %d requests were sent" % tally.requests)
@@ -1350,7 +1612,19 @@ def suite(args, server):
               "the server's RSS grew by %.1f MiB after the warm-up" %
               ((rss_end - rss_warm) / 1024))
     check(health.status == 200, "GET /healthz: %d %r" % (health.status, health.body[:200]))
+    for way in ways:
+        made = sorted(tally.ways[way].new_runs)
+        check(not made, "bad input sent %s created %d run(s): %s" % (
+            WAY_TITLES[way], len(made), made[:5]))
     check(not runs, "bad input created %d run(s): %s" % (len(runs), [r["id"] for r in runs[:5]]))
+    for way, outcome in valid:
+        check(not outcome["failures"], "%d valid request(s) sent %s failed" % (
+            len(outcome["failures"]), WAY_TITLES[way]))
+        check(outcome["new_runs"] == outcome["accepted"],
+              "valid POST /runs sent %s: %d run(s) exist without their 202 (%s), %d 202(s) "
+              "without a run" % (WAY_TITLES[way], len(outcome["new_runs"] - outcome["accepted"]),
+                                 sorted(outcome["new_runs"] - outcome["accepted"])[:5],
+                                 len(outcome["accepted"] - outcome["new_runs"])))
 
     # The service still works.
     answer = client.request("POST", "/runs", body=harness.TINY_RUN)

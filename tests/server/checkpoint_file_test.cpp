@@ -112,6 +112,13 @@ TEST(CheckpointFile, RoundTripsTheStateAndResumesToTheSameResult) {
   EXPECT_EQ(back.onset.precursors.size(), saved.onset.precursors.size());
   ASSERT_EQ(back.series.size(), saved.series.size());
   ASSERT_EQ(back.snapshots.size(), saved.snapshots.size());
+  for (std::size_t k = 0; k < back.snapshots.size(); ++k) {
+    ASSERT_EQ(back.snapshots[k]->contacts.size(), saved.snapshots[k]->contacts.size());
+    for (std::size_t c = 0; c < back.snapshots[k]->contacts.size(); ++c) {
+      EXPECT_EQ(back.snapshots[k]->contacts[c].tangential_force,
+                saved.snapshots[k]->contacts[c].tangential_force);
+    }
+  }
 
   const TiltResult resumed = resume_tilt(small_tilt(), back).value();
   const TiltResult& reference = recorded().reference;

@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <fstream>
@@ -22,6 +23,8 @@
 #include <sstream>
 #include <string>
 #include <thread>
+#include <utility>
+#include <vector>
 
 #include "app/application.hpp"
 #include "app/route_helpers.hpp"
@@ -186,6 +189,62 @@ std::string raw_exchange(int port, const std::string& request) {
   }
   ::close(fd);
   return response;
+}
+
+// What came back on one connection that sent `first`, waited `pause`, then sent `second`, read
+// until the server closed it or for 3 s.
+struct TwoPartSession {
+  std::string received;
+  bool closed_by_server = false;  ///< an end of stream or a reset, not the 3 s
+};
+
+TwoPartSession raw_session_in_two_parts(int port, const std::string& first,
+                                        std::chrono::milliseconds pause,
+                                        const std::string& second) {
+  TwoPartSession session;
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  if (fd < 0) return session;
+  sockaddr_in address{};
+  address.sin_family = AF_INET;
+  address.sin_port = htons(static_cast<std::uint16_t>(port));
+  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  timeval timeout{3, 0};
+  ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof timeout);
+  if (::connect(fd, reinterpret_cast<sockaddr*>(&address), sizeof address) == 0 &&
+      ::send(fd, first.data(), first.size(), MSG_NOSIGNAL) == static_cast<ssize_t>(first.size())) {
+    std::this_thread::sleep_for(pause);
+    // May fail: a server that closed the connection meanwhile resets it.
+    (void)::send(fd, second.data(), second.size(), MSG_NOSIGNAL);
+    char buffer[4096];
+    for (;;) {
+      const ssize_t got = ::recv(fd, buffer, sizeof buffer, 0);
+      if (got > 0) {
+        session.received.append(buffer, static_cast<std::size_t>(got));
+        continue;
+      }
+      session.closed_by_server = got == 0 || errno == ECONNRESET;
+      break;
+    }
+  }
+  ::close(fd);
+  return session;
+}
+
+// How many responses `received` holds, one after the other, each framed by its Content-Length;
+// what follows the last complete one (a partial response, other bytes) counts as one more.
+std::size_t count_responses(const std::string& received) {
+  std::size_t count = 0;
+  std::size_t at = 0;
+  while (at < received.size()) {
+    ++count;
+    const std::size_t end = received.find("\r\n\r\n", at);
+    if (end == std::string::npos) break;
+    const std::size_t length_at = received.find("Content-Length: ", at);
+    const std::size_t length =
+        length_at < end ? std::stoul(received.substr(length_at + 16, 20)) : 0;
+    at = end + 4 + length;
+  }
+  return count;
 }
 
 bool is_problem(const Reply& reply, int status) {
@@ -370,6 +429,55 @@ TEST(Server, BadBodiesAreRefusedWithProblems) {
   EXPECT_EQ(server.get("/runs").document()["runs"].size(), 0u);
   // An empty body takes every default.
   EXPECT_EQ(server.post("/runs", "").status, 202);
+}
+
+// Request smuggling: a refusal that leaves the body unread closes the connection, so bytes that
+// arrive after it (in a later TCP segment) are never read as a request of their own. httplib
+// 0.11 ignores a response's Connection: close: each of these answered its refusal, then 202 to
+// the POST /runs that followed, and queued that run (the GET and the Range as well, before
+// they were refused with a close).
+TEST(Server, ARefusalClosesTheConnectionSoWhatFollowsIsNotServed) {
+  TestServer server(0);  // no worker: a run, if made, stays queued and listed
+  const std::string run_body = kTinyRun.dump();
+  const std::string smuggled =
+      "POST /runs HTTP/1.1\r\nHost: localhost\r\nContent-Type: application/json\r\n"
+      "Content-Length: " +
+      std::to_string(run_body.size()) + "\r\n\r\n" + run_body;
+  const std::string post_head =
+      "POST /runs HTTP/1.1\r\nHost: localhost\r\nContent-Type: application/json\r\n";
+  const std::string long_path = "/" + std::string(600, 'a');
+  const std::vector<std::pair<int, std::string>> refused = {
+      {411, post_head + "Transfer-Encoding: chunked\r\n\r\n"},
+      {400, post_head + "Content-Length: 2\r\nContent-Length: 2\r\n\r\n"},
+      {413, post_head + "Content-Length: 1000000\r\n\r\n"},
+      {413, post_head + "Expect: 100-continue\r\nContent-Length: 1000000\r\n\r\n"},
+      {414, "POST " + long_path + " HTTP/1.1\r\nHost: localhost\r\nContent-Length: 2\r\n\r\n"},
+      // A GET whose body is the POST (httplib reads no body for a GET), and a Range httplib
+      // refuses before it reads the body.
+      {400, "GET /healthz HTTP/1.1\r\nHost: localhost\r\nContent-Length: " +
+                std::to_string(smuggled.size()) + "\r\n\r\n"},
+      {416, post_head + "Range: garbage\r\nContent-Length: " + std::to_string(smuggled.size()) +
+                "\r\n\r\n"},
+  };
+  // 50 ms: the rest comes while the server still reads and discards what follows its answer;
+  // 200 ms: after it has closed the connection.
+  for (const auto pause : {50ms, 200ms}) {
+    for (const auto& [status, head] : refused) {
+      const std::string what = std::to_string(status) + " after " + std::to_string(pause.count()) +
+                               " ms, " + head.substr(0, 60);
+      const TwoPartSession session = raw_session_in_two_parts(server.port(), head, pause, smuggled);
+      EXPECT_EQ(session.received.substr(0, 12), "HTTP/1.1 " + std::to_string(status))
+          << what << "\n"
+          << session.received;
+      EXPECT_EQ(count_responses(session.received), 1u) << what << "\n" << session.received;
+      EXPECT_NE(session.received.find("Connection: close"), std::string::npos) << what;
+      EXPECT_TRUE(session.closed_by_server) << what;
+    }
+  }
+  EXPECT_EQ(server.get("/runs").document()["runs"].size(), 0u);
+  // The same bytes on a connection of their own do make a run.
+  EXPECT_EQ(count_responses(raw_exchange(server.port(), smuggled)), 1u);
+  EXPECT_EQ(server.get("/runs").document()["runs"].size(), 1u);
 }
 
 TEST(Server, UnknownIdsRoutesAndMethods) {

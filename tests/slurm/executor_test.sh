@@ -159,6 +159,13 @@ until [ -f "$checkpoint" ]; do
 done
 job=$(scontrol show job -o | sed -n "s/^JobId=\([0-9]*\) JobName=granular-$run_id .*/\1/p")
 scontrol requeue "$job" || fail "scontrol requeue $job"
+# Slurm lets a requeued job start again only two minutes later (its BeginTime), the time its
+# first run's credential stays revoked; bring it sooner, but in a later second than the
+# revocation: started within the same second, slurmd refused it ("Job credential revoked") and
+# the job failed with exit code 1, in one try of three.
+slurm_job_wait_state "$job" PENDING 60 >/dev/null || fail "job $job was not requeued"
+sleep 2
+scontrol update JobId="$job" StartTime=now || fail "scontrol update $job StartTime=now"
 deadline=$((SECONDS + 240))
 until [ "$(get "/runs/$run_id" | jq -r .status)" = succeeded ]; do
   [ $SECONDS -lt $deadline ] || fail "run $run_id: $(get "/runs/$run_id")"

@@ -67,6 +67,16 @@ function statusCell(run) {
     const message = typeof run.error === 'string' ? run.error : (run.error.message || run.error.detail || JSON.stringify(run.error));
     td.append(el('div', { class: 'run-error', text: message }));
   }
+  // A run that went on from its checkpoint after a restart says so (docs/reliability.md).
+  const checkpoint = run.checkpoint || {};
+  if (checkpoint.resumes > 0) {
+    const times = checkpoint.resumes === 1 ? 'once' : `${checkpoint.resumes} times`;
+    td.append(el('div', { class: 'run-note', 'data-testid': 'run-resumed',
+      text: `resumed ${times}, last after tilt step ${checkpoint.resumed_from_step}` }));
+  }
+  if (checkpoint.refused) {
+    td.append(el('div', { class: 'run-note', text: `checkpoint refused: ${checkpoint.refused}` }));
+  }
   return td;
 }
 
@@ -105,6 +115,7 @@ function runRow(run) {
 
 function rowSignature(run) {
   return JSON.stringify([run.status, run.progress, run.result && run.result.theta_c, run.name, state.view.id === run.id,
+    run.checkpoint,
     run.status === 'running' ? Math.floor(performance.now() / 5000) : 0]);
 }
 

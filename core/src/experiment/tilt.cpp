@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <deque>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <unordered_map>
@@ -331,8 +332,9 @@ Result<TiltResult> tilt(const TiltSettings& settings, World world, int free_grai
   const auto tilt_start = Clock::now();
   OnsetDetector onset(settings.onset, settings.world.time_step, std::move(start.onset));
   // Snapshots older than the window below any theta_c still possible are dropped as we go.
-  std::deque<Snapshot> recent(std::make_move_iterator(start.snapshots.begin()),
-                              std::make_move_iterator(start.snapshots.end()));
+  // Shared with the checkpoints taken meanwhile, which then copy pointers, not contacts.
+  std::deque<std::shared_ptr<const Snapshot>> recent(start.snapshots.begin(),
+                                                     start.snapshots.end());
   const auto total_steps = static_cast<std::int64_t>(
       std::ceil((settings.theta_max - settings.theta_start) / settings.tilt_rate - 1e-9));
   const auto snapshot_interval =
@@ -409,9 +411,11 @@ Result<TiltResult> tilt(const TiltSettings& settings, World world, int free_grai
                                report.sweeps, report.residual, report.converged,
                                report.max_penetration});
     }
-    if (step % snapshot_interval == 0) recent.push_back(world.snapshot(theta));
+    if (step % snapshot_interval == 0) {
+      recent.push_back(std::make_shared<const Snapshot>(world.snapshot(theta)));
+    }
     const double oldest = onset.earliest_theta_c(theta) - settings.window - 1e-9;
-    while (!recent.empty() && recent.front().theta_degrees < oldest) recent.pop_front();
+    while (!recent.empty() && recent.front()->theta_degrees < oldest) recent.pop_front();
     if (observer.on_progress && step % observer.progress_every == 0) {
       progress.step = step;
       progress.theta = theta;
@@ -458,10 +462,10 @@ Result<TiltResult> tilt(const TiltSettings& settings, World world, int free_grai
     result.window_high = theta;
   }
   result.window_low = result.window_high - settings.window;
-  for (Snapshot& snapshot : recent) {
-    if (snapshot.theta_degrees >= result.window_low - 1e-9 &&
-        snapshot.theta_degrees <= result.window_high + 1e-9) {
-      result.snapshots.push_back(std::move(snapshot));
+  for (const std::shared_ptr<const Snapshot>& snapshot : recent) {
+    if (snapshot->theta_degrees >= result.window_low - 1e-9 &&
+        snapshot->theta_degrees <= result.window_high + 1e-9) {
+      result.snapshots.push_back(*snapshot);
     }
   }
   if (observer.on_progress) {

@@ -1,13 +1,19 @@
 #include "http/http_server.hpp"
 
 #include <httplib.h>
+#include <netdb.h>
 #include <netinet/in.h>
+#include <poll.h>
 #include <sys/socket.h>
+#include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <cctype>
+#include <cerrno>
 #include <charconv>
 #include <chrono>
+#include <cstring>
 #include <exception>
 #include <fstream>
 #include <regex>
@@ -129,6 +135,228 @@ void serve(const Handler& handler, const httplib::Request& req, std::vector<std:
   }
 }
 
+// A client may shut down its write side once its request is written (`nc -N`, HTTP/1.0
+// scripts: sendall, shutdown(SHUT_WR), then read): it sends no more, but it still reads.
+// httplib 0.11's detail::SocketStream::write() first asks is_writable(), which after the
+// select() for writing calls detail::is_socket_alive(): a recv(MSG_PEEK) that takes the
+// client's FIN (a read of 0 bytes) for a dead peer. write() then returns -1 without sending,
+// after the handler has run: 592 of 600 such requests went unanswered, and each POST /runs of
+// them queued a run whose id its client never learned. (Whether the FIN is in before the answer
+// is written is a race, hence "often, at random".) This stream is httplib's SocketStream (the
+// same timeouts, the same 4 KiB read-ahead) without that check: a client that is really gone
+// shows as POLLERR/POLLHUP (a reset) or as the error of send() itself.
+class ConnectionStream final : public httplib::Stream {
+ public:
+  ConnectionStream(socket_t sock, time_t read_timeout_sec, time_t read_timeout_usec,
+                   time_t write_timeout_sec, time_t write_timeout_usec)
+      : sock_(sock),
+        read_timeout_ms_(milliseconds(read_timeout_sec, read_timeout_usec)),
+        write_timeout_ms_(milliseconds(write_timeout_sec, write_timeout_usec)) {}
+
+  bool is_readable() const override { return wait_for(POLLIN, read_timeout_ms_) != 0; }
+
+  // Writable within the write timeout, and not reset. A read side at its end (POLLIN with
+  // nothing to read) is not a reason to drop the answer.
+  bool is_writable() const override {
+    const short events = wait_for(POLLOUT, write_timeout_ms_);
+    return (events & POLLOUT) != 0 && (events & (POLLERR | POLLHUP)) == 0;
+  }
+
+  ssize_t read(char* ptr, std::size_t size) override {
+    if (read_ahead_used_ < read_ahead_size_) {
+      const std::size_t count = std::min(size, read_ahead_size_ - read_ahead_used_);
+      std::memcpy(ptr, read_ahead_.data() + read_ahead_used_, count);
+      read_ahead_used_ += count;
+      return static_cast<ssize_t>(count);
+    }
+    if (!is_readable()) return -1;
+    // httplib's line reader asks for one byte at a time: read ahead, as SocketStream does.
+    if (size >= read_ahead_.size()) return receive(ptr, size);
+    const ssize_t got = receive(read_ahead_.data(), read_ahead_.size());
+    if (got <= 0) return got;
+    const std::size_t count = std::min(size, static_cast<std::size_t>(got));
+    std::memcpy(ptr, read_ahead_.data(), count);
+    read_ahead_used_ = count;
+    read_ahead_size_ = static_cast<std::size_t>(got);
+    return static_cast<ssize_t>(count);
+  }
+
+  ssize_t write(const char* ptr, std::size_t size) override {
+    if (!is_writable()) return -1;
+    ssize_t sent = 0;
+    do {
+      sent = ::send(sock_, ptr, size, MSG_NOSIGNAL);
+    } while (sent < 0 && errno == EINTR);
+    return sent;
+  }
+
+  void get_remote_ip_and_port(std::string& ip, int& port) const override {
+    address_and_port(&::getpeername, ip, port);
+  }
+  void get_local_ip_and_port(std::string& ip, int& port) const override {
+    address_and_port(&::getsockname, ip, port);
+  }
+  socket_t socket() const override { return sock_; }
+
+ private:
+  static int milliseconds(time_t sec, time_t usec) {
+    return static_cast<int>(sec * 1000 + usec / 1000);
+  }
+
+  // The events of `wanted` (plus POLLERR/POLLHUP) once the socket has one, 0 after
+  // `timeout_ms` without any. poll(), not select(): no limit on the descriptor's number.
+  short wait_for(short wanted, int timeout_ms) const {
+    pollfd descriptor{sock_, wanted, 0};
+    int ready = 0;
+    do {
+      ready = ::poll(&descriptor, 1, timeout_ms);
+    } while (ready < 0 && errno == EINTR);
+    return ready > 0 ? descriptor.revents : short{0};
+  }
+
+  ssize_t receive(char* ptr, std::size_t size) {
+    ssize_t got = 0;
+    do {
+      got = ::recv(sock_, ptr, size, 0);
+    } while (got < 0 && errno == EINTR);
+    return got;
+  }
+
+  // The numeric address and the port, as httplib's detail::get_ip_and_port gives them.
+  void address_and_port(int (*get_name)(int, sockaddr*, socklen_t*), std::string& ip,
+                        int& port) const {
+    sockaddr_storage address{};
+    socklen_t length = sizeof address;
+    if (get_name(sock_, reinterpret_cast<sockaddr*>(&address), &length) != 0) return;
+    if (address.ss_family == AF_INET) {
+      port = ntohs(reinterpret_cast<const sockaddr_in*>(&address)->sin_port);
+    } else if (address.ss_family == AF_INET6) {
+      port = ntohs(reinterpret_cast<const sockaddr_in6*>(&address)->sin6_port);
+    } else {
+      return;
+    }
+    std::array<char, NI_MAXHOST> host{};
+    if (::getnameinfo(reinterpret_cast<const sockaddr*>(&address), length, host.data(),
+                      static_cast<socklen_t>(host.size()), nullptr, 0, NI_NUMERICHOST) == 0) {
+      ip = host.data();
+    }
+  }
+
+  socket_t sock_;
+  int read_timeout_ms_;
+  int write_timeout_ms_;
+  std::array<char, 4096> read_ahead_{};
+  std::size_t read_ahead_used_ = 0;
+  std::size_t read_ahead_size_ = 0;
+};
+
+// httplib::Server with each connection served through a ConnectionStream. httplib's accept loop
+// hands every accepted socket to the virtual process_and_close_socket() (httplib's SSLServer
+// overrides it too); this override is httplib 0.11's own loop (process_and_close_socket and
+// detail::process_server_socket_core: at most keep_alive_max_count_ requests, the last one
+// answered with Connection: close, none once the server stops, then shutdown and close) with
+// the stream changed, and with an end after every answer that says Connection: close. A new
+// stream per request, as there, so what httplib read ahead beyond a request (a pipelined one) is
+// still dropped with it.
+//
+// Request smuggling: httplib's loop only ends after the request asked for it (its Connection:
+// close, or HTTP/1.0). The refusals of HttpServer (411 for a Transfer-Encoding, 400 for several
+// Content-Length headers, 413, 414...) answer before the body is read and say Connection: close;
+// httplib kept reading anyway, and a body that came in a later TCP segment was parsed and served
+// as the next request (a chunked POST answered 411, then the POST /runs its "body" held answered
+// 202 and queued a run). So the loop stops after an answer that says Connection: close,
+// whoever set it (a refusal, httplib for the last request of keep_alive_max_count_ or for a
+// request that asked to close; or after an HTTP/1.0 answer), and the rest of the connection is
+// discarded, never parsed.
+class HalfCloseSafeServer final : public httplib::Server {
+ public:
+  HalfCloseSafeServer() {
+    // httplib calls the post-routing handler with every final answer (the handlers' ones, its own
+    // errors, the 100-continue handler's refusals) just before it writes it, once it has added
+    // its own Connection header: the one place that sees whether the answer closes. It is called
+    // on the thread that serves the connection, inside process_request(), hence the
+    // thread_local. HttpServer must not set another post-routing handler.
+    set_post_routing_handler([](const httplib::Request&, httplib::Response& res) {
+      answer_closes_connection_ = contains_token(res.get_header_value("Connection"), "close");
+    });
+  }
+
+ private:
+  // Whether the answer httplib wrote last on this thread says Connection: close.
+  static inline thread_local bool answer_closes_connection_ = false;
+
+  bool process_and_close_socket(socket_t sock) override {
+    bool served = false;
+    bool closing_after_answer = false;
+    for (std::size_t requests_left = keep_alive_max_count_;
+         requests_left > 0 && svr_sock_ != INVALID_SOCKET && next_request_arrives(sock);
+         --requests_left) {
+      ConnectionStream stream(sock, read_timeout_sec_, read_timeout_usec_, write_timeout_sec_,
+                              write_timeout_usec_);
+      bool connection_closed = false;
+      answer_closes_connection_ = false;
+      served = process_request(stream, requests_left == 1, connection_closed, nullptr);
+      closing_after_answer = served && (connection_closed || answer_closes_connection_);
+      if (!served || closing_after_answer) break;
+    }
+    if (closing_after_answer) {
+      close_after_answer(sock);
+    } else {
+      ::shutdown(sock, SHUT_RDWR);
+      ::close(sock);
+    }
+    return served;
+  }
+
+  // Closes a connection whose client may still be sending (the unread body of a refused
+  // request). close() with unread bytes in the receive buffer, or with more arriving, sends a
+  // TCP reset, and a reset can destroy the answer before the client has read it (RFC 9112
+  // section 9.6). So send the FIN first (the answer is all written), then read and discard what
+  // comes until the client closes too, for at most kLingerTime and kLingerBytes: a bound on
+  // what a client that keeps sending costs a thread. Nothing read here is ever parsed.
+  static void close_after_answer(socket_t sock) {
+    constexpr auto kLingerTime = std::chrono::milliseconds(150);
+    constexpr std::size_t kLingerBytes = 1024 * 1024;
+    ::shutdown(sock, SHUT_WR);
+    const auto deadline = std::chrono::steady_clock::now() + kLingerTime;
+    std::array<char, 16 * 1024> discarded{};
+    std::size_t discarded_bytes = 0;
+    while (discarded_bytes < kLingerBytes) {
+      const auto left =
+          std::chrono::ceil<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+      if (left.count() <= 0) break;
+      pollfd descriptor{sock, POLLIN, 0};
+      const int ready = ::poll(&descriptor, 1, static_cast<int>(left.count()));
+      if (ready < 0 && errno == EINTR) continue;
+      if (ready <= 0) break;
+      const ssize_t got = ::recv(sock, discarded.data(), discarded.size(), MSG_DONTWAIT);
+      if (got < 0 && (errno == EINTR || errno == EAGAIN || errno == EWOULDBLOCK)) continue;
+      if (got <= 0) break;  // the client's FIN, or the connection is gone
+      discarded_bytes += static_cast<std::size_t>(got);
+    }
+    ::close(sock);
+  }
+
+  // httplib's detail::keep_alive(): true once the connection has something to read (a request,
+  // or its end: process_request() then returns false), false after keep_alive_timeout_sec_ of
+  // silence. Also false once the server stops (httplib waited out the timeout): stop() joins
+  // this thread.
+  bool next_request_arrives(socket_t sock) const {
+    constexpr int kStopCheckMs = 50;
+    const auto deadline =
+        std::chrono::steady_clock::now() + std::chrono::seconds(keep_alive_timeout_sec_);
+    for (;;) {
+      pollfd descriptor{sock, POLLIN, 0};
+      const int ready = ::poll(&descriptor, 1, kStopCheckMs);
+      if (ready > 0) return true;
+      if (ready < 0 && errno != EINTR) return false;
+      if (svr_sock_ == INVALID_SOCKET || std::chrono::steady_clock::now() >= deadline) {
+        return false;
+      }
+    }
+  }
+};
+
 }  // namespace
 
 std::optional<std::string> Request::header(std::string_view lower_case_name) const {
@@ -167,7 +395,7 @@ class HttpServer::Impl {
     std::size_t max_body_bytes = 0;  ///< 0: the server's
   };
 
-  httplib::Server server;
+  HalfCloseSafeServer server;
   std::vector<CompiledRoute> compiled;
   bool any_body_limit = false;   ///< a route has a limit of its own
   std::size_t largest_body = 0;  ///< httplib's payload limit: the largest of all
@@ -278,6 +506,16 @@ HttpServer::HttpServer(HttpOptions options)
         res.set_header("Connection", "close");
         return httplib::Server::HandlerResponse::Handled;
       }
+      // httplib reads a body for POST, PUT, PATCH, DELETE and PRI only: the body of a GET
+      // would be read as the next request on the connection (a POST /runs smuggled in it was
+      // served). No route here takes one.
+      const bool body_is_read = req.method == "POST" || req.method == "PUT" ||
+                                req.method == "PATCH" || req.method == "DELETE";
+      if (!body_is_read && std::stoull(value) > 0) {
+        write_problem(res, 400, "a " + req.method + " request must not have a body");
+        res.set_header("Connection", "close");
+        return httplib::Server::HandlerResponse::Handled;
+      }
     }
     // A POST without Content-Length nor Transfer-Encoding has no body (RFC 9112 section 6.3),
     // but httplib 0.11 would wait for one until its read timeout: dispatch it here.
@@ -339,7 +577,11 @@ HttpServer::HttpServer(HttpOptions options)
           write_problem(res, 404, "nothing at " + req.path);
           return httplib::Server::HandlerResponse::Handled;
         }
+        // httplib's own refusals (an unparsable request, a request line over 8 KiB, a Range it
+        // cannot parse) come before the body is read: close, so that it is not read as a
+        // request of its own.
         write_problem(res, res.status, "the request could not be served");
+        res.set_header("Connection", "close");
         return httplib::Server::HandlerResponse::Handled;
       }));
 

@@ -13,9 +13,24 @@
 //   no more than the largest of them);
 // - 411 for a body sent with any Transfer-Encoding (httplib 0.11 does not bound chunked ones),
 //   400 for several Content-Length headers or a NUL in the path, 414 for a path over 512
-//   bytes; the connection is closed after each of these;
+//   bytes;
+// - 400 for a GET, HEAD or OPTIONS with a body (httplib would read that body as the next
+//   request);
 // - 400 for a request httplib cannot parse, 500 for a handler that threw.
+// The refusals above that come before the body is read (411, 413, 414, the 400s for the
+// Content-Length headers, the NUL and a GET's body, and httplib's own refusals but 404 and
+// 405) say Connection: close, and so does httplib's answer to
+// the last request a connection may carry and to a request that asks to close. After any
+// answer that says Connection: close the connection serves no further request (httplib 0.11
+// alone kept reading, and served a refused request's body, arriving later, as a request of its
+// own: request smuggling). The server then sends its FIN, reads and discards what the client
+// still sends until the client closes too, for at most 150 ms and 1 MiB (so that closing with
+// unread bytes does not reset the connection and destroy the answer), and closes; it ends the
+// connection after the answer to an HTTP/1.0 request the same way.
 // Range headers are ignored. The listen backlog is widened from httplib's 5 to SOMAXCONN.
+// A client that shuts down its write side once its request is written (`nc -N`, HTTP/1.0
+// scripts) still gets its answer: httplib 0.11 dropped it, taking the read side's end for a
+// dead peer; the connections are served through a socket stream of this layer instead.
 // Handlers must not do slow work: simulations go to the worker pool.
 #pragma once
 

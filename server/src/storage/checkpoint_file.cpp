@@ -3,6 +3,7 @@
 #include <hdf5.h>
 
 #include <cstdio>
+#include <memory>
 #include <mutex>
 #include <utility>
 #include <vector>
@@ -214,8 +215,8 @@ void write_tilt(Writer& w, hid_t file, const TiltCheckpoint& tilt) {
   write_onset(w, file, tilt.onset);
   hdf5::write_series(w, file, tilt.series);
   Id snapshots = w.group(file, "snapshots");
-  for (const Snapshot& snapshot : tilt.snapshots) {
-    hdf5::write_snapshot(w, snapshots.get(), snapshot);
+  for (const std::shared_ptr<const Snapshot>& snapshot : tilt.snapshots) {
+    hdf5::write_snapshot(w, snapshots.get(), *snapshot);
   }
   if (tilt.episode_start) {
     const TiltCheckpoint::EpisodeStart& episode = *tilt.episode_start;
@@ -283,7 +284,7 @@ Status read_tilt(hid_t file, TiltCheckpoint& tilt) {
     }
     Result<Snapshot> snapshot = hdf5::read_snapshot_group(snapshots.get(), name);
     if (!snapshot.ok()) return Status::failure("checkpoint", "its snapshots are damaged");
-    tilt.snapshots.push_back(std::move(snapshot).value());
+    tilt.snapshots.push_back(std::make_shared<const Snapshot>(std::move(snapshot).value()));
   }
 
   if (H5Lexists(file, "episode_start", H5P_DEFAULT) > 0) {

@@ -9,6 +9,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string_view>
 #include <vector>
@@ -102,8 +103,9 @@ struct TiltCheckpoint {
   WorldState world;
   OnsetState onset;
   std::vector<SeriesPoint> series;
-  /// The snapshots kept so far: those that may still fall in the window below theta_c.
-  std::vector<Snapshot> snapshots;
+  /// The snapshots kept so far: those that may still fall in the window below theta_c. Shared
+  /// with the run, which never changes one: taking a checkpoint copies no contact.
+  std::vector<std::shared_ptr<const Snapshot>> snapshots;
   std::int64_t relax_steps = 0;
   std::int64_t unconverged_steps = 0;
   int episodes_rerun = 0;
