@@ -16,6 +16,7 @@ if(GRANULAR_BUILD_TESTS)
     core/tilt_test.cpp
     core/onset_test.cpp
     core/checkpoint_test.cpp
+    core/vector_update_test.cpp
   )
   # White-box tests reach the engine's private headers (cell list, solver) too.
   target_include_directories(core_tests PRIVATE ${PROJECT_SOURCE_DIR}/core/src)
