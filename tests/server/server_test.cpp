@@ -160,21 +160,32 @@ class TestServer {
   std::unique_ptr<httplib::Client> client_;
 };
 
-// Sends `request` as is on a new connection and returns what comes back until the response's
-// headers and Content-Length bytes of body have arrived (or 5 s have passed).
-std::string raw_exchange(int port, const std::string& request) {
+// A socket connected to the server on the loopback, its reads timing out after
+// `timeout_seconds`; -1 when it cannot connect.
+int connect_to_server(int port, int timeout_seconds) {
   const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  if (fd < 0) return {};
+  if (fd < 0) return -1;
   sockaddr_in address{};
   address.sin_family = AF_INET;
   address.sin_port = htons(static_cast<std::uint16_t>(port));
   address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  timeval timeout{5, 0};
+  timeval timeout{timeout_seconds, 0};
   ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof timeout);
+  if (::connect(fd, reinterpret_cast<sockaddr*>(&address), sizeof address) != 0) {
+    ::close(fd);
+    return -1;
+  }
+  return fd;
+}
+
+// Sends `request` as is on a new connection and returns what comes back until the response's
+// headers and Content-Length bytes of body have arrived (or 5 s have passed).
+std::string raw_exchange(int port, const std::string& request) {
+  const int fd = connect_to_server(port, 5);
+  if (fd < 0) return {};
   std::string response;
-  if (::connect(fd, reinterpret_cast<sockaddr*>(&address), sizeof address) == 0 &&
-      ::send(fd, request.data(), request.size(), MSG_NOSIGNAL) ==
-          static_cast<ssize_t>(request.size())) {
+  if (::send(fd, request.data(), request.size(), MSG_NOSIGNAL) ==
+      static_cast<ssize_t>(request.size())) {
     char buffer[4096];
     for (;;) {
       const ssize_t got = ::recv(fd, buffer, sizeof buffer, 0);
@@ -202,16 +213,9 @@ TwoPartSession raw_session_in_two_parts(int port, const std::string& first,
                                         std::chrono::milliseconds pause,
                                         const std::string& second) {
   TwoPartSession session;
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  const int fd = connect_to_server(port, 3);
   if (fd < 0) return session;
-  sockaddr_in address{};
-  address.sin_family = AF_INET;
-  address.sin_port = htons(static_cast<std::uint16_t>(port));
-  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  timeval timeout{3, 0};
-  ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof timeout);
-  if (::connect(fd, reinterpret_cast<sockaddr*>(&address), sizeof address) == 0 &&
-      ::send(fd, first.data(), first.size(), MSG_NOSIGNAL) == static_cast<ssize_t>(first.size())) {
+  if (::send(fd, first.data(), first.size(), MSG_NOSIGNAL) == static_cast<ssize_t>(first.size())) {
     std::this_thread::sleep_for(pause);
     // May fail: a server that closed the connection meanwhile resets it.
     (void)::send(fd, second.data(), second.size(), MSG_NOSIGNAL);
