@@ -181,19 +181,52 @@ paths:
     parameters:
       - {$ref: "#/components/parameters/RunId"}
     get:
-      summary: A contact network snapshot of the window (Fig. 6).
+      summary: A contact network snapshot (Fig. 6), of the window or of the survey.
       parameters:
         - name: theta
           in: query
-          description: Degrees; the snapshot nearest to it. Default the middle snapshot of the
-            window.
+          description: Degrees; the snapshot nearest to it, of the window or the survey.
+            Default the middle snapshot of the window.
           schema: {type: number}
+        - name: xi
+          in: query
+          description: The critical contacts whose clusters label the contacts (eta >= 1 - xi).
+            Default the run's critical_xi.
+          schema: {type: number, minimum: 0, maximum: 1}
       responses:
         "200":
           description: The snapshot.
           content:
             application/json:
               schema: {$ref: "#/components/schemas/Network"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/Problem"}
+        "409": {$ref: "#/components/responses/NotSucceeded"}
+        "422": {$ref: "#/components/responses/ValidationProblem"}
+  /runs/{id}/clusters:
+    parameters:
+      - {$ref: "#/components/parameters/RunId"}
+    get:
+      summary: The critical contacts and their clusters against theta, the power law of the
+        susceptibility and the precursor bursts (docs/clusters.md).
+      parameters:
+        - name: xi
+          in: query
+          description: Critical contacts are those with eta >= 1 - xi. Default the run's
+            critical_xi, whose document the run stored; another value is analysed again from
+            the run file.
+          schema: {type: number, minimum: 0, maximum: 1}
+        - name: theta
+          in: query
+          description: Comma-separated slopes (at most 100); only the size distributions of
+            the snapshots nearest them are given. Default every snapshot's.
+          schema: {type: string}
+      responses:
+        "200":
+          description: The document.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Clusters"}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/Problem"}
         "409": {$ref: "#/components/responses/NotSucceeded"}
@@ -561,6 +594,13 @@ components:
         theta_max: {type: number, maximum: 80, default: 40}
         window: {type: number, exclusiveMinimum: 0, maximum: 20, default: 3}
         snapshot_every: {type: number, default: 0.1, description: "Degrees, in [tilt_rate, window]."}
+        survey_every: {type: number, minimum: 0, maximum: 80, default: 0.5,
+                       description: "Degrees between two snapshots of the survey, kept over the
+                         whole tilt for GET /runs/{id}/clusters, rounded to a multiple of
+                         snapshot_every (at least one); 0: none."}
+        critical_xi: {type: number, minimum: 0, maximum: 1, default: 0,
+                      description: "Critical contacts of the cluster analysis: eta >= 1 -
+                        critical_xi (within 1e-9)."}
         series_every: {type: integer, minimum: 1, maximum: 10000, default: 1}
         settle_energy: {type: number, exclusiveMinimum: 0, maximum: 0.001, default: 1.0e-7,
                         description: m g D.}
@@ -651,6 +691,17 @@ components:
               theta_end: {type: number}
               theta_peak: {type: number}
               peak_energy: {type: number, description: In m g D per grain.}
+        precursor_bursts:
+          type: array
+          description: "The bursts of kinetic energy that ended before theta_c, as
+            GET /runs/{id}/clusters lists them (docs/clusters.md); not the onset's episodes
+            of `precursors`."
+          items: {type: object}
+        survey_snapshots: {type: integer, description: The survey's snapshots outside the window.}
+        susceptibility_peak: {type: [number, "null"], description: "The largest susceptibility
+            of the critical contacts' clusters (GET /runs/{id}/clusters)."}
+        cluster_exponent: {type: [number, "null"], description: The fitted exponent of the
+            susceptibility's power law.}
         relax_steps: {type: integer}
         tilt_steps: {type: integer}
         unconverged_steps: {type: integer, description: Tilt steps that reached max_iterations
@@ -753,7 +804,11 @@ components:
         step: {type: integer}
         width: {type: number}
         snapshot_thetas: {type: array, items: {type: number},
-                          description: The slopes of every snapshot of the window.}
+                          description: The slopes of every snapshot, the window's and the
+                            survey's, in increasing theta.}
+        survey: {type: boolean, description: The snapshot is one of the survey's, outside
+            the window.}
+        critical_xi: {type: number, description: The xi of contacts.cluster.}
         grains:
           type: object
           properties:
@@ -768,6 +823,92 @@ components:
             b: {type: array, items: {type: integer}}
             force: {type: array, items: {type: number}, description: F / F_h.}
             eta: {type: array, items: {type: number}}
+            cluster: {type: array, items: {type: integer}, description: The contact's
+                cluster of critical contacts, 0 the largest; -1 when it is not critical.}
+    Clusters:
+      type: object
+      description: Per snapshot (the survey's and the window's, increasing theta) the
+        critical contacts and their clusters; null where undefined.
+      properties:
+        theta_c: {type: [number, "null"]}
+        xi: {type: number}
+        threshold_tolerance: {type: number}
+        includes_base_contacts: {type: boolean}
+        shuffles: {type: integer}
+        window: {type: array, items: {type: number}, minItems: 2, maxItems: 2}
+        snapshots:
+          type: object
+          description: Arrays indexed alike.
+          properties:
+            theta: {type: array, items: {type: number}}
+            step: {type: array, items: {type: integer}}
+            in_window: {type: array, items: {type: boolean}}
+            contacts: {type: array, items: {type: integer}}
+            critical: {type: array, items: {type: integer}}
+            critical_fraction: {type: array, items: {type: number}}
+            clusters: {type: array, items: {type: integer}}
+            largest_contacts: {type: array, items: {type: integer}}
+            largest_grains: {type: array, items: {type: integer}}
+            largest_extent_x: {type: array, items: {type: number}, description: D, unwrapped
+                across the periodic seam.}
+            largest_extent_y: {type: array, items: {type: number}}
+            susceptibility: {type: array, items: {type: number}, description: sum s^2 / sum s
+                over the clusters (s their contacts).}
+            random_susceptibility: {type: array, items: {type: number}, description: The
+                susceptibility of as many critical contacts placed at random among the
+                snapshot's contacts (mean over `shuffles` placements), the reference without
+                correlations.}
+            correlation_length: {type: array, items: {type: number}, description: The radii
+                of gyration of the clusters weighted by s / sum s, in D.}
+        distributions:
+          type: array
+          items:
+            type: object
+            properties:
+              theta: {type: number}
+              step: {type: integer}
+              edges: {type: array, items: {type: integer}, description: "Bins [2^k, 2^(k+1))
+                  of the clusters' contacts."}
+              count: {type: array, items: {type: integer}}
+              density: {type: array, items: {type: number}}
+        fit:
+          description: chi = prefactor (theta_c - theta)^-exponent over [low, high] degrees
+            of theta_c - theta; null without theta_c or with fewer than three points.
+          oneOf:
+            - type: "null"
+            - type: object
+              properties:
+                exponent: {type: number}
+                exponent_error: {type: number}
+                prefactor: {type: number}
+                low: {type: number}
+                high: {type: number}
+                points: {type: integer}
+        fit_range: {type: array, items: {type: number}}
+        susceptibility_peak: {type: [number, "null"]}
+        susceptibility_peak_theta: {type: [number, "null"]}
+        precursors:
+          type: array
+          description: Bursts of kinetic energy that ended before theta_c.
+          items:
+            type: object
+            properties:
+              theta_start: {type: number}
+              theta_peak: {type: number}
+              theta_end: {type: number}
+              baseline: {type: number, description: m g D per free grain.}
+              peak_energy: {type: number}
+              energy_released: {type: number}
+              grains_moved: {type: [integer, "null"]}
+              snapshot_before: {type: [number, "null"]}
+              snapshot_after: {type: [number, "null"]}
+        precursor_settings:
+          type: object
+          properties:
+            baseline_window: {type: number}
+            factor: {type: number}
+            floor_energy: {type: number}
+            moved_distance: {type: number}
     StudySpec:
       type: object
       additionalProperties: false
@@ -854,10 +995,11 @@ components:
           items:
             type: string
             enum: [theta_c, p_xi_0, p_xi_005, a_0, a_all, fabric_direction, stress_direction,
-                   weak_fraction_c005, low_mobilisation]
+                   weak_fraction_c005, low_mobilisation, cluster_exponent, susceptibility_peak]
           description: "theta_c; p_xi at xi = 0 and 0.05; a_xi at 0; the whole packing's
             anisotropy and direction; the major stress direction; the share of C_0.05 in the
-            weak network; the share of contacts with eta < 0.3."
+            weak network; the share of contacts with eta < 0.3; the fitted exponent and the
+            peak of the critical contacts' susceptibility (GET /runs/{id}/clusters)."
         points:
           type: array
           items:

@@ -10,6 +10,7 @@ add_library(nscd_core
   src/experiment/onset.cpp
   src/experiment/tilt.cpp
   src/analysis/texture.cpp
+  src/analysis/clusters.cpp
 )
 add_library(nscd::core ALIAS nscd_core)
 target_include_directories(nscd_core

@@ -35,6 +35,7 @@ find_package(SQLite3 REQUIRED)
 add_library(nscd_server_lib
   src/app/api_routes.cpp
   src/app/study_routes.cpp
+  src/app/cluster_routes.cpp
   src/app/application.cpp
   src/app/route_helpers.cpp
   src/http/http_server.cpp

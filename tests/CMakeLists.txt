@@ -13,6 +13,7 @@ if(GRANULAR_BUILD_TESTS)
     core/determinism_test.cpp
     core/settings_test.cpp
     core/texture_test.cpp
+    core/clusters_test.cpp
     core/tilt_test.cpp
     core/onset_test.cpp
     core/checkpoint_test.cpp
@@ -28,6 +29,7 @@ if(GRANULAR_BUILD_TESTS)
     api/run_params_test.cpp
     api/run_params_fuzz_test.cpp
     api/texture_json_test.cpp
+    api/cluster_json_test.cpp
     api/bed_document_test.cpp
     api/study_test.cpp
     api/parallel_run_test.cpp

@@ -76,7 +76,7 @@ struct Field {
 constexpr double kMaxSeedAsDouble = 9007199254740992.0;  // 2^53
 
 // clang-format off
-const std::array<Field, 28> kFields{{
+const std::array<Field, 30> kFields{{
   {"name", &RunParams::name, 0, 0, false, false, "",
    "Free label, at most 200 characters, no control characters."},
   {"seed", &RunParams::seed, 0, kMaxSeedAsDouble, false, false, "",
@@ -117,6 +117,11 @@ const std::array<Field, 28> kFields{{
    "Width of the averaging window [theta_c - window, theta_c]. Paper: 3."},
   {"snapshot_every", &RunParams::snapshot_every, 0, 20, true, false, "degrees",
    "Tilt between two contact snapshots; in [tilt_rate, window]."},
+  {"survey_every", &RunParams::survey_every, 0, 80, false, false, "degrees",
+   "Tilt between two snapshots of the survey, kept over the whole tilt for the critical "
+   "contacts' clusters; rounded to a multiple of snapshot_every (at least one); 0: none."},
+  {"critical_xi", &RunParams::critical_xi, 0, 1, false, false, "",
+   "Critical contacts of the cluster analysis: friction mobilisation eta >= 1 - critical_xi."},
   {"series_every", &RunParams::series_every, 1, 10000, false, false, "steps",
    "Steps between two recorded points of the series."},
   {"settle_energy", &RunParams::settle_energy, 0, 1e-3, true, false, "m g D",
@@ -545,11 +550,18 @@ TiltSettings to_tilt_settings(const RunParams& params) {
   settings.theta_max = params.theta_max;
   settings.window = params.window;
   settings.snapshot_every = params.snapshot_every;
+  settings.survey_every = params.survey_every;
   settings.series_every = params.series_every;
   settings.onset.energy = params.onset_energy;
   settings.onset.flow_energy = params.onset_flow_energy;
   settings.onset.persistence_time = params.onset_persistence_time;
   settings.onset.run_past_time = params.onset_run_past_time;
+  return settings;
+}
+
+ClusterSettings to_cluster_settings(const RunParams& params) {
+  ClusterSettings settings;
+  settings.xi = params.critical_xi;
   return settings;
 }
 

@@ -73,7 +73,12 @@ std::optional<std::size_t> index_of_xi(const json& texture, double xi) {
   return std::nullopt;
 }
 
-std::optional<double> quantity_of(const json& texture, const std::string& quantity) {
+std::optional<double> quantity_of(const StudyRunResult& run, const std::string& quantity) {
+  // The critical contacts' clusters are in the run's result, the rest in its texture.
+  if (quantity == "cluster_exponent" || quantity == "susceptibility_peak") {
+    return run.result.is_object() ? number_at(run.result, {quantity.c_str()}) : std::nullopt;
+  }
+  const json& texture = run.texture;
   if (!texture.is_object()) return std::nullopt;
   if (quantity == "theta_c") return number_at(texture, {"theta_c"});
   if (quantity == "p_xi_0") return number_at(texture, {"p_xi"}, 0);
@@ -350,10 +355,17 @@ json to_json(const StudySpec& spec) {
 }
 
 const std::vector<std::string>& summary_quantities() {
-  static const std::vector<std::string> quantities = {
-      "theta_c",         "p_xi_0",           "p_xi_005",         "a_0",
-      "a_all",           "fabric_direction", "stress_direction", "weak_fraction_c005",
-      "low_mobilisation"};
+  static const std::vector<std::string> quantities = {"theta_c",
+                                                      "p_xi_0",
+                                                      "p_xi_005",
+                                                      "a_0",
+                                                      "a_all",
+                                                      "fabric_direction",
+                                                      "stress_direction",
+                                                      "weak_fraction_c005",
+                                                      "low_mobilisation",
+                                                      "cluster_exponent",
+                                                      "susceptibility_peak"};
   return quantities;
 }
 
@@ -415,7 +427,7 @@ json summarise_study(const std::vector<std::string>& axes,
 
     json row = {{"id", run.id}, {"status", run.status}, {"point", run.point}};
     for (const std::string& quantity : quantities) {
-      const auto value = quantity_of(run.texture, quantity);
+      const auto value = quantity_of(run, quantity);
       row[quantity] = value ? json(*value) : json(nullptr);
     }
     table.push_back(std::move(row));
@@ -428,10 +440,12 @@ json summarise_study(const std::vector<std::string>& axes,
   for (const std::string& key : order) {
     const std::vector<const StudyRunResult*>& group = members[key];
     json entry = {{"point", json::parse(key)}, {"runs", group.size()}};
+    std::vector<const StudyRunResult*> succeeded;
     std::vector<const json*> textures;
     json run_ids = json::array();
     for (const StudyRunResult* run : group) {
       if (run->texture.is_object()) {
+        succeeded.push_back(run);
         textures.push_back(&run->texture);
         run_ids.push_back(run->id);
       }
@@ -441,8 +455,8 @@ json summarise_study(const std::vector<std::string>& axes,
     json stats = json::object();
     for (const std::string& quantity : quantities) {
       std::vector<double> values;
-      for (const json* texture : textures) {
-        if (const auto value = quantity_of(*texture, quantity)) values.push_back(*value);
+      for (const StudyRunResult* run : succeeded) {
+        if (const auto value = quantity_of(*run, quantity)) values.push_back(*value);
       }
       if (!is_direction(quantity)) {
         stats[quantity] = sample_statistics(values);

@@ -6,21 +6,14 @@
 #include <optional>
 #include <vector>
 
+#include "json_number.hpp"
+
 namespace nscd::api {
 namespace {
 
 using nlohmann::json;
 
-/// A finite double, or null (NaN and infinities have no JSON spelling).
-json number(double value) {
-  if (!std::isfinite(value)) return nullptr;
-  return value;
-}
-
-json number(const std::optional<double>& value) {
-  if (!value) return nullptr;
-  return number(*value);
-}
+using detail::number;
 
 json numbers(const std::vector<double>& values) {
   json out = json::array();

@@ -62,6 +62,8 @@ RunParams changed_params() {
   p.theta_max = 33.3;
   p.window = 2.5;
   p.snapshot_every = 0.05;
+  p.survey_every = 1.25;
+  p.critical_xi = 0.05;
   p.series_every = 9;
   p.settle_energy = 2e-8;
   p.settle_time = 2.5;
@@ -105,6 +107,8 @@ TEST(RunParams, DefaultsAreThePapersValues) {
   EXPECT_EQ(p.sweep_order, SweepOrder::ordered);
   EXPECT_EQ(p.convergence_norm, ConvergenceNorm::quad_and_maximum);
   EXPECT_EQ(p.bed, "");
+  EXPECT_EQ(p.survey_every, 0.5);
+  EXPECT_EQ(p.critical_xi, 0.0);
   EXPECT_TRUE(validate(p).ok()) << validate(p).to_string();
 }
 
@@ -123,7 +127,7 @@ TEST(RunParams, NullTakesTheDefault) {
 TEST(RunParams, DefaultParamsJsonHasEveryFieldWithItsDefault) {
   const json defaults = default_params_json();
   EXPECT_EQ(defaults, to_json(RunParams{}));
-  EXPECT_EQ(defaults.size(), 28u);
+  EXPECT_EQ(defaults.size(), 30u);
   EXPECT_EQ(defaults["grains"], 8000);
   EXPECT_EQ(defaults["tilt_rate"], 1e-3);
   EXPECT_EQ(defaults["sweep_order"], "ordered");
@@ -165,6 +169,8 @@ TEST(RunParams, ToJsonShowsEveryField) {
                                        "theta_max",
                                        "window",
                                        "snapshot_every",
+                                       "survey_every",
+                                       "critical_xi",
                                        "series_every",
                                        "settle_energy",
                                        "settle_time",
@@ -331,6 +337,10 @@ TEST(RunParams, OutOfRangeValuesAreNamedForEveryField) {
       {"snapshot_every", 0.0009},  // below the default tilt_rate
       {"snapshot_every", 3.1},     // above the default window
       {"snapshot_every", 20.1},
+      {"survey_every", -0.1},
+      {"survey_every", 80.5},
+      {"critical_xi", -0.01},
+      {"critical_xi", 1.5},
       {"series_every", 0},
       {"series_every", 10001},
       {"onset_energy", 0},
@@ -397,6 +407,11 @@ TEST(RunParams, BoundaryValuesAreAccepted) {
       {{"window", 0.1}},
       {{"snapshot_every", 0.001}},
       {{"snapshot_every", 3}},
+      {{"survey_every", 0}},
+      {{"survey_every", 80}},
+      {{"survey_every", 0.01}},  // below snapshot_every: every snapshot is the survey's
+      {{"critical_xi", 0}},
+      {{"critical_xi", 1}},
       {{"series_every", 1}},
       {{"series_every", 10000}},
       {{"onset_energy", 1}, {"onset_flow_energy", 10}},
@@ -534,6 +549,8 @@ TEST(RunParams, ToTiltSettingsMapsEveryField) {
   EXPECT_EQ(s.theta_max, p.theta_max);
   EXPECT_EQ(s.window, p.window);
   EXPECT_EQ(s.snapshot_every, p.snapshot_every);
+  EXPECT_EQ(s.survey_every, p.survey_every);
+  EXPECT_EQ(to_cluster_settings(p).xi, p.critical_xi);
   EXPECT_EQ(s.series_every, p.series_every);
   EXPECT_EQ(s.world.solver.norm, ConvergenceNorm::quad);
   EXPECT_EQ(s.bed.settle_energy, p.settle_energy);

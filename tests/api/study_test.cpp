@@ -193,6 +193,10 @@ TEST(StudySummary, AggregatesEachPointOverItsSucceededSeeds) {
       {"r4", "succeeded", {{"friction", 0.8}, {"seed", 1}}, texture(25.0, 0.05, 0.07, 0.5, -50)},
   };
   runs[3].texture["theta_c"] = nullptr;  // no avalanche: no theta_c, the rest counts
+  // The clusters' numbers come from the runs' results: exponents 0.5 and 0.9, peaks 4 and 6.
+  runs[0].result = {{"cluster_exponent", 0.5}, {"susceptibility_peak", 4.0}};
+  runs[1].result = {{"cluster_exponent", 0.9}, {"susceptibility_peak", 6.0}};
+  runs[3].result = {{"cluster_exponent", nullptr}, {"susceptibility_peak", 2.0}};
   const json summary = summarise_study({"friction", "seed"}, runs);
 
   EXPECT_EQ(summary["axes"], json::array({"friction"}));
@@ -218,12 +222,17 @@ TEST(StudySummary, AggregatesEachPointOverItsSucceededSeeds) {
   EXPECT_NEAR(low["p_xi_mean"][0].get<double>(), 0.12, 1e-12);
   EXPECT_NEAR(low["a_xi_mean"][0].get<double>(), 0.7, 1e-12);
   EXPECT_NEAR(low["a_xi_mean"][2].get<double>(), 0.2, 1e-12);
+  EXPECT_NEAR(low["stats"]["cluster_exponent"]["mean"].get<double>(), 0.7, 1e-12);
+  EXPECT_NEAR(low["stats"]["cluster_exponent"]["sd"].get<double>(), std::sqrt(0.08), 1e-12);
+  EXPECT_DOUBLE_EQ(low["stats"]["susceptibility_peak"]["mean"].get<double>(), 5.0);
 
   const json& high = summary["points"][1];
   EXPECT_EQ(high["stats"]["theta_c"]["n"], 0);
   EXPECT_TRUE(high["stats"]["theta_c"]["mean"].is_null());
   EXPECT_EQ(high["stats"]["p_xi_0"]["n"], 1);
   EXPECT_DOUBLE_EQ(high["stats"]["fabric_direction"]["mean"].get<double>(), -50.0);
+  EXPECT_EQ(high["stats"]["cluster_exponent"]["n"], 0);  // no fit: not counted
+  EXPECT_EQ(high["stats"]["susceptibility_peak"]["n"], 1);
 
   ASSERT_EQ(summary["runs"].size(), 4u);
   EXPECT_EQ(summary["runs"][2]["status"], "failed");
@@ -239,9 +248,10 @@ TEST(StudySummary, TheTableIsCsv) {
       study_table_csv(summarise_study({"sweep_order", "seed"}, runs), {"sweep_order", "seed"});
   EXPECT_EQ(csv,
             "id,status,sweep_order,seed,theta_c,p_xi_0,p_xi_005,a_0,a_all,fabric_direction,"
-            "stress_direction,weak_fraction_c005,low_mobilisation\r\n"
-            "r1,succeeded,\"a,b\",1,18.0,0.1,0.12,0.6,0.25,30.0,-45.0,0.9,0.4\r\n"
-            "r2,failed,\"a,b\",2,,,,,,,,,\r\n");
+            "stress_direction,weak_fraction_c005,low_mobilisation,cluster_exponent,"
+            "susceptibility_peak\r\n"
+            "r1,succeeded,\"a,b\",1,18.0,0.1,0.12,0.6,0.25,30.0,-45.0,0.9,0.4,,\r\n"
+            "r2,failed,\"a,b\",2,,,,,,,,,,,\r\n");
 }
 
 }  // namespace

@@ -57,7 +57,7 @@ TEST(TiltExperiment, AvalancheSlopeFallsWithFriction) {
   EXPECT_LT(*at_tenth.theta_c, *at_half.theta_c - 3.0);
 }
 
-TEST(TiltExperiment, RecordsSeriesAndTheWindowsSnapshots) {
+TEST(TiltExperiment, RecordsSeriesTheWindowsSnapshotsAndTheSurvey) {
   TiltSettings settings = small_tilt();
   settings.series_every = 5;
   const TiltResult result = run_tilt(settings, small_bed()).value();
@@ -87,14 +87,44 @@ TEST(TiltExperiment, RecordsSeriesAndTheWindowsSnapshots) {
     EXPECT_FALSE(snapshot.contacts.empty());
     EXPECT_DOUBLE_EQ(snapshot.friction, 0.5);
   }
+  // The survey: survey_every 0.5 rounds to 3 snapshot intervals, 0.6 degree (30 tilt steps),
+  // from the first one after theta_start, outside the window only, in order.
+  ASSERT_GE(result.survey.size(), static_cast<std::size_t>(result.window_low / 0.6) - 1);
+  EXPECT_NEAR(result.survey.front().theta_degrees, 0.6, 1e-9);
+  for (std::size_t k = 0; k < result.survey.size(); ++k) {
+    const double theta = result.survey[k].theta_degrees;
+    EXPECT_NEAR(theta / 0.6, std::round(theta / 0.6), 1e-6) << theta;
+    EXPECT_TRUE(theta < result.window_low - 1e-9 || theta > result.window_high + 1e-9) << theta;
+    if (k > 0) {
+      EXPECT_GT(theta, result.survey[k - 1].theta_degrees);
+    }
+    EXPECT_EQ(result.survey[k].grains.size(), small_bed().disks.size());
+  }
+  // Below the window, every grid slope is there: none was dropped with the old window ones.
+  const auto below =
+      std::count_if(result.survey.begin(), result.survey.end(),
+                    [&](const Snapshot& s) { return s.theta_degrees < *result.theta_c; });
+  EXPECT_EQ(below, static_cast<long>(std::floor((result.window_low - 1e-9) / 0.6)));
 }
 
-TEST(TiltExperiment, SameSettingsGiveTheSameRun) {
+// The survey only keeps snapshots: the run without it is the same run.
+TEST(TiltExperiment, SameSettingsGiveTheSameRunWithOrWithoutTheSurvey) {
   const TiltResult first = run_tilt(small_tilt(), small_bed()).value();
-  const TiltResult second = run_tilt(small_tilt(), small_bed()).value();
+  TiltSettings without_survey = small_tilt();
+  without_survey.survey_every = 0.0;
+  const TiltResult second = run_tilt(without_survey, small_bed()).value();
   EXPECT_EQ(first.theta_c, second.theta_c);
   ASSERT_EQ(first.series.size(), second.series.size());
   EXPECT_EQ(first.series.back().kinetic_energy, second.series.back().kinetic_energy);
+  EXPECT_FALSE(first.survey.empty());
+  EXPECT_TRUE(second.survey.empty());
+  ASSERT_EQ(first.snapshots.size(), second.snapshots.size());
+  for (std::size_t k = 0; k < first.snapshots.size(); ++k) {
+    EXPECT_EQ(first.snapshots[k].step, second.snapshots[k].step);
+    ASSERT_EQ(first.snapshots[k].contacts.size(), second.snapshots[k].contacts.size());
+    EXPECT_EQ(first.snapshots[k].contacts.back().normal_force,
+              second.snapshots[k].contacts.back().normal_force);
+  }
 }
 
 // Episodes of motion at a loose tolerance: with a low onset energy the bed has episodes that
@@ -204,12 +234,14 @@ TEST(TiltExperiment, BadSettingsNameTheirField) {
   settings.tilt_rate = 0.0;
   settings.theta_max = -1.0;
   settings.snapshot_every = 100.0;
+  settings.survey_every = -0.5;
   const Status status = validate(settings);
   std::vector<std::string> fields;
   for (const FieldError& error : status.errors()) fields.push_back(error.field);
   EXPECT_NE(std::find(fields.begin(), fields.end(), "tilt_rate"), fields.end());
   EXPECT_NE(std::find(fields.begin(), fields.end(), "theta_max"), fields.end());
   EXPECT_NE(std::find(fields.begin(), fields.end(), "snapshot_every"), fields.end());
+  EXPECT_NE(std::find(fields.begin(), fields.end(), "survey_every"), fields.end());
   EXPECT_FALSE(run_tilt(settings, small_bed()).ok());
 }
 

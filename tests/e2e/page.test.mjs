@@ -10,13 +10,16 @@
 //
 // It starts the server on a free port with a fresh data folder, makes two small finished runs
 // through the API, then checks in the browser: no console errors, the runs table, the six
-// figures of a run drawn from that run's own texture/series/network JSON, the overlay of the
-// second run, launching from the form, the server's 422 message next to its field, cancel
-// and delete from the table; a study of four tiny runs (2 frictions x 2 seeds) made through the
-// API, its view at /?study=<id> drawn from its own summary JSON (means, 95 % intervals as error
-// bars, the mean curves of each point) with links to its runs, launching a study from the form,
-// and a bad axis answered by the server's message next to the axes; and, restarted with a
-// token and --reads token, the page asking for the token before it lists, opens and launches.
+// figures of a run drawn from that run's own texture/series/network JSON, its critical contacts
+// drawn from its /clusters JSON and the network coloured by their clusters at any snapshot
+// (survey or window), a failed /clusters told in its section, and so a missing fit or theta_c;
+// the overlay of the second run, launching from the form, the server's 422 message next to its
+// field, cancel and delete from the table; a study of four tiny runs (2 frictions x 2 seeds)
+// made through the API, its view at /?study=<id> drawn from its own summary JSON (means, 95 %
+// intervals as error bars, the mean curves of each point, the exponent and the peak of the
+// susceptibility when it has them) with links to its runs, launching a study from the form, and
+// a bad axis answered by the server's message next to the axes; and, restarted with a token and
+// --reads token, the page asking for the token before it lists, opens and launches.
 // Every wait is bounded; the server is killed on exit.
 
 import { after, before, test } from 'node:test';
@@ -163,12 +166,30 @@ function figureData(id) {
 }
 const trace = (data, uid) => data.find((t) => t.uid === uid);
 
+/** The Plotly layout of a figure div, as plain JSON. */
+function figureLayout(id) {
+  return page.evaluate((figureId) => JSON.parse(JSON.stringify(document.getElementById(figureId).layout)), id);
+}
+
+/** The segments Fig. 6 draws for the contacts k that keep(k): two for a contact across the seam. */
+function segmentCount(network, keep) {
+  const { x } = network.grains;
+  const { a, b } = network.contacts;
+  let n = 0;
+  for (let k = 0; k < a.length; k += 1) {
+    if (keep(k)) n += Math.abs(x[b[k]] - x[a[k]]) > network.width / 2 ? 2 : 1;
+  }
+  return n;
+}
+
 // The tiny runs of before(), for the studies too.
 const small = { grains: 150, width: 10, tilt_rate: 0.02, time_step: 0.02 };
 
-/** Console errors but the HTTP answers the tests provoke (422 of the invalid forms, 401 without the token). */
+/** Console errors but the HTTP answers the tests provoke (422 of the invalid forms, 401 without the
+ * token, the 503 put in place of /clusters). */
 const unexpectedErrors = () => consoleErrors.filter((e) => !(
   (['invalid', 'study-invalid'].includes(e.phase) && /status of 422/.test(e.text)) ||
+  (e.phase === 'clusters-error' && /status of 503/.test(e.text)) ||
   (e.phase === 'token' && /status of 401/.test(e.text))));
 
 // ---------------------------------------------------------------------------------------------
@@ -359,6 +380,165 @@ test('opening a run from the table pushes /?run=<id> and draws the six figures f
   assert.deepEqual(consoleErrors, []);
 });
 
+test('the critical contacts: their section draws the run\'s /clusters JSON', async () => {
+  phase = 'clusters';
+  const id = runs.main.id;
+  await page.waitForFunction((runId) => {
+    const section = document.getElementById('clusters-section');
+    return section.dataset.runId === runId && ['ready', 'error'].includes(section.dataset.state);
+  }, id, { timeout: 60_000 });
+  assert.equal(await page.locator('#clusters-section').getAttribute('data-state'), 'ready',
+    await page.locator('#clusters-error').textContent());
+  assert.equal(runs.main.links.clusters, `/runs/${id}/clusters`);
+  assert.equal(await page.locator('#download-clusters').getAttribute('href'), `/runs/${id}/clusters`);
+  const served = await apiJson('GET', `/runs/${id}/clusters`);
+  assert.equal(served.status, 200, JSON.stringify(served.body));
+  const clusters = served.body;
+  const s = clusters.snapshots;
+  // The survey's snapshots over the whole tilt and the window's below theta_c, in increasing theta.
+  assert.ok(s.in_window.includes(true), 'window snapshots');
+  assert.ok(s.in_window.includes(false), 'survey snapshots');
+  for (let i = 1; i < s.theta.length; i += 1) assert.ok(s.theta[i] > s.theta[i - 1], 'increasing theta');
+
+  // Figure A: the share of critical contacts and the largest cluster against theta, two y axes,
+  // the window's snapshots filled and the survey's open, theta_c, the precursor bursts shaded.
+  const figA = await figureData('fig-critical');
+  const fraction = trace(figA, 'critical-fraction');
+  const largest = trace(figA, 'critical-largest');
+  assertClose(fraction.x, s.theta, 'fig-critical share theta');
+  assertClose(fraction.y, s.critical_fraction, 'fig-critical share');
+  assertClose(largest.x, s.theta, 'fig-critical largest theta');
+  assertClose(largest.y, s.largest_contacts, 'fig-critical largest');
+  assert.equal(fraction.yaxis, 'y');
+  assert.equal(largest.yaxis, 'y2');
+  const symbols = s.in_window.map((w) => (w ? 'circle' : 'circle-open'));
+  assert.deepEqual(fraction.marker.symbol, symbols);
+  assert.deepEqual(largest.marker.symbol, symbols);
+  const layoutA = await figureLayout('fig-critical');
+  assert.equal(layoutA.yaxis2.overlaying, 'y');
+  assert.deepEqual(layoutA.shapes.filter((shape) => shape.type === 'line').map((shape) => shape.x0),
+    clusters.theta_c === null ? [] : [clusters.theta_c], 'the theta_c line');
+  const bursts = figA.filter((t) => String(t.uid).startsWith('critical-precursor-'));
+  assert.equal(bursts.length, clusters.precursors.length, 'one shaded burst a precursor');
+  clusters.precursors.forEach((p, i) => {
+    const burst = trace(figA, `critical-precursor-${i}`);
+    assert.equal(burst.fill, 'toself');
+    assert.equal(burst.x[0], p.theta_start);
+    assert.equal(burst.x[1], Math.max(p.theta_end, p.theta_start + 0.02));
+    assert.ok(burst.text.includes(`peak E_k = ${p.peak_energy.toExponential(2)}`), burst.text);
+    assert.ok(burst.text.includes(`energy released = ${p.energy_released.toExponential(2)}`), burst.text);
+    assert.ok(burst.text.includes(`grains moved: ${p.grains_moved === null ? '—' : p.grains_moved}`), burst.text);
+  });
+  assert.equal(await page.locator('#precursors-body tr').count(), clusters.precursors.length, 'the precursors table');
+  assert.equal(await page.locator('#precursors-empty').isVisible(), clusters.precursors.length === 0);
+
+  // Figure B: chi against theta_c - theta (log-log) below theta_c where chi > 0, with the power
+  // law over its range when there is one, else a note that says why there is none.
+  const below = s.theta.map((theta, i) => ({ theta, chi: s.susceptibility[i], random: s.random_susceptibility[i] }))
+    .filter((p) => clusters.theta_c !== null && p.theta < clusters.theta_c && p.chi > 0);
+  const figB = await figureData('fig-susceptibility');
+  const note = page.locator('#susceptibility-note');
+  if (below.length > 0) {
+    const points = trace(figB, 'susceptibility');
+    assertClose(points.x, below.map((p) => clusters.theta_c - p.theta), 'fig-susceptibility theta_c - theta');
+    assertClose(points.y, below.map((p) => p.chi), 'fig-susceptibility chi');
+    // The reference of as many critical contacts placed at random, at the same slopes.
+    const random = trace(figB, 'susceptibility-random');
+    assertClose(random.y, below.map((p) => p.random), 'fig-susceptibility chi at random');
+    const layoutB = await figureLayout('fig-susceptibility');
+    assert.equal(layoutB.xaxis.type, 'log');
+    assert.equal(layoutB.yaxis.type, 'log');
+  } else {
+    assert.equal(figB, null, 'no empty figure');
+    assert.equal(await page.locator('#fig-susceptibility').isVisible(), false);
+  }
+  if (clusters.fit === null) {
+    assert.equal(await note.isVisible(), true, 'the note says why there is no power law');
+    assert.match(await note.textContent(), /No θc|No snapshot below θc|No power law fitted/);
+    assert.ok(!figB || !trace(figB, 'susceptibility-fit'), 'no fitted line');
+  } else {
+    const { fit } = clusters;
+    assert.equal(await note.isVisible(), false);
+    assert.ok(fit.points >= 3 && fit.points <= below.length, `${fit.points} points of ${below.length}`);
+    const line = trace(figB, 'susceptibility-fit');
+    assertClose(line.x, [fit.low, fit.high], 'fit range');
+    assertClose(line.y, [fit.low, fit.high].map((d) => fit.prefactor * d ** -fit.exponent), 'fitted power law');
+    const text = `exponent ${fit.exponent.toFixed(2)} ± ${fit.exponent_error.toFixed(2)} over `
+      + `[${fit.low.toFixed(2)}, ${fit.high.toFixed(2)}] degrees (${fit.points} points)`;
+    assert.ok(line.name.includes(text), `"${text}" in "${line.name}"`);
+  }
+
+  // The run's result carries the exponent and the peak of chi, shown among the key numbers.
+  const { body: run } = await apiJson('GET', `/runs/${id}`);
+  assert.ok('cluster_exponent' in run.result && 'susceptibility_peak' in run.result, JSON.stringify(run.result));
+  for (const name of ['cluster_exponent', 'susceptibility_peak']) {
+    const cell = page.locator(`[data-testid="key-${name}"]`);
+    if (run.result[name] === null) assert.equal(await cell.textContent(), '—', name);
+    else assert.equal(Number(await cell.getAttribute('data-value')), run.result[name], name);
+  }
+  assert.deepEqual(pageErrors, []);
+  assert.deepEqual(consoleErrors, []);
+});
+
+test('the network: every snapshot offered, and its contacts coloured by critical cluster', async () => {
+  phase = 'network-clusters';
+  const id = runs.main.id;
+  const { body: clusters } = await apiJson('GET', `/runs/${id}/clusters`);
+  const { body: network } = await apiJson('GET', `/runs/${id}/network`);
+  const sorted = (list) => [...list].sort((a, b) => a - b);
+  const offered = await page.locator('#network-snapshot option').evaluateAll((options) => options.map((o) => Number(o.value)));
+  assertClose(offered, network.snapshot_thetas, 'the snapshots offered');
+  assertClose(sorted(offered), clusters.snapshots.theta, 'every snapshot (survey and window) offered');
+  const { cluster } = network.contacts;
+  assert.equal(cluster.length, network.contacts.a.length, 'a cluster index a contact');
+  assert.equal(network.critical_xi, clusters.xi);
+  // The clusters of the network are those /clusters counts at that snapshot.
+  const at = clusters.snapshots.step.indexOf(network.step);
+  assert.ok(at >= 0, `step ${network.step} among the snapshots`);
+  assert.equal(cluster.filter((c) => c >= 0).length, clusters.snapshots.critical[at], 'critical contacts');
+  assert.equal(cluster.filter((c) => c === 0).length, clusters.snapshots.largest_contacts[at], 'the largest cluster');
+  assert.equal(Math.max(-1, ...cluster) + 1, clusters.snapshots.clusters[at], 'clusters');
+  assert.ok(cluster.some((c) => c === 0), 'a critical cluster to colour');
+
+  const drawn = (uid) => page.waitForFunction((wanted) => document.getElementById('run-view').dataset.state === 'ready'
+    && (document.getElementById('fig-network').data || []).some((t) => t.uid === wanted), uid, { timeout: 30_000 });
+  const checkClusters = async (net) => {
+    const fig = await figureData('fig-network');
+    const c = net.contacts.cluster;
+    assert.equal(trace(fig, 'clusters-largest').x.length, 3 * segmentCount(net, (k) => c[k] === 0), 'the largest cluster');
+    assert.equal(trace(fig, 'clusters-others').x.length, 3 * segmentCount(net, (k) => c[k] > 0), 'the other clusters');
+    assert.equal(trace(fig, 'clusters-rest').x.length, 3 * segmentCount(net, (k) => c[k] === -1), 'not critical');
+    assert.equal(trace(fig, 'mobilised'), undefined, 'no force colouring');
+    assertClose(trace(fig, 'grains').x, net.grains.x, 'the grains of the snapshot');
+  };
+  assert.ok(trace(await figureData('fig-network'), 'mobilised'), 'coloured by force at first');
+  assert.equal(await page.locator('#network-key-clusters').isVisible(), false);
+  await page.locator('#network-colour').selectOption('clusters');
+  await drawn('clusters-largest');
+  await checkClusters(network);
+  assert.equal(await page.locator('#network-key-clusters').isVisible(), true);
+  assert.equal(await page.locator('#network-key-force').isVisible(), false);
+
+  // A survey snapshot, far below theta_c, keeps the colouring.
+  const survey = clusters.snapshots.theta[clusters.snapshots.in_window.indexOf(false)];
+  await page.locator('#network-snapshot').selectOption(String(survey));
+  await page.waitForFunction((theta) => document.getElementById('run-view').dataset.state === 'ready'
+    && document.getElementById('network-theta').textContent === `θ = ${theta.toFixed(2)}°`, survey, { timeout: 30_000 });
+  const { body: surveyNetwork } = await apiJson('GET', `/runs/${id}/network?theta=${survey}`);
+  assertClose([surveyNetwork.theta], [survey], 'the survey snapshot shown');
+  await checkClusters(surveyNetwork);
+
+  // And back to the force chains.
+  await page.locator('#network-colour').selectOption('force');
+  await drawn('mobilised');
+  const fig = await figureData('fig-network');
+  assert.equal(trace(fig, 'clusters-largest'), undefined);
+  assert.equal(await page.locator('#network-key-force').isVisible(), true);
+  if (shotDir) await page.locator('#clusters-section').screenshot({ path: join(shotDir, 'clusters.png') });
+  assert.deepEqual(pageErrors, []);
+  assert.deepEqual(consoleErrors, []);
+});
+
 test('a second run overlays figures 1, 2, 4 and 5', async () => {
   phase = 'overlay';
   await page.locator('#overlay-select').selectOption(runs.other.id);
@@ -448,6 +628,67 @@ test('cancel and delete from the table', async () => {
   assert.deepEqual(consoleErrors.filter((e) => !(e.phase === 'invalid' && /status of 422/.test(e.text))), []);
 });
 
+test('a failed /clusters request is told in its section, and the other figures are drawn', async () => {
+  phase = 'clusters-error';
+  const detail = 'e2e: the critical contacts are unavailable';
+  const clustersUrl = /\/runs\/[^/?]+\/clusters(\?|$)/;
+  await page.route(clustersUrl, (route) => route.fulfill({ status: 503, contentType: 'application/problem+json',
+    body: JSON.stringify({ type: 'about:blank', title: 'Service Unavailable', status: 503, detail }) }));
+  try {
+    await page.goto(`${baseUrl}/?run=${runs.main.id}`, { waitUntil: 'load' });
+    await page.waitForFunction((runId) => {
+      const section = document.getElementById('clusters-section');
+      return section.dataset.runId === runId && section.dataset.state === 'error';
+    }, runs.main.id, { timeout: 30_000 });
+    assert.equal(await page.locator('#clusters-error').textContent(), `Cannot show the critical contacts: ${detail}`);
+    assert.equal(await page.locator('#clusters-figures').isVisible(), false);
+    assert.equal(await page.locator('#run-view').getAttribute('data-state'), 'ready');
+    assert.ok((await figureData('fig-series')).length > 0, 'Fig. 1 drawn');
+    assert.ok((await figureData('fig-network')).length > 0, 'Fig. 6 drawn');
+  } finally {
+    await page.unroute(clustersUrl);
+  }
+  assert.deepEqual(pageErrors, []);
+  assert.deepEqual(unexpectedErrors(), []);
+});
+
+test('without a power law, or without theta_c, fig-susceptibility says why', async () => {
+  phase = 'clusters-no-fit';
+  const clustersUrl = /\/runs\/[^/?]+\/clusters(\?|$)/;
+  const { body: served } = await apiJson('GET', `/runs/${runs.main.id}/clusters`);
+  const below = served.snapshots.theta.filter((theta, i) => theta < served.theta_c && served.snapshots.susceptibility[i] > 0);
+  assert.ok(below.length > 0, 'snapshots below theta_c with chi > 0');
+  // The served document with its fit, then its theta_c, taken away.
+  for (const change of [{ fit: null }, { theta_c: null, fit: null }]) {
+    await page.route(clustersUrl, (route) => route.fulfill({ json: { ...served, ...change } }));
+    try {
+      await page.goto(`${baseUrl}/?run=${runs.main.id}`, { waitUntil: 'load' });
+      await page.waitForFunction((runId) => {
+        const section = document.getElementById('clusters-section');
+        return section.dataset.runId === runId && section.dataset.state === 'ready';
+      }, runs.main.id, { timeout: 30_000 });
+    } finally {
+      await page.unroute(clustersUrl);
+    }
+    const note = await page.locator('#susceptibility-note').textContent();
+    assert.equal(await page.locator('#susceptibility-note').isVisible(), true);
+    const layoutA = await figureLayout('fig-critical');
+    if (change.theta_c === null) {
+      assert.match(note, /^No θc/);
+      assert.equal(await figureData('fig-susceptibility'), null, 'no empty figure');
+      assert.equal(await page.locator('#fig-susceptibility').isVisible(), false);
+      assert.deepEqual(layoutA.shapes.filter((shape) => shape.type === 'line'), [], 'no theta_c line');
+    } else {
+      assert.match(note, new RegExp(`^No power law fitted over the fit range .* of these ${below.length} snapshots`));
+      const figB = await figureData('fig-susceptibility');
+      assert.equal(trace(figB, 'susceptibility').x.length, below.length);
+      assert.equal(trace(figB, 'susceptibility-fit'), undefined);
+    }
+  }
+  assert.deepEqual(pageErrors, []);
+  assert.deepEqual(unexpectedErrors(), []);
+});
+
 /** A mean trace of a study figure against the summary: y = mean * scale, error bars = the ci95. */
 function checkMeanTrace(data, uid, summary, quantity, scale) {
   const t = trace(data, uid);
@@ -526,6 +767,21 @@ test('a study of tiny runs: its view draws its summary and links its runs', asyn
     }
   });
   assert.ok(trace(pxiFig, 'study-pxi-uniform'), 'uniform p_xi');
+  // The exponent of the susceptibility of the critical contacts and its peak, drawn like theta_c
+  // and in the points table when the summary has them; neither figure nor column when not.
+  for (const [quantity, uid] of [['cluster_exponent', 'study-cluster-exponent'], ['susceptibility_peak', 'study-susceptibility-peak']]) {
+    const present = summary.points.some((point) => point.stats[quantity]);
+    assert.equal(await page.locator(`#fig-${uid}`).isVisible(), present, `fig-${uid} shown when the summary has ${quantity}`);
+    const cells = page.locator(`#study-points-body td[data-quantity="${quantity}"]`);
+    assert.equal(await cells.count(), present ? summary.points.length : 0, `the ${quantity} column`);
+    if (!present) continue;
+    checkMeanTrace(await figureData(`fig-${uid}`), uid, summary, quantity, 1);
+    for (let i = 0; i < summary.points.length; i += 1) {
+      const { mean } = summary.points[i].stats[quantity];
+      const cell = page.locator(`#study-points-body tr[data-point-index="${i}"] td[data-quantity="${quantity}"]`);
+      assert.equal(await cell.getAttribute('data-mean'), mean === null ? '' : String(mean), `point ${i} ${quantity}`);
+    }
+  }
 
   // The points table: mean ± sd of each point, and its runs one click away.
   const pointRows = page.locator('#study-points-body tr[data-point-index]');

@@ -1,5 +1,7 @@
-// Screenshots of the page on one run, for docs/: the whole run view and each figure; and, with
-// --study, the view of a finished study (study-view.png).
+// Screenshots of the page on one run, for docs/: the whole run view, each figure (the paper's
+// six, fig-critical and fig-susceptibility of its critical contacts) and the network coloured by
+// critical cluster (fig-network-clusters.png); and, with --study, the view of a finished study
+// (study-view.png).
 //   node tests/e2e/screenshots.mjs --url 'http://127.0.0.1:8080/?run=<id>' --out docs/img
 //   node tests/e2e/screenshots.mjs --study 'http://127.0.0.1:8080/?study=<id>' --out docs/img
 // (both options together make both sets).
@@ -39,12 +41,22 @@ if (url) {
   await page.waitForFunction(() => ['fig-series', 'fig-pxi', 'fig-polar', 'fig-fabric', 'fig-force',
     'fig-network'].every((id) => document.getElementById(id)?.data?.length > 0), null,
   { timeout: 120_000 });
+  // ...and the critical contacts, which come later (the server computes them over every snapshot).
+  await page.waitForFunction(() => document.getElementById('clusters-section')?.dataset.state === 'ready', null,
+    { timeout: 300_000 });
   await page.waitForTimeout(1500);
   await page.screenshot({ path: join(out, 'run-view.png'), fullPage: true });
-  for (const id of ['fig-series', 'fig-pxi', 'fig-polar', 'fig-fabric', 'fig-force', 'fig-network']) {
+  // fig-susceptibility's figure holds its note when there is no power law to draw.
+  for (const id of ['fig-series', 'fig-pxi', 'fig-polar', 'fig-fabric', 'fig-force', 'fig-network', 'fig-critical',
+    'fig-susceptibility']) {
     const figure = page.locator(`#${id}`).locator('xpath=..');
     await figure.screenshot({ path: join(out, `${id}.png`) });
   }
+  await page.locator('#network-colour').selectOption('clusters');
+  await page.waitForFunction(() => document.getElementById('run-view').dataset.state === 'ready'
+    && document.getElementById('fig-network').data.some((t) => t.uid === 'clusters-largest'), null, { timeout: 60_000 });
+  await page.waitForTimeout(1000);
+  await page.locator('#fig-network').locator('xpath=..').screenshot({ path: join(out, 'fig-network-clusters.png') });
 }
 if (studyUrl) {
   await page.goto(studyUrl);

@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -12,6 +13,7 @@
 #include <string>
 
 #include "jobs/experiment.hpp"
+#include "nscd/api/cluster_json.hpp"
 #include "nscd/api/texture_json.hpp"
 #include "storage/run_file.hpp"
 #include "temporary_folder.hpp"
@@ -110,6 +112,22 @@ TEST(RunFile, HasTheSpecLayout) {
     EXPECT_TRUE(has_link(file, path)) << path;
   }
   EXPECT_EQ(rows_of(file, "texture/p_xi"), 101u);
+  // The survey's snapshots in /survey, laid out like the window's; /clusters has one row per
+  // snapshot of both groups.
+  ASSERT_FALSE(run.outcome.result.survey.empty());
+  for (const Snapshot& snapshot : run.outcome.result.survey) {
+    char name[32];
+    std::snprintf(name, sizeof name, "survey/%06lld", static_cast<long long>(snapshot.step));
+    ASSERT_TRUE(has_link(file, name)) << name;
+    EXPECT_EQ(rows_of(file, std::string(name) + "/contact_force"), snapshot.contacts.size());
+  }
+  const std::size_t snapshots =
+      run.outcome.result.survey.size() + run.outcome.result.snapshots.size();
+  for (const char* name : {"theta", "step", "critical", "critical_fraction", "clusters",
+                           "largest_contacts", "susceptibility", "correlation_length"}) {
+    EXPECT_EQ(rows_of(file, std::string("clusters/") + name), snapshots) << name;
+  }
+  EXPECT_TRUE(has_link(file, "clusters/document"));
   H5Fclose(file);
 }
 
@@ -154,6 +172,47 @@ TEST(RunFile, TextureIsRecomputedFromTheSnapshots) {
   EXPECT_NEAR(document["p_xi"][50].get<double>(),
               static_cast<double>(above_half) / static_cast<double>(contacts), 1e-12);
   EXPECT_EQ(document["snapshots"].get<int>(), static_cast<int>(snapshots.value().size()));
+}
+
+// /clusters from /survey, /snapshots and /series: the same document, and its critical
+// fractions counted by hand from the raw forces of every snapshot.
+TEST(RunFile, ClustersAreRecomputedFromBothGroupsOfSnapshots) {
+  const TinyRun& run = tiny();
+  const Result<std::optional<std::string>> stored = storage::read_clusters_json(run.file);
+  ASSERT_TRUE(stored.ok() && stored.value());
+  EXPECT_EQ(*stored.value(), run.outcome.clusters_json);
+  const nlohmann::json document = nlohmann::json::parse(*stored.value());
+
+  const Result<std::vector<Snapshot>> window = storage::read_snapshots(run.file);
+  const Result<std::vector<Snapshot>> survey =
+      storage::read_snapshots(run.file, storage::SnapshotGroup::survey);
+  const Result<std::vector<SeriesPoint>> series = storage::read_series(run.file);
+  ASSERT_TRUE(window.ok() && survey.ok() && series.ok());
+  ASSERT_FALSE(survey.value().empty());
+  std::vector<const Snapshot*> all;
+  for (const Snapshot& snapshot : survey.value()) all.push_back(&snapshot);
+  for (const Snapshot& snapshot : window.value()) all.push_back(&snapshot);
+  const ClusterReport recomputed =
+      analyse_run_clusters(all, series.value(), run.outcome.result.theta_c).value();
+  EXPECT_EQ(api::clusters_to_json(recomputed, document["window"][0], document["window"][1]).dump(),
+            *stored.value());
+
+  // The survey's snapshots lie below the window and past theta_c: the document sorts by theta.
+  ASSERT_EQ(document["snapshots"]["theta"].size(), all.size());
+  std::stable_sort(all.begin(), all.end(), [](const Snapshot* a, const Snapshot* b) {
+    return a->theta_degrees < b->theta_degrees;
+  });
+  const double mu = tiny_run().friction;
+  for (std::size_t k = 0; k < all.size(); ++k) {
+    const Snapshot& snapshot = *all[k];
+    EXPECT_EQ(document["snapshots"]["theta"][k].get<double>(), snapshot.theta_degrees);
+    std::int64_t critical = 0;
+    for (const ContactRecord& c : snapshot.contacts) {
+      critical += std::abs(c.tangential_force) / (mu * c.normal_force) >= 1.0 - 1e-9 ? 1 : 0;
+    }
+    EXPECT_EQ(document["snapshots"]["critical"][k].get<std::int64_t>(), critical);
+    EXPECT_EQ(document["snapshots"]["contacts"][k].get<std::size_t>(), snapshot.contacts.size());
+  }
 }
 
 TEST(RunFile, OneSnapshotIsReadByItsStep) {

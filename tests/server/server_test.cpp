@@ -16,6 +16,7 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <random>
@@ -395,6 +396,103 @@ TEST(Server, RunGoesFromQueuedToSucceededAndServesItsResults) {
   EXPECT_TRUE(is_problem(server.del("/runs/" + id), 404));
 }
 
+// The critical contacts of every snapshot, the survey's below the window and the window's,
+// as the run stored them and again for another xi; the network labels its contacts by cluster.
+TEST(Server, ClustersServeEverySnapshotAndTheNetworkLabelsThem) {
+  TestServer server;
+  json params = kTinyRun;
+  params["survey_every"] = 0.5;
+  const std::string id = server.create(params);
+  const json run = server.wait_finished(id);
+  ASSERT_EQ(run["status"], "succeeded") << run.dump();
+  EXPECT_EQ(run["links"]["clusters"], "/runs/" + id + "/clusters");
+  const double theta_c = run["result"]["theta_c"];
+  const double low = run["result"]["window"][0];
+
+  const Reply reply = server.get("/runs/" + id + "/clusters");
+  ASSERT_EQ(reply.status, 200) << reply.body;
+  const json doc = reply.document();
+  EXPECT_EQ(doc["theta_c"].get<double>(), theta_c);
+  EXPECT_EQ(doc["xi"], 0.0);
+  const json& thetas = doc["snapshots"]["theta"];
+  const json& in_window = doc["snapshots"]["in_window"];
+  ASSERT_EQ(in_window.size(), thetas.size());
+  // Survey snapshots every 0.5 degree from 0.5 up to the window, then the window's 0.1.
+  std::size_t survey_below = 0;
+  std::size_t window = 0;
+  for (std::size_t k = 0; k < thetas.size(); ++k) {
+    if (k > 0) {
+      EXPECT_GT(thetas[k].get<double>(), thetas[k - 1].get<double>());
+    }
+    if (in_window[k].get<bool>()) {
+      ++window;
+    } else if (thetas[k].get<double>() < low) {
+      ++survey_below;
+    }
+  }
+  EXPECT_EQ(survey_below, static_cast<std::size_t>(std::floor((low - 1e-9) / 0.5)));
+  EXPECT_EQ(window, run["result"]["snapshots"].get<std::size_t>());
+  EXPECT_EQ(run["result"]["survey_snapshots"].get<std::size_t>(), thetas.size() - window);
+  EXPECT_EQ(doc["distributions"].size(), thetas.size());
+  for (std::size_t k = 0; k < thetas.size(); ++k) {
+    const std::int64_t critical = doc["snapshots"]["critical"][k];
+    EXPECT_LE(critical, doc["snapshots"]["contacts"][k].get<std::int64_t>());
+    EXPECT_LE(doc["snapshots"]["largest_contacts"][k].get<std::int64_t>(), critical);
+  }
+  EXPECT_EQ(run["result"]["susceptibility_peak"], doc["susceptibility_peak"]);
+  EXPECT_EQ(run["result"]["precursor_bursts"], doc["precursors"]);
+
+  // Another xi is analysed again: more contacts count as critical, never fewer.
+  const json wide = server.get("/runs/" + id + "/clusters?xi=0.5").document();
+  ASSERT_EQ(wide["snapshots"]["critical"].size(), thetas.size()) << wide.dump().substr(0, 300);
+  EXPECT_EQ(wide["xi"], 0.5);
+  std::int64_t more = 0;
+  for (std::size_t k = 0; k < thetas.size(); ++k) {
+    const std::int64_t at_zero = doc["snapshots"]["critical"][k];
+    const std::int64_t at_half = wide["snapshots"]["critical"][k];
+    EXPECT_GE(at_half, at_zero);
+    more += at_half - at_zero;
+  }
+  EXPECT_GT(more, 0);
+  // Distributions at chosen slopes only: the snapshots nearest 1 and theta_c.
+  const json chosen =
+      server.get("/runs/" + id + "/clusters?theta=1," + std::to_string(theta_c)).document();
+  ASSERT_EQ(chosen["distributions"].size(), 2u);
+  EXPECT_EQ(chosen["distributions"][0]["theta"], 1.0);
+  for (const std::string bad : {"xi=2", "xi=abc", "theta=1,x", "colour=red"}) {
+    const Reply refused = server.get("/runs/" + id + "/clusters?" + bad);
+    EXPECT_TRUE(is_problem(refused, 422)) << bad;
+  }
+  EXPECT_EQ(problem_fields(server.get("/runs/" + id + "/clusters?xi=-1")),
+            std::set<std::string>{"xi"});
+
+  // Any snapshot's network, a survey one too; its contacts labelled -1 or by cluster, 0 the
+  // largest, as the document counts them (at the snapshot with the largest cluster).
+  const json early = server.get("/runs/" + id + "/network?theta=1").document();
+  EXPECT_EQ(early["theta"], 1.0);
+  EXPECT_TRUE(early["survey"].get<bool>());
+  EXPECT_EQ(early["snapshot_thetas"].size(), thetas.size());
+  std::size_t biggest = 0;
+  for (std::size_t k = 0; k < thetas.size(); ++k) {
+    if (doc["snapshots"]["largest_contacts"][k] > doc["snapshots"]["largest_contacts"][biggest]) {
+      biggest = k;
+    }
+  }
+  ASSERT_GT(doc["snapshots"]["largest_contacts"][biggest].get<int>(), 1);
+  const json network =
+      server.get("/runs/" + id + "/network?theta=" + thetas[biggest].dump()).document();
+  EXPECT_EQ(network["theta"], thetas[biggest]);
+  const json& labels = network["contacts"]["cluster"];
+  ASSERT_EQ(labels.size(), network["contacts"]["a"].size());
+  std::map<int, int> sizes;
+  for (const json& label : labels) {
+    if (label.get<int>() >= 0) ++sizes[label.get<int>()];
+  }
+  EXPECT_EQ(static_cast<std::int64_t>(sizes.size()), doc["snapshots"]["clusters"][biggest]);
+  EXPECT_EQ(sizes[0], doc["snapshots"]["largest_contacts"][biggest].get<int>());
+  EXPECT_TRUE(is_problem(server.get("/runs/" + id + "/network?xi=7"), 422));
+}
+
 TEST(Server, BadBodiesAreRefusedWithProblems) {
   TestServer server(0);
   EXPECT_TRUE(is_problem(server.post("/runs", "{\"grains\": "), 400));
@@ -486,7 +584,8 @@ TEST(Server, ARefusalClosesTheConnectionSoWhatFollowsIsNotServed) {
 
 TEST(Server, UnknownIdsRoutesAndMethods) {
   TestServer server(0);
-  for (const std::string suffix : {"", "/texture", "/series", "/network", "/data.h5"}) {
+  for (const std::string suffix :
+       {"", "/texture", "/series", "/network", "/clusters", "/data.h5"}) {
     EXPECT_TRUE(is_problem(server.get("/runs/0123456789abcdef" + suffix), 404)) << suffix;
   }
   EXPECT_TRUE(is_problem(server.post("/runs/0123456789abcdef/cancel", ""), 404));
@@ -511,7 +610,7 @@ TEST(Server, UnknownIdsRoutesAndMethods) {
 TEST(Server, ResultsOfAnUnfinishedRunAreAConflict) {
   TestServer server(0);  // no worker: runs stay queued
   const std::string id = server.create(kTinyRun);
-  for (const std::string suffix : {"/texture", "/series", "/network", "/data.h5"}) {
+  for (const std::string suffix : {"/texture", "/series", "/network", "/clusters", "/data.h5"}) {
     EXPECT_TRUE(is_problem(server.get("/runs/" + id + suffix), 409)) << suffix;
   }
   EXPECT_EQ(server.get("/runs/" + id).document()["status"], "queued");

@@ -81,7 +81,9 @@ export const api = {
   texture: (id) => request('GET', `/runs/${enc(id)}/texture`),
   series: (id, every = 1) => request('GET', `/runs/${enc(id)}/series?every=${enc(every)}`),
   network: (id, theta = null) => request('GET', `/runs/${enc(id)}/network${theta === null ? '' : `?theta=${enc(theta)}`}`),
+  clusters: (id) => request('GET', `/runs/${enc(id)}/clusters`),
   textureUrl: (id) => `/runs/${enc(id)}/texture`,
+  clustersUrl: (id) => `/runs/${enc(id)}/clusters`,
   dataUrl: (id) => `/runs/${enc(id)}/data.h5`,
 
   // Studies: a product of run-parameter axes (and explicit points), each point run for its seeds.

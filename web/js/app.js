@@ -1,11 +1,13 @@
 // The page of granular-server: runs table with live progress, launch form, and a finished run's
-// six figures (with an optional second run overlaid); the studies (studies.js) at /?study=<id>.
+// six figures (with an optional second run overlaid) and its critical contacts (clusters.js);
+// the studies (studies.js) at /?study=<id>.
 // Plain ES modules, no build step.
 
 import { api, ApiError, ACTIVE, FINISHED, getToken, setToken } from './api.js';
 import { PARAMS, changedParams, applyServerParams } from './params.js';
 import { drawSeries, drawPxi, drawPolar, drawFabric, drawForce, drawNetwork, purge } from './figures.js';
 import { renderKeyNumbers } from './keynumbers.js';
+import { renderClusters, purgeClusters } from './clusters.js';
 import { $, el, finite, parseTime, formatTime, formatDuration, formatValue } from './util.js';
 import { initStudies, refreshStudies, showStudy } from './studies.js';
 
@@ -18,8 +20,9 @@ const state = {
   nextPageToken: null,
   samples: new Map(),       // id -> [{t, fraction}] for the time-left estimate
   pollTimer: null,
-  view: { id: null, overlay: null, token: 0, drawnId: null, drawnOverlay: null },
-  cache: new Map(),         // id -> {run, texture, series, network}
+  // clustersId: the run whose critical contacts are drawn (or on their way).
+  view: { id: null, overlay: null, token: 0, drawnId: null, drawnOverlay: null, clustersId: null },
+  cache: new Map(),         // id -> {run, texture, series, network, clusters}
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -418,6 +421,8 @@ function showRunHeader(run) {
   $('#download-h5').setAttribute('download', `${run.id}.h5`);
   $('#download-texture').href = api.textureUrl(run.id);
   $('#download-texture').setAttribute('download', `${run.id}-texture.json`);
+  $('#download-clusters').href = api.clustersUrl(run.id);
+  $('#download-clusters').setAttribute('download', `${run.id}-clusters.json`);
 }
 
 // A run whose solver hit its sweep cap is flagged: its forces (and so its texture) are those of
@@ -442,6 +447,9 @@ async function renderView() {
     section.hidden = true;
     setViewState('empty');
     FIGURES.forEach((fig) => purge(document.getElementById(fig)));
+    purgeClusters();
+    $('#clusters-section').dataset.state = 'empty';
+    state.view.clustersId = null;
     state.view.drawnId = null;
     state.view.drawnOverlay = null;
     document.title = 'granular-texture';
@@ -515,6 +523,35 @@ async function renderView() {
   state.view.drawnOverlay = other ? overlay : null;
   section.dataset.overlayId = other ? overlay : '';
   setViewState('ready');
+  if (state.view.clustersId !== id) showClusters(main);
+}
+
+/**
+ * The section "Critical contacts", drawn when the run's /clusters document arrives: the server
+ * recomputes it over every snapshot, so the other figures do not wait for it. Its own state
+ * (data-state, data-run-id) tells a test when it is drawn; a failure is shown in it.
+ */
+async function showClusters(main) {
+  const id = main.run.id;
+  const section = $('#clusters-section');
+  state.view.clustersId = id;
+  section.dataset.runId = id;
+  section.dataset.state = 'loading';
+  $('#clusters-error').textContent = '';
+  try {
+    main.clusters = main.clusters || await api.clusters(id);
+    if (state.view.clustersId !== id) return;
+    await renderClusters(main.clusters);
+    if (state.view.clustersId !== id) return;
+    section.dataset.state = 'ready';
+  } catch (error) {
+    if (state.view.clustersId !== id) return;
+    purgeClusters();
+    $('#clusters-figures').hidden = true;
+    $('#clusters-summary').textContent = '';
+    $('#clusters-error').textContent = `Cannot show the critical contacts: ${error.message}`;
+    section.dataset.state = 'error';
+  }
 }
 
 async function showNetwork(main) {
@@ -527,13 +564,35 @@ async function showNetwork(main) {
     $('#network-tools').hidden = true;
     return;
   }
-  div.replaceChildren();
+  // Removes the note of a run without snapshots, but never Plotly's own nodes: Plotly.react
+  // redraws in them (another snapshot, another colouring).
+  if (!div.data) div.replaceChildren();
   const thetas = Array.isArray(net.snapshot_thetas) ? net.snapshot_thetas : [];
   select.replaceChildren(...thetas.map((theta) => el('option', { value: String(theta), text: `θ = ${Number(theta).toFixed(2)}°` })));
   const current = thetas.findIndex((theta) => Math.abs(theta - net.theta) < 1e-9);
   if (current >= 0) select.selectedIndex = current;
-  $('#network-tools').hidden = thetas.length < 2;
-  await drawNetwork(div, main);
+  // An older server's network has no clusters: only the force colouring, as before.
+  const clustered = Array.isArray(net.contacts.cluster);
+  const colour = clustered ? $('#network-colour').value : 'force';
+  $('#network-snapshot-tool').hidden = thetas.length < 2;
+  $('#network-colour-tool').hidden = !clustered;
+  $('#network-tools').hidden = thetas.length < 2 && !clustered;
+  $('#network-key-force').hidden = colour !== 'force';
+  $('#network-key-clusters').hidden = colour !== 'clusters';
+  if (clustered) $('#network-critical-xi').textContent = formatValue(net.critical_xi);
+  await drawNetwork(div, main, colour);
+}
+
+async function onColourChange() {
+  const main = state.cache.get(state.view.id);
+  if (!main || !main.network || main.network.error) return;
+  setViewState('loading');
+  try {
+    await showNetwork(main);
+  } catch (error) {
+    $('#view-error').textContent = `Cannot draw the network: ${error.message}`;
+  }
+  setViewState('ready');
 }
 
 async function onSnapshotChange(event) {
@@ -631,6 +690,7 @@ async function init() {
   buildForm();
   initStudies({ navigate, showTokenField });
   $('#network-snapshot').addEventListener('change', onSnapshotChange);
+  $('#network-colour').addEventListener('change', onColourChange);
   $('#runs-body').addEventListener('click', onTableClick);
   $('#runs-more').addEventListener('click', loadMoreRuns);
   $('#overlay-select').addEventListener('change', (event) => {

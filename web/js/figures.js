@@ -1,7 +1,8 @@
 // The six figures of Staron & Radjai (2005), drawn with Plotly from one run's own data
 // (GET /runs/{id}/texture, /series, /network), optionally with a second run overlaid on
-// figures 1, 2, 4 and 5. Every trace has a stable `uid` so that a test can find it in the
-// figure div's `data` property (e.g. document.getElementById('fig-pxi').data).
+// figures 1, 2, 4 and 5; the network's contacts coloured by force or by critical cluster.
+// Every trace has a stable `uid` so that a test can find it in the figure div's `data`
+// property (e.g. document.getElementById('fig-pxi').data).
 
 /* global Plotly */
 
@@ -25,6 +26,8 @@ export function baseLayout(extra) {
 
 export function axis(title, extra) {
   return {
+    // Plotly 3 takes the title as an object only (a bare string is ignored).
+    title: { text: title },
     showline: true, linecolor: '#444', mirror: true, ticks: 'outside',
     gridcolor: '#eceff3', zeroline: false,
     ...extra,
@@ -276,39 +279,63 @@ const FORCE_CLASSES = [[1, 1.5], [1.5, 2], [2, 3], [3, 4], [4, 6], [6, Infinity]
 const WIDTH_PER_FORCE = 1.1;
 
 /**
- * Segments of the network, one trace per class, with null separators. A contact across the
- * periodic seam is drawn by the minimum image from each of its two grains.
+ * Calls visit(k, add) for each contact k between two grains of the snapshot; add(target)
+ * appends its segment to target.x/y, with null separators. A contact across the periodic seam
+ * is drawn by the minimum image from each of its two grains.
  */
-export function networkSegments(network) {
+function forEachSegment(network, visit) {
   const { x, y } = network.grains;
-  const { a, b, force, eta } = network.contacts;
+  const { a, b } = network.contacts;
   const w = network.width;
-  const classes = FORCE_CLASSES.map(() => ({ x: [], y: [] }));
-  const mobilised = { x: [], y: [] };
-  const push = (target, i, j) => {
-    let dx = x[j] - x[i];
-    const dy = y[j] - y[i];
-    const wraps = finite(w) && w > 0 && Math.abs(dx) > w / 2;
-    if (wraps) dx -= w * Math.round(dx / w);
-    target.x.push(x[i], x[i] + dx, null);
-    target.y.push(y[i], y[i] + dy, null);
-    if (wraps) {  // the other half, on the far side of the seam
-      target.x.push(x[j] - dx, x[j], null);
-      target.y.push(y[j] - dy, y[j], null);
-    }
-  };
   for (let k = 0; k < a.length; k += 1) {
     const i = a[k];
     const j = b[k];
     if (!(i >= 0 && j >= 0 && i < x.length && j < x.length)) continue;
-    const f = force[k];
-    if (finite(eta[k]) && eta[k] >= 0.95) push(mobilised, i, j);
-    if (finite(f) && f > 1) {
-      const c = FORCE_CLASSES.findIndex(([lo, hi]) => f >= lo && f < hi);
-      push(classes[c], i, j);
-    }
+    visit(k, (target) => {
+      let dx = x[j] - x[i];
+      const dy = y[j] - y[i];
+      const wraps = finite(w) && w > 0 && Math.abs(dx) > w / 2;
+      if (wraps) dx -= w * Math.round(dx / w);
+      target.x.push(x[i], x[i] + dx, null);
+      target.y.push(y[i], y[i] + dy, null);
+      if (wraps) {  // the other half, on the far side of the seam
+        target.x.push(x[j] - dx, x[j], null);
+        target.y.push(y[j] - dy, y[j], null);
+      }
+    });
   }
+}
+
+/** Segments of the force chains, one trace per class, and of the contacts with eta >= 0.95. */
+export function networkSegments(network) {
+  const { force, eta } = network.contacts;
+  const classes = FORCE_CLASSES.map(() => ({ x: [], y: [] }));
+  const mobilised = { x: [], y: [] };
+  forEachSegment(network, (k, add) => {
+    const f = force[k];
+    if (finite(eta[k]) && eta[k] >= 0.95) add(mobilised);
+    if (finite(f) && f > 1) add(classes[FORCE_CLASSES.findIndex(([lo, hi]) => f >= lo && f < hi)]);
+  });
   return { classes, mobilised };
+}
+
+/**
+ * Segments of the critical contacts by cluster (network.contacts.cluster: 0 the largest
+ * cluster, 1 the next, ..., -1 not critical): the largest, the other clusters, the rest; with
+ * the number of contacts of each and the number of clusters.
+ */
+export function clusterSegments(network) {
+  const cluster = network.contacts.cluster;
+  const groups = { largest: { x: [], y: [], contacts: 0 }, others: { x: [], y: [], contacts: 0 },
+    rest: { x: [], y: [], contacts: 0 } };
+  forEachSegment(network, (k, add) => {
+    const c = cluster[k];
+    const group = c === 0 ? groups.largest : c > 0 ? groups.others : groups.rest;
+    group.contacts += 1;
+    add(group);
+  });
+  const clusters = cluster.reduce((most, c) => Math.max(most, c + 1), 0);
+  return { ...groups, clusters };
 }
 
 function pixelsPerUnit(div) {
@@ -330,20 +357,9 @@ function resizeGrains(div) {
   Plotly.restyle(div, { 'marker.size': [size] }, [index]);
 }
 
-export async function drawNetwork(div, main) {
-  const net = main.network;
-  const { x, y, r, fixed } = net.grains;
-  const n = x.length;
-  const useGl = n > 3000 && webglAvailable();
-  const type = useGl ? 'scattergl' : 'scatter';
+function forceTraces(net, type) {
   const { classes, mobilised } = networkSegments(net);
-  const data = [
-    { uid: 'grains', type, mode: 'markers', x, y, name: `grains (${n}; base darker)`,
-      customdata: r,
-      marker: { size: r.map(() => 4), color: fixed.map((f) => (f ? '#b4bcc6' : '#e4e9ef')),
-        line: { color: '#c9d1da', width: useGl ? 0 : 0.4 } },
-      hovertemplate: 'x = %{x:.2f} D<br>y = %{y:.2f} D<br>r = %{customdata:.3f} D<extra></extra>' },
-  ];
+  const data = [];
   let legend = true;
   classes.forEach((segments, c) => {
     if (segments.x.length === 0) return;
@@ -359,6 +375,39 @@ export async function drawNetwork(div, main) {
   });
   data.push({ uid: 'mobilised', type, mode: 'lines', x: mobilised.x, y: mobilised.y,
     name: 'η ≥ 0.95 (C_0.05)', line: { color: '#000', width: 1.6 }, connectgaps: false, hoverinfo: 'skip' });
+  return data;
+}
+
+export const CLUSTER_COLORS = { largest: '#c0262d', others: COLORS.main, rest: '#bcc3cb' };
+
+function clusterTraces(net, type) {
+  const { largest, others, rest, clusters } = clusterSegments(net);
+  const lines = (uid, group, color, width, name) => ({ uid, type, mode: 'lines', x: group.x, y: group.y, name,
+    line: { color, width }, connectgaps: false, hoverinfo: 'skip' });
+  // The grey ones first, so that the clusters are drawn over them.
+  return [
+    lines('clusters-rest', rest, CLUSTER_COLORS.rest, 0.8, `not critical (${rest.contacts})`),
+    lines('clusters-others', others, CLUSTER_COLORS.others, 1.6,
+      `other critical clusters (${Math.max(0, clusters - 1)}; ${others.contacts} contacts)`),
+    lines('clusters-largest', largest, CLUSTER_COLORS.largest, 2.4, `largest critical cluster (${largest.contacts} contacts)`),
+  ];
+}
+
+/** Fig. 6 with the contacts coloured by force (`colour` 'force') or by critical cluster ('clusters'). */
+export async function drawNetwork(div, main, colour) {
+  const net = main.network;
+  const { x, y, r, fixed } = net.grains;
+  const n = x.length;
+  const useGl = n > 3000 && webglAvailable();
+  const type = useGl ? 'scattergl' : 'scatter';
+  const data = [
+    { uid: 'grains', type, mode: 'markers', x, y, name: `grains (${n}; base darker)`,
+      customdata: r,
+      marker: { size: r.map(() => 4), color: fixed.map((f) => (f ? '#b4bcc6' : '#e4e9ef')),
+        line: { color: '#c9d1da', width: useGl ? 0 : 0.4 } },
+      hovertemplate: 'x = %{x:.2f} D<br>y = %{y:.2f} D<br>r = %{customdata:.3f} D<extra></extra>' },
+    ...(colour === 'clusters' ? clusterTraces(net, type) : forceTraces(net, type)),
+  ];
 
   const xmin = Math.min(0, ...x.filter(finite));
   const xmax = Math.max(finite(net.width) ? net.width : 0, ...x.filter(finite));
@@ -373,6 +422,8 @@ export async function drawNetwork(div, main) {
     yaxis: axis('y / D', { range: [ymin, ymax + 1], scaleanchor: 'x', scaleratio: 1, showgrid: false, constrain: 'domain' }),
     height,
     dragmode: 'zoom',
+    // Keeps the user's zoom when the colouring or the snapshot of the same run changes.
+    uirevision: main.run.id,
   });
   const caption = document.getElementById('network-theta');
   if (caption) caption.textContent = finite(net.theta) ? `θ = ${net.theta.toFixed(2)}°` : '';

@@ -60,6 +60,8 @@ export function keyNumbers(run, texture) {
     ['high_mobilisation', 'contacts with ξ → 0 (high mobilisation)', groups.high_mobilisation, pct, '—'],
     ['precursors', 'precursor episodes before θc', Array.isArray(result.precursors) ? result.precursors.length : null,
       (v) => (finite(v) ? String(v) : '—'), 'activity a few degrees before θc'],
+    ['cluster_exponent', 'exponent γ of χ ∝ (θc − θ)^−γ', result.cluster_exponent, num(2), '—'],
+    ['susceptibility_peak', 'peak susceptibility χ (contacts)', result.susceptibility_peak, num(2), '—'],
     ['tilt_rate_per_time', 'tilt rate in physical time', result.tilt_rate_per_time,
       (v) => (finite(v) ? `${v.toFixed(3)}° per √(D/g)` : '—'), '10⁻³° per step'],
     ['unconverged_steps', 'tilt steps at the sweep cap', result.unconverged_steps,

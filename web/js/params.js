@@ -53,6 +53,11 @@ export const PARAMS = [
   { name: 'snapshot_every', type: 'number', default: 0.1, group: 'Tilt',
     label: 'Snapshot every', unit: '°', range: '[tilt_rate, window]',
     help: 'Tilt between two contact snapshots.' },
+  { name: 'survey_every', type: 'number', default: 0.5, group: 'Tilt', label: 'Survey every',
+    unit: '°', range: '[0, 80]',
+    help: 'Tilt between two snapshots kept over the whole tilt, for the critical contacts’ clusters; rounded to a multiple of snapshot_every (at least one); 0: none.' },
+  { name: 'critical_xi', type: 'number', default: 0, group: 'Tilt', label: 'Critical ξ',
+    range: '[0, 1]', help: 'Critical contacts of the cluster analysis: η ≥ 1 − ξ.' },
   { name: 'series_every', type: 'integer', default: 1, group: 'Tilt', label: 'Series every',
     unit: 'steps', range: '[1, 10000]', help: 'Steps between two recorded series points.' },
 

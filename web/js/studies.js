@@ -4,7 +4,8 @@
 
 import { api, ApiError, ACTIVE, FINISHED } from './api.js';
 import { PARAMS, changedParams } from './params.js';
-import { drawStudyFigures, purgeStudyFigures, pointLabel, quantityInfo, statText } from './studyfigures.js';
+import { CLUSTER_QUANTITIES, drawStudyFigures, hasQuantity, purgeStudyFigures, pointLabel, quantityInfo, statText }
+  from './studyfigures.js';
 import { $, el, finite, parseTime, formatTime, formatValue } from './util.js';
 
 const studies = {
@@ -488,7 +489,9 @@ function renderStudyRuns(study) {
 }
 
 function renderPoints(summary, study) {
-  const quantities = Array.isArray(summary.quantities) ? summary.quantities : ['theta_c', 'p_xi_0'];
+  const listed = Array.isArray(summary.quantities) ? summary.quantities : ['theta_c', 'p_xi_0'];
+  // The critical-contact quantities when the points have them, listed or not.
+  const quantities = [...listed, ...CLUSTER_QUANTITIES.filter((q) => !listed.includes(q) && hasQuantity(summary, q))];
   const axes = Array.isArray(summary.axes) ? summary.axes : [];
   const head = el('tr', {}, el('th', { text: 'Point' }), el('th', { text: 'Runs' }),
     ...quantities.map((q) => {

@@ -1,9 +1,10 @@
 // The figures of a study, drawn with Plotly from its summary (GET /studies/{id}/summary): θc and
 // p_ξ(0) of each point (mean over its seeds, 95 % confidence interval as error bars, every single
 // run beside) against the first varied field, and the mean curves p_ξ(ξ) and a_ξ(ξ) of every
-// point overlaid. As in figures.js every trace has a stable `uid` and each figure div exposes
-// its traces as `document.getElementById(id).data`; a mean trace's `customdata` holds, for each
-// of its markers, the index of its point in the summary's `points`.
+// point overlaid; and, from a summary that has them, the exponent of the susceptibility of the
+// critical contacts and its peak, like θc. As in figures.js every trace has a stable `uid` and
+// each figure div exposes its traces as `document.getElementById(id).data`; a mean trace's
+// `customdata` holds, for each of its markers, the index of its point in the summary's `points`.
 
 /* global Plotly */
 
@@ -25,7 +26,17 @@ export const QUANTITIES = {
   stress_direction: { label: 'stress direction', unit: '°', digits: 1 },
   weak_fraction_c005: { label: 'C_0.05 weak (F < F_h)', unit: '%', percent: true, digits: 1 },
   low_mobilisation: { label: 'low mobilisation', unit: '%', percent: true, digits: 1 },
+  cluster_exponent: { label: 'exponent γ of χ', digits: 2, empty: 'no run with a fitted exponent yet' },
+  susceptibility_peak: { label: 'peak χ (contacts)', digits: 2 },
 };
+
+/** The critical-contact quantities, which a summary of an older server lacks. */
+export const CLUSTER_QUANTITIES = ['cluster_exponent', 'susceptibility_peak'];
+
+/** Whether the summary aggregates the quantity (some point has statistics of it). */
+export function hasQuantity(summary, quantity) {
+  return (summary.points || []).some((p) => Boolean(p.stats && p.stats[quantity]));
+}
 
 export function quantityInfo(name) {
   return QUANTITIES[name] || { label: name, digits: 3 };
@@ -153,8 +164,8 @@ function xAxis(layout) {
 
 function emptyNote(summary, quantity) {
   const any = (summary.points || []).some((p) => finite(statsOf(p, quantity).mean));
-  return any ? [] : [{ text: 'no finished run yet', xref: 'paper', yref: 'paper', x: 0.5, y: 0.5, showarrow: false,
-    font: { color: COLORS.ref, size: 14 } }];
+  return any ? [] : [{ text: quantityInfo(quantity).empty || 'no finished run yet', xref: 'paper', yref: 'paper',
+    x: 0.5, y: 0.5, showarrow: false, font: { color: COLORS.ref, size: 14 } }];
 }
 
 /** A quantity of the summary (theta_c, p_xi_0, ...) against the first varied field. */
@@ -221,15 +232,26 @@ export function drawStudyAxi(div, summary) {
   return draw(div, data, layout);
 }
 
-export const STUDY_FIGURES = ['fig-study-theta-c', 'fig-study-p-xi-0', 'fig-study-pxi', 'fig-study-axi'];
+/** Figure (and trace uid) of each critical-contact quantity, shown only when the summary has it. */
+const CLUSTER_UIDS = { cluster_exponent: 'study-cluster-exponent', susceptibility_peak: 'study-susceptibility-peak' };
+
+export const STUDY_FIGURES = ['fig-study-theta-c', 'fig-study-p-xi-0', 'fig-study-pxi', 'fig-study-axi',
+  ...Object.values(CLUSTER_UIDS).map((uid) => `fig-${uid}`)];
 
 export function drawStudyFigures(summary) {
   const fig = (id) => document.getElementById(id);
+  const optional = CLUSTER_QUANTITIES.map((quantity) => {
+    const uid = CLUSTER_UIDS[quantity];
+    const present = hasQuantity(summary, quantity);
+    fig(`figure-${uid}`).hidden = !present;
+    return present ? drawStudyQuantity(fig(`fig-${uid}`), summary, quantity, uid) : null;
+  });
   return Promise.all([
     drawStudyThetaC(fig('fig-study-theta-c'), summary),
     drawStudyPxi0(fig('fig-study-p-xi-0'), summary),
     drawStudyPxi(fig('fig-study-pxi'), summary),
     drawStudyAxi(fig('fig-study-axi'), summary),
+    ...optional,
   ]);
 }
 

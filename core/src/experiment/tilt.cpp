@@ -184,6 +184,8 @@ Status validate(const TiltSettings& settings) {
   check(status,
         settings.snapshot_every >= settings.tilt_rate && settings.snapshot_every <= settings.window,
         "snapshot_every", "must be a number in [tilt_rate, window] degrees");
+  check(status, settings.survey_every >= 0.0 && settings.survey_every <= 80.0, "survey_every",
+        "must be a number in [0, 80] degrees");
   check(status, settings.series_every >= 1 && settings.series_every <= 10000, "series_every",
         "must be an integer in [1, 10000]");
   const OnsetSettings& onset = settings.onset;
@@ -339,6 +341,19 @@ Result<TiltResult> tilt(const TiltSettings& settings, World world, int free_grai
       std::ceil((settings.theta_max - settings.theta_start) / settings.tilt_rate - 1e-9));
   const auto snapshot_interval =
       std::max<std::int64_t>(1, std::llround(settings.snapshot_every / settings.tilt_rate));
+  // Survey snapshots are window snapshots too (a multiple of their interval), told apart by
+  // their step, which their slope gives back exactly.
+  const std::int64_t survey_interval =
+      settings.survey_every > 0.0
+          ? snapshot_interval * std::max<std::int64_t>(1, std::llround(settings.survey_every /
+                                                                       settings.snapshot_every))
+          : 0;
+  const auto in_survey = [&](const Snapshot& snapshot) {
+    if (survey_interval == 0) return false;
+    const std::int64_t step =
+        std::llround((snapshot.theta_degrees - settings.theta_start) / settings.tilt_rate);
+    return step % survey_interval == 0;
+  };
   const bool loosen_episodes = settings.episode_tolerance > settings.world.solver.tolerance;
   bool rerunning = start.rerunning;  // the episode after a return runs at the tolerance
   bool was_in_episode = start.was_in_episode;
@@ -415,7 +430,9 @@ Result<TiltResult> tilt(const TiltSettings& settings, World world, int free_grai
       recent.push_back(std::make_shared<const Snapshot>(world.snapshot(theta)));
     }
     const double oldest = onset.earliest_theta_c(theta) - settings.window - 1e-9;
-    while (!recent.empty() && recent.front()->theta_degrees < oldest) recent.pop_front();
+    std::erase_if(recent, [&](const std::shared_ptr<const Snapshot>& snapshot) {
+      return snapshot->theta_degrees < oldest && !in_survey(*snapshot);
+    });
     if (observer.on_progress && step % observer.progress_every == 0) {
       progress.step = step;
       progress.theta = theta;
@@ -466,6 +483,8 @@ Result<TiltResult> tilt(const TiltSettings& settings, World world, int free_grai
     if (snapshot->theta_degrees >= result.window_low - 1e-9 &&
         snapshot->theta_degrees <= result.window_high + 1e-9) {
       result.snapshots.push_back(*snapshot);
+    } else if (in_survey(*snapshot)) {
+      result.survey.push_back(*snapshot);
     }
   }
   if (observer.on_progress) {

@@ -15,6 +15,7 @@
 #include <system_error>
 #include <vector>
 
+#include "app/cluster_routes.hpp"
 #include "app/route_helpers.hpp"
 #include "app/study_routes.hpp"
 #include "jobs/experiment.hpp"
@@ -59,6 +60,7 @@ json run_to_json(const RunRecord& run) {
     links["texture"] = self + "/texture";
     links["series"] = self + "/series";
     links["network"] = self + "/network";
+    links["clusters"] = self + "/clusters";
     links["data"] = self + "/data.h5";
   }
   return {
@@ -78,32 +80,6 @@ json run_to_json(const RunRecord& run) {
         {"resumed_from_step", run.resumed_from_step ? json(*run.resumed_from_step) : json(nullptr)},
         {"refused", run.checkpoint_note.empty() ? json(nullptr) : json(run.checkpoint_note)}}},
       {"links", std::move(links)}};
-}
-
-// The run of the path, or the response that explains why there is none.
-struct Lookup {
-  std::optional<RunRecord> run;
-  std::optional<Response> failure;
-};
-
-Lookup find_run(const ApiContext& context, const Request& request) {
-  const std::string& id = request.path_params.at(0);
-  Result<std::optional<RunRecord>> found = context.store->get(id);
-  if (!found.ok()) return {std::nullopt, problem(503, found.status().to_string())};
-  if (!found.value()) return {std::nullopt, problem(404, "no run '" + id + "'")};
-  return {std::move(*found.value()), std::nullopt};
-}
-
-// The run of the path if it has succeeded (its file is there); 404 or 409 otherwise.
-Lookup find_finished_run(const ApiContext& context, const Request& request) {
-  Lookup lookup = find_run(context, request);
-  if (lookup.failure) return lookup;
-  if (lookup.run->status != RunStatus::succeeded) {
-    const std::string status(storage::to_string(lookup.run->status));
-    return {std::nullopt, problem(409, "run '" + lookup.run->id + "' is " + status +
-                                           "; its results are served once it has succeeded")};
-  }
-  return lookup;
 }
 
 bool etag_matches(const std::string& if_none_match, const std::string& etag) {
@@ -219,11 +195,7 @@ Response handle_list(const ApiContext& context, const Request& request) {
   const std::optional<std::int64_t> before = page_query.before;
   std::vector<RunStatus> statuses;
   if (const auto text = request.query_param("status")) {
-    std::size_t start = 0;
-    while (start <= text->size()) {
-      std::size_t end = text->find(',', start);
-      if (end == std::string::npos) end = text->size();
-      const std::string item = text->substr(start, end - start);
+    for (const std::string& item : split_list(*text)) {
       if (const auto status = storage::parse_run_status(item)) {
         statuses.push_back(*status);
       } else {
@@ -233,7 +205,6 @@ Response handle_list(const ApiContext& context, const Request& request) {
                        item + "'");
         break;
       }
-      start = end + 1;
     }
   }
   if (!errors.ok()) return validation_problem(errors);
@@ -295,36 +266,61 @@ Response handle_series(const ApiContext& context, const Request& request) {
 }
 
 Response handle_network(const ApiContext& context, const Request& request) {
-  Status errors = check_query(request, {"theta"});
+  Status errors = check_query(request, {"theta", "xi"});
   std::optional<double> theta;
   if (const auto text = request.query_param("theta")) {
     theta = parse_number(*text);
     if (!theta) errors.add("theta", "must be a number (degrees)");
   }
+  const std::optional<double> xi = read_xi_query(request, errors);
   if (!errors.ok()) return validation_problem(errors);
   Lookup lookup = find_finished_run(context, request);
   if (lookup.failure) return *lookup.failure;
   const std::filesystem::path file = jobs::run_file_path(context.runs_dir, lookup.run->id);
-  Result<std::vector<storage::SnapshotEntry>> entries = storage::list_snapshots(file);
-  if (!entries.ok()) return problem(500, "the run file: " + entries.status().to_string());
-  const std::vector<storage::SnapshotEntry>& all = entries.value();
+  // Every snapshot, the window's and the survey's, in increasing theta.
+  struct Entry {
+    storage::SnapshotEntry where;
+    storage::SnapshotGroup group;
+  };
+  std::vector<Entry> all;
+  for (const storage::SnapshotGroup group :
+       {storage::SnapshotGroup::window, storage::SnapshotGroup::survey}) {
+    Result<std::vector<storage::SnapshotEntry>> entries = storage::list_snapshots(file, group);
+    if (!entries.ok()) return problem(500, "the run file: " + entries.status().to_string());
+    for (const storage::SnapshotEntry& entry : entries.value()) all.push_back({entry, group});
+  }
   if (all.empty()) return problem(409, "run '" + lookup.run->id + "' kept no snapshot");
-  // The middle of the window by default, else the snapshot nearest the asked slope; only
-  // that one is read.
-  std::size_t chosen = all.size() / 2;
+  std::stable_sort(all.begin(), all.end(), [](const Entry& a, const Entry& b) {
+    return a.where.theta_degrees < b.where.theta_degrees;
+  });
+  // The snapshot nearest the asked slope, else the middle of the window's; only that one is
+  // read.
+  std::vector<std::size_t> window;
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    if (all[i].group == storage::SnapshotGroup::window) window.push_back(i);
+  }
+  std::size_t chosen = window.empty() ? all.size() / 2 : window[window.size() / 2];
   if (theta) {
     for (std::size_t i = 0; i < all.size(); ++i) {
-      if (std::abs(all[i].theta_degrees - *theta) < std::abs(all[chosen].theta_degrees - *theta)) {
+      if (std::abs(all[i].where.theta_degrees - *theta) <
+          std::abs(all[chosen].where.theta_degrees - *theta)) {
         chosen = i;
       }
     }
   }
-  Result<Snapshot> snapshot = storage::read_snapshot(file, all[chosen].step);
+  const Entry& entry = all[chosen];
+  Result<Snapshot> snapshot = storage::read_snapshot(file, entry.where.step, entry.group);
   if (!snapshot.ok()) return problem(500, "the run file: " + snapshot.status().to_string());
   json document = api::network_to_json(network_view(snapshot.value()));
-  document["step"] = all[chosen].step;
+  ClusterSettings clusters = run_cluster_settings(*lookup.run);
+  if (xi) clusters.xi = *xi;
+  // network_view keeps every contact, in the snapshot's order, like the labels.
+  document["contacts"]["cluster"] = label_clusters(snapshot.value(), clusters);
+  document["critical_xi"] = clusters.xi;
+  document["step"] = entry.where.step;
+  document["survey"] = entry.group == storage::SnapshotGroup::survey;
   json available = json::array();
-  for (const storage::SnapshotEntry& entry : all) available.push_back(entry.theta_degrees);
+  for (const Entry& one : all) available.push_back(one.where.theta_degrees);
   document["snapshot_thetas"] = std::move(available);
   return json_ok(document);
 }
@@ -492,6 +488,7 @@ void register_api_routes(http::HttpServer& server, const ApiContext& context) {
   server.add_route("POST", "/beds", "/beds", bind(handle_create_bed), kMaxBedBodyBytes);
   server.add_route("GET", bed, "/beds/{id}", bind_read(handle_get_bed));
   server.add_route("GET", bed + "/data\\.json", "/beds/{id}/data.json", bind_read(handle_bed_data));
+  register_cluster_routes(server, context);
   register_study_routes(server, context);
   // Reached only when the static folder has no index.html.
   server.add_route("GET", "/", "/", handle_no_page);

@@ -114,6 +114,18 @@ std::optional<std::int64_t> parse_integer(const std::string& text) {
   return value;
 }
 
+std::vector<std::string> split_list(const std::string& text) {
+  std::vector<std::string> items;
+  std::size_t start = 0;
+  while (start <= text.size()) {
+    std::size_t end = text.find(',', start);
+    if (end == std::string::npos) end = text.size();
+    items.push_back(text.substr(start, end - start));
+    start = end + 1;
+  }
+  return items;
+}
+
 std::optional<double> parse_number(const std::string& text) {
   if (text.empty()) return std::nullopt;
   std::size_t used = 0;
@@ -233,6 +245,25 @@ Result<std::shared_ptr<const std::string>> load_texture(const ApiContext& contex
   auto document = std::make_shared<const std::string>(std::move(stored).value());
   context.textures->put(run.id, run.texture_etag, document);
   return std::shared_ptr<const std::string>(document);
+}
+
+Lookup find_run(const ApiContext& context, const http::Request& request) {
+  const std::string& id = request.path_params.at(0);
+  Result<std::optional<storage::RunRecord>> found = context.store->get(id);
+  if (!found.ok()) return {std::nullopt, problem(503, found.status().to_string())};
+  if (!found.value()) return {std::nullopt, problem(404, "no run '" + id + "'")};
+  return {std::move(*found.value()), std::nullopt};
+}
+
+Lookup find_finished_run(const ApiContext& context, const http::Request& request) {
+  Lookup lookup = find_run(context, request);
+  if (lookup.failure) return lookup;
+  if (lookup.run->status != storage::RunStatus::succeeded) {
+    const std::string status(storage::to_string(lookup.run->status));
+    return {std::nullopt, problem(409, "run '" + lookup.run->id + "' is " + status +
+                                           "; its results are served once it has succeeded")};
+  }
+  return lookup;
 }
 
 }  // namespace nscd::app

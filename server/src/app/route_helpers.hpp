@@ -10,6 +10,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "app/api_routes.hpp"
 #include "http/http_server.hpp"
@@ -35,6 +36,8 @@ std::optional<http::Response> check_token(const ApiContext& context, const http:
 /// Unknown query parameters are errors, like unknown body fields (SPEC section 4).
 Status check_query(const http::Request& request, std::initializer_list<std::string_view> allowed);
 std::optional<std::int64_t> parse_integer(const std::string& text);
+/// The items of a comma-separated query value ("a,b,,c" has an empty third item).
+std::vector<std::string> split_list(const std::string& text);
 std::optional<double> parse_number(const std::string& text);
 /// RFC 3339, or null.
 nlohmann::json optional_time(const std::optional<std::int64_t>& ms);
@@ -74,6 +77,15 @@ inline constexpr const char* kReplayedHeader = "Idempotent-Replayed";
 http::Response replay(
     const std::string& id, const std::string& prefix,
     const std::function<std::optional<nlohmann::json>(const std::string&)>& render);
+/// The run of a request's path (its first path parameter), or the response that explains why
+/// there is none (404, or 503 when the store cannot be read).
+struct Lookup {
+  std::optional<storage::RunRecord> run;
+  std::optional<http::Response> failure;
+};
+Lookup find_run(const ApiContext& context, const http::Request& request);
+/// The same for a run that has succeeded (its file is there); 409 while it has not.
+Lookup find_finished_run(const ApiContext& context, const http::Request& request);
 /// A body labelled as something else than JSON: the 415 to answer.
 std::optional<http::Response> check_json_type(const http::Request& request);
 

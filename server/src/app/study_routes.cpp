@@ -134,6 +134,7 @@ Result<json> current_summary(const ApiContext& context, const StudyRecord& study
             "summary", "the texture of run " + member.run.id + ": " + texture.status().to_string());
       }
       result.texture = parse_or_null(*texture.value());
+      result.result = parse_or_null(member.run.result_json);
     }
     results.push_back(std::move(result));
   }

@@ -8,7 +8,9 @@
 #include <string_view>
 #include <vector>
 
+#include "nscd/analysis/clusters.hpp"
 #include "nscd/analysis/texture.hpp"
+#include "nscd/api/cluster_json.hpp"
 #include "nscd/api/texture_json.hpp"
 #include "nscd/experiment/onset.hpp"
 #include "storage/run_file.hpp"
@@ -18,6 +20,7 @@ namespace {
 
 constexpr const char* kUsage =
     "usage: granular analyse FILE.h5 [--texture OUT.json] [--window DEG] [--theta-c DEG]\n"
+    "                        [--clusters OUT.json] [--xi XI]\n"
     "                        [--time-step H] [--onset-energy E] [--onset-flow-energy E]\n"
     "                        [--onset-persistence-time T]\n"
     "\n"
@@ -26,7 +29,9 @@ constexpr const char* kUsage =
     "/snapshots in [theta_c - window, theta_c]; writes the texture document to standard output\n"
     "or OUT.json and a summary (theta_c, precursors) to standard error. The time step comes\n"
     "from the file's root attribute time_step unless --time-step is given; --theta-c skips the\n"
-    "criterion.\n";
+    "criterion. --clusters writes the critical contacts' clusters of every snapshot (/survey and\n"
+    "/snapshots) and the precursor bursts of /series there, the document of\n"
+    "GET /runs/{id}/clusters, with critical contacts at eta >= 1 - XI (default 0).\n";
 
 int fail(const std::string& message) {
   std::fprintf(stderr, "granular analyse: %s\n", message.c_str());
@@ -45,6 +50,8 @@ std::optional<double> number(const char* text) {
 int analyse_command(int argc, char** argv) {
   std::string file;
   std::optional<std::string> texture_out;
+  std::optional<std::string> clusters_out;
+  ClusterSettings clusters;
   std::optional<double> theta_c;
   std::optional<double> time_step;
   double window = 3.0;
@@ -59,6 +66,10 @@ int analyse_command(int argc, char** argv) {
     if (valued && i + 1 >= argc) return fail(std::string(arg) + " needs a value");
     if (arg == "--texture") {
       texture_out = argv[++i];
+      continue;
+    }
+    if (arg == "--clusters") {
+      clusters_out = argv[++i];
       continue;
     }
     if (!valued) {
@@ -80,6 +91,8 @@ int analyse_command(int argc, char** argv) {
       onset.flow_energy = *value;
     } else if (arg == "--onset-persistence-time") {
       onset.persistence_time = *value;
+    } else if (arg == "--xi") {
+      clusters.xi = *value;
     } else {
       return fail("unknown option " + std::string(arg) + "\n" + kUsage);
     }
@@ -113,6 +126,23 @@ int analyse_command(int argc, char** argv) {
 
   Result<std::vector<Snapshot>> snapshots = storage::read_snapshots(file);
   if (!snapshots.ok()) return fail(snapshots.status().to_string());
+  if (clusters_out) {
+    Result<std::vector<Snapshot>> survey =
+        storage::read_snapshots(file, storage::SnapshotGroup::survey);
+    if (!survey.ok()) return fail(survey.status().to_string());
+    Result<std::vector<SeriesPoint>> series = storage::read_series(file);
+    if (!series.ok()) return fail(series.status().to_string());
+    std::vector<const Snapshot*> all;
+    for (const Snapshot& snapshot : survey.value()) all.push_back(&snapshot);
+    for (const Snapshot& snapshot : snapshots.value()) all.push_back(&snapshot);
+    Result<ClusterReport> report = analyse_run_clusters(all, series.value(), theta_c, clusters);
+    if (!report.ok()) return fail(report.status().to_string());
+    std::ofstream out(*clusters_out, std::ios::binary);
+    out << api::clusters_to_json(report.value(), *theta_c - window, *theta_c).dump() << '\n';
+    if (!out) return fail("could not write " + *clusters_out);
+    std::fprintf(stderr, "granular analyse: clusters of %zu snapshots (%zu of the survey)\n",
+                 all.size(), survey.value().size());
+  }
   std::vector<Snapshot> inside;
   for (Snapshot& snapshot : snapshots.value()) {
     if (snapshot.theta_degrees >= *theta_c - window - 1e-9 &&

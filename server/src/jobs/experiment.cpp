@@ -14,6 +14,7 @@
 #include <thread>
 #include <utility>
 
+#include "nscd/api/cluster_json.hpp"
 #include "nscd/api/hash.hpp"
 #include "nscd/api/texture_json.hpp"
 #include "storage/checkpoint_file.hpp"
@@ -118,7 +119,15 @@ std::string outcome_json(const ExperimentOutcome& outcome, double bed_seconds) {
       .dump();
 }
 
-// The texture analysis and the run file, from a finished tilt.
+// Every snapshot of a tilt, the window's and the survey's.
+std::vector<const Snapshot*> run_snapshots(const TiltResult& result) {
+  std::vector<const Snapshot*> all;
+  for (const Snapshot& snapshot : result.survey) all.push_back(&snapshot);
+  for (const Snapshot& snapshot : result.snapshots) all.push_back(&snapshot);
+  return all;
+}
+
+// The analyses and the run file, from a finished tilt.
 Result<ExperimentOutcome> analyse_and_record(const api::RunParams& params,
                                              ExperimentOutcome outcome,
                                              const ExperimentSetup& setup) {
@@ -129,6 +138,14 @@ Result<ExperimentOutcome> analyse_and_record(const api::RunParams& params,
   if (!texture.ok()) return texture.status();
   outcome.texture = std::move(texture).value();
   outcome.texture_json = api::texture_to_json(outcome.texture).dump();
+  Result<ClusterReport> clusters =
+      analyse_run_clusters(run_snapshots(outcome.result), outcome.result.series,
+                           outcome.result.theta_c, api::to_cluster_settings(params));
+  if (!clusters.ok()) return clusters.status();
+  outcome.clusters = std::move(clusters).value();
+  outcome.clusters_json =
+      api::clusters_to_json(outcome.clusters, outcome.result.window_low, outcome.result.window_high)
+          .dump();
   outcome.analysis_seconds = seconds_since(analysis_start);
 
   const auto write_start = Clock::now();
@@ -138,6 +155,8 @@ Result<ExperimentOutcome> analyse_and_record(const api::RunParams& params,
   content.result = &outcome.result;
   content.texture = &outcome.texture;
   content.texture_json = outcome.texture_json;
+  content.clusters = &outcome.clusters;
+  content.clusters_json = outcome.clusters_json;
   const Status status = storage::write_run_file(setup.run_file, content);
   if (!status.ok()) return status;
   outcome.write_seconds = seconds_since(write_start);
@@ -294,6 +313,11 @@ nlohmann::json run_result_json(const ExperimentOutcome& outcome, double wall_sec
         {"solid_fraction", r.bed.solid_fraction},
         {"settled", r.bed.settled}}},
       {"precursors", precursors_json(r.precursors)},
+      {"precursor_bursts", api::precursor_bursts_to_json(outcome.clusters.precursors)},
+      {"survey_snapshots", r.survey.size()},
+      {"susceptibility_peak", optional_number(outcome.clusters.susceptibility_peak)},
+      {"cluster_exponent", outcome.clusters.fit ? optional_number(outcome.clusters.fit->exponent)
+                                                : nlohmann::json(nullptr)},
       {"relax_steps", r.relax_steps},
       {"tilt_steps", r.tilt_steps},
       {"unconverged_steps", r.unconverged_steps},

@@ -17,6 +17,7 @@
 #include <optional>
 #include <string>
 
+#include "nscd/analysis/clusters.hpp"
 #include "nscd/analysis/texture.hpp"
 #include "nscd/api/bed_document.hpp"
 #include "nscd/api/run_params.hpp"
@@ -65,6 +66,8 @@ struct ExperimentOutcome {
   TiltResult result;
   TextureReport texture;
   std::string texture_json;
+  ClusterReport clusters;
+  std::string clusters_json;
   bool bed_from_cache = false;
   double tilt_rate_per_time = 0.0;  ///< degrees per sqrt(D/g): tilt_rate / time_step
   double analysis_seconds = 0.0;

@@ -89,6 +89,51 @@ void write_texture(Writer& w, hid_t file, const TextureReport& t, const std::str
   w.text_dataset(g, "document", document);
 }
 
+void write_clusters(Writer& w, hid_t file, const ClusterReport& report,
+                    const std::string& document) {
+  Id group = w.group(file, "clusters");
+  const hid_t g = group.get();
+  w.attribute(g, "xi", report.settings.xi);
+  w.attribute(g, "theta_c", or_nan(report.theta_c));
+  w.attribute(g, "exponent", report.fit ? report.fit->exponent : std::nan(""));
+  w.attribute(g, "exponent_error", report.fit ? report.fit->exponent_error : std::nan(""));
+  w.attribute(g, "susceptibility_peak", or_nan(report.susceptibility_peak));
+  std::vector<double> theta, fraction, extent_x, extent_y, susceptibility, random_susceptibility,
+      correlation;
+  std::vector<std::int64_t> step, critical, clusters, largest_contacts, largest_grains;
+  for (const ClusterSnapshot& s : report.snapshots) {
+    theta.push_back(s.theta_degrees);
+    step.push_back(s.step);
+    critical.push_back(s.critical);
+    fraction.push_back(s.critical_fraction);
+    clusters.push_back(s.clusters);
+    largest_contacts.push_back(s.largest_contacts);
+    largest_grains.push_back(s.largest_grains);
+    extent_x.push_back(s.largest_extent_x);
+    extent_y.push_back(s.largest_extent_y);
+    susceptibility.push_back(s.susceptibility);
+    random_susceptibility.push_back(s.random_susceptibility);
+    correlation.push_back(s.correlation_length);
+  }
+  w.doubles(g, "theta", theta);
+  w.ints(g, "step", step);
+  w.ints(g, "critical", critical);
+  w.doubles(g, "critical_fraction", fraction);
+  w.ints(g, "clusters", clusters);
+  w.ints(g, "largest_contacts", largest_contacts);
+  w.ints(g, "largest_grains", largest_grains);
+  w.doubles(g, "largest_extent_x", extent_x);
+  w.doubles(g, "largest_extent_y", extent_y);
+  w.doubles(g, "susceptibility", susceptibility);
+  w.doubles(g, "random_susceptibility", random_susceptibility);
+  w.doubles(g, "correlation_length", correlation);
+  w.text_dataset(g, "document", document);
+}
+
+const char* group_name(SnapshotGroup group) {
+  return group == SnapshotGroup::survey ? "survey" : "snapshots";
+}
+
 }  // namespace
 
 Status write_run_file(const std::filesystem::path& path, const RunFileContent& content) {
@@ -122,6 +167,11 @@ Status write_run_file(const std::filesystem::path& path, const RunFileContent& c
       Id snapshots = w.group(file, "snapshots");
       for (const Snapshot& snapshot : r.snapshots)
         hdf5::write_snapshot(w, snapshots.get(), snapshot);
+      Id survey = w.group(file, "survey");
+      for (const Snapshot& snapshot : r.survey) hdf5::write_snapshot(w, survey.get(), snapshot);
+    }
+    if (content.clusters != nullptr) {
+      write_clusters(w, file, *content.clusters, content.clusters_json);
     }
     if (content.texture != nullptr) {
       write_texture(w, file, *content.texture, content.texture_json);
@@ -131,10 +181,11 @@ Status write_run_file(const std::filesystem::path& path, const RunFileContent& c
 
 namespace {
 
-// The names of the groups under /snapshots, in increasing step (they are zero-padded).
+// The names of the groups under /snapshots or /survey, in increasing step (they are
+// zero-padded).
 Result<std::vector<std::string>> snapshot_names(hid_t group) {
   H5G_info_t info;
-  if (H5Gget_info(group, &info) < 0) return Status::failure("storage", "bad /snapshots");
+  if (H5Gget_info(group, &info) < 0) return Status::failure("storage", "bad snapshot group");
   std::vector<std::string> names;
   for (hsize_t k = 0; k < info.nlinks; ++k) {
     char name[64];
@@ -147,19 +198,23 @@ Result<std::vector<std::string>> snapshot_names(hid_t group) {
   return names;
 }
 
-// A run file opened with its /snapshots group and the names of its snapshots; the caller
-// holds the HDF5 lock.
+// A run file opened with one group of snapshots and their names; the caller holds the HDF5
+// lock. A file without /survey (written before it) has an empty survey.
 struct SnapshotsGroup {
   Id file;
   Id group;
   std::vector<std::string> names;
 };
 
-Result<SnapshotsGroup> open_snapshots(const std::filesystem::path& path) {
+Result<SnapshotsGroup> open_snapshots(const std::filesystem::path& path, SnapshotGroup which) {
   Result<Id> file = open_file(path);
   if (!file.ok()) return file.status();
-  Id group(H5Gopen2(file.value().get(), "snapshots", H5P_DEFAULT), H5Gclose);
-  if (!group.ok()) return Status::failure("storage", "no /snapshots in the file");
+  const char* name = group_name(which);
+  if (which == SnapshotGroup::survey && H5Lexists(file.value().get(), name, H5P_DEFAULT) <= 0) {
+    return SnapshotsGroup{std::move(file).value(), Id(-1, H5Gclose), {}};
+  }
+  Id group(H5Gopen2(file.value().get(), name, H5P_DEFAULT), H5Gclose);
+  if (!group.ok()) return Status::failure("storage", std::string("no /") + name + " in the file");
   Result<std::vector<std::string>> names = snapshot_names(group.get());
   if (!names.ok()) return names.status();
   return SnapshotsGroup{std::move(file).value(), std::move(group), std::move(names).value()};
@@ -167,10 +222,11 @@ Result<SnapshotsGroup> open_snapshots(const std::filesystem::path& path) {
 
 }  // namespace
 
-Result<std::vector<Snapshot>> read_snapshots(const std::filesystem::path& path) {
+Result<std::vector<Snapshot>> read_snapshots(const std::filesystem::path& path,
+                                             SnapshotGroup which) {
   std::lock_guard lock(hdf5_mutex());
   hdf5::silence_errors();
-  Result<SnapshotsGroup> opened = open_snapshots(path);
+  Result<SnapshotsGroup> opened = open_snapshots(path, which);
   if (!opened.ok()) return opened.status();
   const Id& group = opened.value().group;
   std::vector<Snapshot> snapshots;
@@ -182,10 +238,11 @@ Result<std::vector<Snapshot>> read_snapshots(const std::filesystem::path& path) 
   return snapshots;
 }
 
-Result<std::vector<SnapshotEntry>> list_snapshots(const std::filesystem::path& path) {
+Result<std::vector<SnapshotEntry>> list_snapshots(const std::filesystem::path& path,
+                                                  SnapshotGroup which) {
   std::lock_guard lock(hdf5_mutex());
   hdf5::silence_errors();
-  Result<SnapshotsGroup> opened = open_snapshots(path);
+  Result<SnapshotsGroup> opened = open_snapshots(path, which);
   if (!opened.ok()) return opened.status();
   const Id& group = opened.value().group;
   std::vector<SnapshotEntry> entries;
@@ -203,12 +260,14 @@ Result<std::vector<SnapshotEntry>> list_snapshots(const std::filesystem::path& p
   return entries;
 }
 
-Result<Snapshot> read_snapshot(const std::filesystem::path& path, std::int64_t step) {
+Result<Snapshot> read_snapshot(const std::filesystem::path& path, std::int64_t step,
+                               SnapshotGroup which) {
   std::lock_guard lock(hdf5_mutex());
   hdf5::silence_errors();
-  Result<SnapshotsGroup> opened = open_snapshots(path);
+  Result<SnapshotsGroup> opened = open_snapshots(path, which);
   if (!opened.ok()) return opened.status();
   const Id& group = opened.value().group;
+  if (!group.ok()) return Status::failure("step", "no snapshot at step " + std::to_string(step));
   char name[32];
   std::snprintf(name, sizeof name, "%06lld", static_cast<long long>(step));
   if (H5Lexists(group.get(), name, H5P_DEFAULT) <= 0) {
@@ -250,6 +309,22 @@ Result<std::string> read_texture_json(const std::filesystem::path& path) {
     return Status::failure("storage", "no /texture/document in the file");
   }
   return document;
+}
+
+Result<std::optional<std::string>> read_clusters_json(const std::filesystem::path& path) {
+  std::lock_guard lock(hdf5_mutex());
+  hdf5::silence_errors();
+  Result<Id> file = open_file(path);
+  if (!file.ok()) return file.status();
+  if (H5Lexists(file.value().get(), "clusters", H5P_DEFAULT) <= 0) {
+    return std::optional<std::string>();
+  }
+  Id group(H5Gopen2(file.value().get(), "clusters", H5P_DEFAULT), H5Gclose);
+  std::string document;
+  if (!group.ok() || !read_text(group.get(), "document", true, document)) {
+    return Status::failure("storage", "no /clusters/document in the file");
+  }
+  return std::optional<std::string>(std::move(document));
 }
 
 Status write_bed_file(const std::filesystem::path& path, const BedState& bed,

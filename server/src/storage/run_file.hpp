@@ -6,6 +6,10 @@
 //                     grain_position (N x 2), grain_radius (N), grain_fixed (N, uint8),
 //                     contact_grains (Nc x 2, int32), contact_normal (Nc x 2),
 //                     contact_force (Nc x 2: f_N, f_T), contact_point (Nc x 2)
+//   /survey/<NNNNNN>  the survey's snapshots outside the window (TiltSettings::survey_every),
+//                     laid out like /snapshots
+//   /clusters         the critical contacts' clusters of every snapshot (both groups) as
+//                     datasets, and "document": the exact JSON of GET /runs/{id}/clusters
 //   /texture          the statistics of SPEC section 3 as datasets and attributes (a null of
 //                     the JSON is NaN here), and "document": the exact JSON the API serves
 // Files are written under a temporary name (<name>.<writer>.partial) and renamed into place,
@@ -14,10 +18,12 @@
 
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
 
+#include "nscd/analysis/clusters.hpp"
 #include "nscd/analysis/texture.hpp"
 #include "nscd/experiment/tilt.hpp"
 #include "nscd/snapshot.hpp"
@@ -31,26 +37,37 @@ struct RunFileContent {
   const TiltResult* result = nullptr;
   const TextureReport* texture = nullptr;
   std::string texture_json;  ///< the document of GET /runs/{id}/texture
+  const ClusterReport* clusters = nullptr;
+  std::string clusters_json;  ///< the document of GET /runs/{id}/clusters
 };
+
+/// The two groups of snapshots of a run file: the window's (/snapshots, those the texture
+/// pools) and the survey's (/survey, absent from files written before it: read as empty).
+enum class SnapshotGroup { window, survey };
 
 Status write_run_file(const std::filesystem::path& path, const RunFileContent& content);
 
 /// The snapshots stored in a run file, in increasing step.
-Result<std::vector<Snapshot>> read_snapshots(const std::filesystem::path& path);
+Result<std::vector<Snapshot>> read_snapshots(const std::filesystem::path& path,
+                                             SnapshotGroup group = SnapshotGroup::window);
 /// Where a run file's snapshots were taken, in increasing step, without their data.
 struct SnapshotEntry {
   std::int64_t step = 0;
   double theta_degrees = 0.0;
 };
-Result<std::vector<SnapshotEntry>> list_snapshots(const std::filesystem::path& path);
+Result<std::vector<SnapshotEntry>> list_snapshots(const std::filesystem::path& path,
+                                                  SnapshotGroup group = SnapshotGroup::window);
 /// One snapshot of a run file, by its step.
-Result<Snapshot> read_snapshot(const std::filesystem::path& path, std::int64_t step);
+Result<Snapshot> read_snapshot(const std::filesystem::path& path, std::int64_t step,
+                               SnapshotGroup group = SnapshotGroup::window);
 /// The series stored in a run file.
 Result<std::vector<SeriesPoint>> read_series(const std::filesystem::path& path);
 /// A numeric root attribute of a run file (a parameter such as "time_step").
 Result<double> read_root_attribute(const std::filesystem::path& path, const char* name);
 /// The texture document stored in a run file.
 Result<std::string> read_texture_json(const std::filesystem::path& path);
+/// The clusters document stored in a run file; nullopt for a file written before it.
+Result<std::optional<std::string>> read_clusters_json(const std::filesystem::path& path);
 
 /// Removes the temporary files in `directory` that a writer which is no longer alive left
 /// behind (a kill -9 in the middle of a write); a live writer's file is left alone, so a CLI

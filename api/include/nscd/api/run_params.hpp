@@ -20,6 +20,7 @@
 #include <string>
 #include <string_view>
 
+#include "nscd/analysis/clusters.hpp"
 #include "nscd/experiment/tilt.hpp"
 #include "nscd/settings.hpp"
 #include "nscd/status.hpp"
@@ -74,6 +75,13 @@ struct RunParams {
   double window = 3.0;
   /// Degrees between two contact snapshots. Range [tilt_rate, window]. Default 0.1.
   double snapshot_every = 0.1;
+  /// Degrees between two snapshots of the survey, kept over the whole tilt for the critical
+  /// contacts' clusters (GET /runs/{id}/clusters); rounded to a multiple of snapshot_every
+  /// (at least one). Range [0, 80]; 0 keeps none. Default 0.5.
+  double survey_every = 0.5;
+  /// Critical contacts: eta >= 1 - critical_xi (within 1e-9). Range [0, 1]. Default 0 (the
+  /// friction fully mobilised).
+  double critical_xi = 0.0;
   /// Steps between two recorded points of the series. Range [1, 10000]. Default 1.
   int series_every = 1;
   /// Rest: mean kinetic energy per free grain below which the bed is at rest, in m g D.
@@ -143,6 +151,9 @@ bool bed_id_is_valid(std::string_view id);
 /// The core's settings of the run. bed.seed and world.solver.order_seed are both `seed`;
 /// world.periodic_width is `width`; the rest of the core's settings keep their defaults.
 TiltSettings to_tilt_settings(const RunParams& params);
+
+/// The settings of the run's cluster analysis: xi is critical_xi, the rest the core's defaults.
+ClusterSettings to_cluster_settings(const RunParams& params);
 
 /// Key of the prepared bed: 16 lower-case hex digits of the 64-bit FNV-1a of the canonical
 /// JSON (sorted keys, shortest round-trip numbers) of exactly the fields that determine it:

@@ -60,7 +60,8 @@ Result<std::vector<StudyRun>> expand_study(const StudySpec& spec);
 nlohmann::json to_json(const StudySpec& spec);
 
 /// The quantities a summary aggregates, by name, in order: theta_c, p_xi_0, p_xi_005, a_0,
-/// a_all, fabric_direction, stress_direction, weak_fraction_c005, low_mobilisation.
+/// a_all, fabric_direction, stress_direction, weak_fraction_c005, low_mobilisation (from the
+/// texture documents), cluster_exponent, susceptibility_peak (from the runs' results).
 const std::vector<std::string>& summary_quantities();
 
 /// One run as the summary sees it.
@@ -70,6 +71,9 @@ struct StudyRunResult {
   nlohmann::json point = nlohmann::json::object();
   /// The run's texture document (SPEC section 3) when it succeeded; null otherwise.
   nlohmann::json texture = nullptr;
+  /// The `result` of its run resource (the clusters' exponent and susceptibility peak);
+  /// null when it has none.
+  nlohmann::json result = nullptr;
 };
 
 /// A sample's mean, standard deviation (n - 1 in the denominator) and the 95 % interval of the

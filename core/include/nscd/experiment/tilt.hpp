@@ -50,6 +50,12 @@ struct TiltSettings {
   double window = 3.0;
   /// Degrees between two contact snapshots. Range [tilt_rate, window].
   double snapshot_every = 0.1;
+  /// Degrees between two snapshots of the survey: the snapshots kept over the whole tilt,
+  /// outside the window too, for the critical contacts' clusters against theta
+  /// (analysis/clusters.hpp). Rounded to a multiple of snapshot_every (at least one), so that
+  /// the survey's snapshots are snapshots of the window where they fall in it; 0 keeps none.
+  /// Range [0, 80]. Default 0.5.
+  double survey_every = 0.5;
   /// Steps between two points of the series. Range [1, 10000].
   int series_every = 1;
   OnsetSettings onset;
@@ -103,8 +109,9 @@ struct TiltCheckpoint {
   WorldState world;
   OnsetState onset;
   std::vector<SeriesPoint> series;
-  /// The snapshots kept so far: those that may still fall in the window below theta_c. Shared
-  /// with the run, which never changes one: taking a checkpoint copies no contact.
+  /// The snapshots kept so far: those that may still fall in the window below theta_c, and
+  /// the survey's. Shared with the run, which never changes one: taking a checkpoint copies no
+  /// contact.
   std::vector<std::shared_ptr<const Snapshot>> snapshots;
   std::int64_t relax_steps = 0;
   std::int64_t unconverged_steps = 0;
@@ -149,7 +156,9 @@ struct TiltResult {
   double window_low = 0.0;       ///< the averaging window actually used
   double window_high = 0.0;
   std::vector<SeriesPoint> series;
-  std::vector<Snapshot> snapshots;    ///< those inside the window, in increasing theta
+  std::vector<Snapshot> snapshots;  ///< those inside the window, in increasing theta
+  /// The survey's snapshots outside the window (TiltSettings::survey_every), increasing theta.
+  std::vector<Snapshot> survey;
   std::vector<Precursor> precursors;  ///< in increasing theta
   std::int64_t relax_steps = 0;
   std::int64_t tilt_steps = 0;
