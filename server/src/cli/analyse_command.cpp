@@ -6,6 +6,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "nscd/analysis/clusters.hpp"
@@ -99,16 +100,21 @@ int analyse_command(int argc, char** argv) {
   }
   if (file.empty()) return fail(std::string("no file\n") + kUsage);
 
+  // The series feeds the onset criterion and the precursor bursts: read once for both.
+  std::vector<SeriesPoint> series;
+  if (!theta_c || clusters_out) {
+    Result<std::vector<SeriesPoint>> read = storage::read_series(file);
+    if (!read.ok()) return fail(read.status().to_string());
+    series = std::move(read).value();
+  }
   if (!theta_c) {
     if (!time_step) {
       Result<double> stored = storage::read_root_attribute(file, "time_step");
       if (!stored.ok()) return fail(stored.status().to_string() + " (give --time-step)");
       time_step = stored.value();
     }
-    Result<std::vector<SeriesPoint>> series = storage::read_series(file);
-    if (!series.ok()) return fail(series.status().to_string());
     OnsetDetector detector(onset, *time_step);
-    for (const SeriesPoint& point : series.value()) {
+    for (const SeriesPoint& point : series) {
       detector.observe(point.theta, point.step, point.kinetic_energy);
     }
     if (!detector.confirmed()) return fail("no avalanche in the series by this criterion");
@@ -130,12 +136,10 @@ int analyse_command(int argc, char** argv) {
     Result<std::vector<Snapshot>> survey =
         storage::read_snapshots(file, storage::SnapshotGroup::survey);
     if (!survey.ok()) return fail(survey.status().to_string());
-    Result<std::vector<SeriesPoint>> series = storage::read_series(file);
-    if (!series.ok()) return fail(series.status().to_string());
     std::vector<const Snapshot*> all;
     for (const Snapshot& snapshot : survey.value()) all.push_back(&snapshot);
     for (const Snapshot& snapshot : snapshots.value()) all.push_back(&snapshot);
-    Result<ClusterReport> report = analyse_run_clusters(all, series.value(), theta_c, clusters);
+    Result<ClusterReport> report = analyse_run_clusters(all, series, theta_c, clusters);
     if (!report.ok()) return fail(report.status().to_string());
     std::ofstream out(*clusters_out, std::ios::binary);
     out << api::clusters_to_json(report.value(), *theta_c - window, *theta_c).dump() << '\n';

@@ -17,7 +17,7 @@ namespace nscd::api {
 ///             susceptibility, random_susceptibility, correlation_length} (arrays indexed
 ///             alike, increasing theta),
 ///  distributions [{theta, step, edges, count, density}],
-///  fit {exponent, exponent_error, prefactor, low, high, points} | null,
+///  fit {exponent, exponent_error, prefactor, low, high, points} | null, fit_range [lo, hi],
 ///  susceptibility_peak, susceptibility_peak_theta,
 ///  precursors [{theta_start, theta_peak, theta_end, baseline, peak_energy, energy_released,
 ///               grains_moved, snapshot_before, snapshot_after}],
