@@ -3,6 +3,7 @@ find_package(nlohmann_json 3.10 REQUIRED)
 add_library(nscd_api
   src/run_params.cpp
   src/texture_json.cpp
+  src/csv.cpp
   src/cluster_json.cpp
   src/errors.cpp
   src/bed_document.cpp

@@ -145,18 +145,25 @@ paths:
       summary: The texture document of SPEC section 3 (the same as `granular run --texture`).
       parameters:
         - {name: If-None-Match, in: header, schema: {type: string}}
+        - {$ref: "#/components/parameters/Format"}
       responses:
         "200":
-          description: The document; ETag is strong and stable for the run.
+          description: The document; ETag is strong and stable for the run (JSON only). As CSV,
+            its per-xi arrays, one row per xi (xi, p_xi, mean_force, fabric_lambda1,
+            fabric_lambda2, fabric_anisotropy, fabric_direction; an undefined value is an
+            empty field).
           headers:
             ETag: {schema: {type: string}}
           content:
             application/json:
               schema: {$ref: "#/components/schemas/Texture"}
+            text/csv:
+              schema: {type: string}
         "304": {description: Not modified (If-None-Match matched the ETag).}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/Problem"}
         "409": {$ref: "#/components/responses/NotSucceeded"}
+        "422": {$ref: "#/components/responses/ValidationProblem"}
   /runs/{id}/series:
     parameters:
       - {$ref: "#/components/parameters/RunId"}
@@ -167,12 +174,16 @@ paths:
           in: query
           description: Keep points 0, every, 2 every, ... and the last one.
           schema: {type: integer, minimum: 1, maximum: 1000000, default: 1}
+        - {$ref: "#/components/parameters/Format"}
       responses:
         "200":
-          description: The series.
+          description: The series; as CSV, one row per kept point (step, theta, mean_eta,
+            kinetic_energy, contacts, iterations, residual, converged as 1 or 0, penetration).
           content:
             application/json:
               schema: {$ref: "#/components/schemas/Series"}
+            text/csv:
+              schema: {type: string}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/Problem"}
         "409": {$ref: "#/components/responses/NotSucceeded"}
@@ -242,6 +253,26 @@ paths:
           content:
             application/x-hdf5:
               schema: {type: string, contentMediaType: application/x-hdf5}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/Problem"}
+        "409": {$ref: "#/components/responses/NotSucceeded"}
+  /runs/{id}/data.xmf:
+    parameters:
+      - {$ref: "#/components/parameters/RunId"}
+    get:
+      summary: The XDMF description of the run's HDF5 file, for ParaView (docs/paraview.md).
+      description: Two temporal collections over every snapshot (the survey's and the
+        window's), theta in degrees as the time. "grains" are points with radius, fixed,
+        velocity and angular_velocity; "contacts" are lines between the two grains' centres
+        with force (f_N, f_T), eta, F_over_F_h and crosses_seam (1 for a contact across the
+        periodic seam, whose line spans the bed). It names the HDF5 file as data.h5's download
+        is named (<id>.h5), so that the two saved in one folder open together.
+      responses:
+        "200":
+          description: The XML.
+          content:
+            application/xml:
+              schema: {type: string}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/Problem"}
         "409": {$ref: "#/components/responses/NotSucceeded"}
@@ -497,6 +528,13 @@ components:
   securitySchemes:
     bearer: {type: http, scheme: bearer}
   parameters:
+    Format:
+      name: format
+      in: query
+      required: false
+      description: json (the default) or csv (RFC 4180 with a header row, served as an attachment
+        for spreadsheets and pandas.read_csv); any other value is a 422 naming format.
+      schema: {type: string, enum: [json, csv], default: json}
     IdempotencyKey:
       name: Idempotency-Key
       in: header

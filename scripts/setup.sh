@@ -33,6 +33,14 @@ test_packages=(
   # Debian's split packages rather than the slurm-wlm metapackage, which only pulls in these
   # three; munge authenticates the clients to the daemons.
   slurmctld slurmd slurm-client munge
+  # The Python examples (examples/, docs/python.md) and the XDMF check of the integration
+  # test: h5py reads the run files, matplotlib draws headless, requests drives the service.
+  python3-h5py python3-matplotlib python3-numpy python3-requests python3-pandas
+  # The image's test (scripts/container-test.sh): podman builds and runs docker/Dockerfile,
+  # debootstrap makes its bookworm base where no image registry is reachable. runc named,
+  # so that podman's "crun | runc" dependency is not met by crun alone: crun starts no
+  # container on a host with cgroups in hybrid mode (the project's machine), runc does.
+  podman runc debootstrap
 )
 
 case "${1:-}" in

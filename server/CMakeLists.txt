@@ -2,7 +2,7 @@ find_package(HDF5 REQUIRED COMPONENTS C)
 
 # The HDF5 files of runs and of cached beds.
 add_library(nscd_storage src/storage/hdf5_io.cpp src/storage/run_file.cpp
-                         src/storage/checkpoint_file.cpp)
+                         src/storage/checkpoint_file.cpp src/storage/xdmf.cpp)
 add_library(nscd::storage ALIAS nscd_storage)
 target_include_directories(nscd_storage PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/src>)
 target_link_libraries(nscd_storage

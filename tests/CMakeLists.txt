@@ -29,6 +29,7 @@ if(GRANULAR_BUILD_TESTS)
     api/run_params_test.cpp
     api/run_params_fuzz_test.cpp
     api/texture_json_test.cpp
+    api/csv_test.cpp
     api/cluster_json_test.cpp
     api/bed_document_test.cpp
     api/study_test.cpp
@@ -104,11 +105,21 @@ endif()
 if(GRANULAR_BUILD_TESTS AND TARGET granular-server)
   find_program(GRANULAR_PYTHON3 NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
   find_program(GRANULAR_PYTHON3 NAMES python3)
+  # Under the sanitizers the server is three to four times slower and its throughput means
+  # nothing: one kill of each kind (and of each checkpoint moment) and a shorter load there,
+  # for CI's time; the same checks.
+  if(GRANULAR_SANITIZE)
+    set(granular_crash_args "crash\;--kills\;5\;--checkpoint-kills\;2")
+    set(granular_load_args "load\;--seconds\;2\;--wrk-seconds\;1")
+  else()
+    set(granular_crash_args "crash\;--kills\;8\;--checkpoint-kills\;3")
+    set(granular_load_args "load\;--seconds\;5\;--wrk-seconds\;2")
+  endif()
   set(granular_reliability_suites
       "bad_input\;--count\;3000"
-      "crash\;--kills\;8\;--checkpoint-kills\;3"
+      "${granular_crash_args}"
       "disk_full"
-      "load\;--seconds\;5\;--wrk-seconds\;2"
+      "${granular_load_args}"
       "determinism"
       "access")
   foreach(suite IN LISTS granular_reliability_suites)
@@ -134,4 +145,11 @@ if(GRANULAR_BUILD_TESTS)
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/executor_test.sh
                    $<TARGET_FILE:granular-server> $<TARGET_FILE:granular>)
   set_tests_properties(slurm.executor PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77 LABELS slurm)
+endif()
+
+# The container image (docker/Dockerfile) built and run with podman (tests/container), and the
+# Python examples (examples/) against the real server: release pass only (CMakePresets.json).
+if(GRANULAR_BUILD_TESTS AND TARGET granular-server)
+  add_subdirectory(container)
+  add_subdirectory(examples)
 endif()

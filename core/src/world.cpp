@@ -2,13 +2,13 @@
 #include "nscd/world.hpp"
 
 #include <algorithm>
-#include <bit>
 #include <cmath>
 #include <tuple>
 
 #include "bodies.hpp"
 #include "collision/cell_list.hpp"
 #include "contact/contact_set.hpp"
+#include "nscd/fnv1a.hpp"
 #include "solver/gauss_seidel.hpp"
 
 namespace nscd {
@@ -517,7 +517,9 @@ Snapshot World::snapshot(double theta_degrees) const {
   snapshot.friction = impl_->settings.friction;
   snapshot.grains.reserve(bodies.count());
   for (int i = 0; i < bodies.count(); ++i) {
-    snapshot.grains.push_back({bodies.position[i], bodies.radius[i], bodies.fixed[i] != 0});
+    const BodyState& state = bodies.states[i];
+    snapshot.grains.push_back({bodies.position[i], bodies.radius[i], bodies.fixed[i] != 0,
+                               Vec2(state.vx, state.vy), state.w});
   }
   for (const ContactView& view : active_contacts()) {
     if (!view.b.valid()) continue;  // walls are not grains: the analysis sees grains only
@@ -528,25 +530,18 @@ Snapshot World::snapshot(double theta_degrees) const {
 }
 
 std::uint64_t World::state_hash() const {
-  // FNV-1a over the exact bits of every position, angle and velocity.
-  std::uint64_t hash = 0xcbf29ce484222325ull;
-  auto mix = [&hash](double value) {
-    const auto bits = std::bit_cast<std::uint64_t>(value);
-    for (int byte = 0; byte < 8; ++byte) {
-      hash ^= (bits >> (8 * byte)) & 0xffu;
-      hash *= 0x100000001b3ull;
-    }
-  };
+  // Over the exact bits of every position, angle and velocity.
+  Fnv1a hash;
   const BodySet& bodies = impl_->bodies;
   for (int i = 0; i < bodies.count(); ++i) {
-    mix(bodies.position[i].x());
-    mix(bodies.position[i].y());
-    mix(bodies.angle[i]);
-    mix(bodies.states[i].vx);
-    mix(bodies.states[i].vy);
-    mix(bodies.states[i].w);
+    hash.add(bodies.position[i].x());
+    hash.add(bodies.position[i].y());
+    hash.add(bodies.angle[i]);
+    hash.add(bodies.states[i].vx);
+    hash.add(bodies.states[i].vy);
+    hash.add(bodies.states[i].w);
   }
-  return hash;
+  return hash.value();
 }
 
 }  // namespace nscd

@@ -5,7 +5,8 @@
 // - nothing throws (parse_run_params, validate, to_json, the problem document and its dump);
 // - a rejection names at least one field; each named field is a key of the body or a known
 //   field (a cross-field bound), and a body that is not an object is named "" alone;
-// - an accepted body passes validate, keeps each value it was given, and round-trips:
+// - an accepted body gives settings the engine's own validation accepts (the tilt's, the
+//   cluster analysis's), keeps each value it was given, and round-trips:
 //   to_json -> parse_run_params gives the same parameters, to_json -> text -> JSON the same
 //   JSON.
 // The generator is a fixed-seed mt19937_64, so a failure names its case and replays.
@@ -123,8 +124,15 @@ const std::set<std::string>& known_fields() {
       return ::testing::AssertionSuccess();
     }
     const RunParams& params = parsed.value();
-    if (const Status valid = validate(params); !valid.ok()) {
-      return ::testing::AssertionFailure() << "accepted but invalid: " << valid.to_string();
+    // parse_run_params ends with validate(params), so asking it again would prove nothing: the
+    // engine's own validation of what the parameters become is the independent judge here.
+    if (const Status valid = validate(to_tilt_settings(params)); !valid.ok()) {
+      return ::testing::AssertionFailure()
+             << "accepted, but the engine refuses its tilt: " << valid.to_string();
+    }
+    if (const Status valid = validate(to_cluster_settings(params)); !valid.ok()) {
+      return ::testing::AssertionFailure()
+             << "accepted, but the cluster analysis refuses it: " << valid.to_string();
     }
     const json out = to_json(params);
     for (const auto& [key, value] : body.items()) {

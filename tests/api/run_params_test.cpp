@@ -124,14 +124,43 @@ TEST(RunParams, NullTakesTheDefault) {
   EXPECT_EQ(parsed.value(), RunParams{});
 }
 
+// The defaults written out by hand: the paper's bed and protocol (8000 grains of size ratio
+// 1.5 on 200 D, mu 0.5, 1e-3 degree per step of h = 0.0031, a 3-degree window) and the
+// solver's and the analyses' settings of README's table. A default changed in the code fails
+// here until it is changed here too, on purpose.
 TEST(RunParams, DefaultParamsJsonHasEveryFieldWithItsDefault) {
-  const json defaults = default_params_json();
-  EXPECT_EQ(defaults, to_json(RunParams{}));
-  EXPECT_EQ(defaults.size(), 30u);
-  EXPECT_EQ(defaults["grains"], 8000);
-  EXPECT_EQ(defaults["tilt_rate"], 1e-3);
-  EXPECT_EQ(defaults["sweep_order"], "ordered");
-  EXPECT_EQ(defaults["name"], "");
+  const json expected = {{"bed", ""},
+                         {"check_every", 5},
+                         {"convergence_norm", "qm16"},
+                         {"critical_xi", 0.0},
+                         {"episode_tolerance", 1e-3},
+                         {"friction", 0.5},
+                         {"grains", 8000},
+                         {"max_iterations", 2000},
+                         {"name", ""},
+                         {"onset_energy", 1e-3},
+                         {"onset_flow_energy", 1e-2},
+                         {"onset_persistence_time", 1.0},
+                         {"onset_run_past_time", 0.5},
+                         {"preparation_friction", 0.1},
+                         {"preparation_tolerance", 1e-3},
+                         {"seed", 1},
+                         {"series_every", 1},
+                         {"settle_energy", 1e-7},
+                         {"settle_time", 1.0},
+                         {"size_ratio", 1.5},
+                         {"snapshot_every", 0.1},
+                         {"survey_every", 0.5},
+                         {"sweep_order", "ordered"},
+                         {"theta_max", 40.0},
+                         {"theta_start", 0.0},
+                         {"tilt_rate", 1e-3},
+                         {"time_step", 0.0031},
+                         {"tolerance", 1e-4},
+                         {"width", 200.0},
+                         {"window", 3.0}};
+  EXPECT_EQ(default_params_json(), expected);
+  EXPECT_EQ(to_json(RunParams{}), expected);
 }
 
 TEST(RunParams, RoundTripOfDefaultsAndOfEveryFieldChanged) {

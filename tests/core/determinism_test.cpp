@@ -90,6 +90,18 @@ TEST(Determinism, VectorAndScalarUpdatesGiveTheSameBits) {
   }
 }
 
+// The other tests compare two runs of one build. These hashes were those of this engine (bed
+// protocol 5) when they were pinned, in the release and the sanitizer builds alike, on the
+// scalar and the AVX2 update: a change of the engine's results, or of the compiler's or the
+// maths library's arithmetic, shows here. Pin them again only for a change of the results
+// made on purpose, and say so in its commit.
+TEST(Determinism, PinnedStateHashesOfAPileAndARain) {
+  EXPECT_EQ(drop_hash(1, 4.0, false), 0x2c272e5723b57a61ull)
+      << std::hex << drop_hash(1, 4.0, false);
+  EXPECT_EQ(rain_hash(5, SweepOrder::ordered), 0x0a4b769cbf905c83ull)
+      << std::hex << rain_hash(5, SweepOrder::ordered);
+}
+
 // A clone taken mid-pile steps on with the bits of the original, shuffled order (the clone
 // carries the order's generator) and two threads (it brings a team of its own) included.
 TEST(Determinism, ACloneStepsOnWithTheSameBits) {

@@ -284,11 +284,11 @@ test('opening a run from the table pushes /?run=<id> and draws the six figures f
   assertClose(trace(fig1, 'series-energy').y, series.kinetic_energy.map((e) => (e > 0 ? e : null)), 'fig1 E_k');
   const layout1 = await page.evaluate(() => JSON.parse(JSON.stringify(document.getElementById('fig-series').layout)));
   assert.equal(layout1.yaxis2.type, 'log');
-  if (typeof texture.theta_c === 'number') {
-    assert.ok(layout1.shapes.some((s) => s.type === 'line' && Math.abs(s.x0 - texture.theta_c) < 1e-9), 'theta_c line');
-    assert.ok(layout1.shapes.some((s) => s.type === 'rect' && Math.abs(s.x0 - texture.window[0]) < 1e-9
-      && Math.abs(s.x1 - texture.window[1]) < 1e-9), 'window');
-  }
+  // The main run is made to avalanche, so that the marks below are always there to check.
+  assert.equal(typeof texture.theta_c, 'number', 'the main run avalanched');
+  assert.ok(layout1.shapes.some((s) => s.type === 'line' && Math.abs(s.x0 - texture.theta_c) < 1e-9), 'theta_c line');
+  assert.ok(layout1.shapes.some((s) => s.type === 'rect' && Math.abs(s.x0 - texture.window[0]) < 1e-9
+    && Math.abs(s.x1 - texture.window[1]) < 1e-9), 'window');
 
   // Fig. 2: p_xi, and the uniform distribution.
   const fig2 = await figureData('fig-pxi');
@@ -351,7 +351,7 @@ test('opening a run from the table pushes /?run=<id> and draws the six figures f
 
   // Key numbers next to the paper's, and the downloads.
   const key = async (name) => page.locator(`[data-testid="key-${name}"]`).getAttribute('data-value');
-  if (typeof texture.theta_c === 'number') assert.equal(Number(await key('theta_c')), texture.theta_c);
+  assert.equal(Number(await key('theta_c')), texture.theta_c);
   if (typeof texture.p_xi[0] === 'number') assert.equal(Number(await key('p_xi_0')), texture.p_xi[0]);
   if (typeof texture.groups.low_mobilisation === 'number') {
     assert.equal(Number(await key('low_mobilisation')), texture.groups.low_mobilisation);
@@ -371,6 +371,17 @@ test('opening a run from the table pushes /?run=<id> and draws the six figures f
   assert.equal(json, `/runs/${runs.main.id}/texture`);
   assert.equal((await page.request.get(`${baseUrl}${h5}`)).status(), 200);
   assert.equal((await page.request.get(`${baseUrl}${json}`)).status(), 200);
+  // ParaView's description and the CSV downloads: served with their types.
+  for (const [testid, url, type] of [
+    ['download-xdmf', `/runs/${runs.main.id}/data.xmf`, 'application/xml'],
+    ['download-series-csv', `/runs/${runs.main.id}/series?format=csv`, 'text/csv'],
+    ['download-texture-csv', `/runs/${runs.main.id}/texture?format=csv`, 'text/csv'],
+  ]) {
+    assert.equal(await page.locator(`[data-testid="${testid}"]`).getAttribute('href'), url);
+    const answer = await page.request.get(`${baseUrl}${url}`);
+    assert.equal(answer.status(), 200, url);
+    assert.match(answer.headers()['content-type'], new RegExp(`^${type}`), url);
+  }
 
   if (shotDir) {
     mkdirSync(shotDir, { recursive: true });

@@ -7,23 +7,10 @@
 set -euo pipefail
 
 server_bin=${1:?usage: server.sh path/to/granular-server}
-work=$(mktemp -d "${TMPDIR:-/tmp}/granular-integration.XXXXXX")
-pid=""
-url=""
-
-cleanup() {
-  if [ -n "$pid" ] && kill -0 "$pid" 2>/dev/null; then kill -9 "$pid" 2>/dev/null || true; fi
-  rm -rf "$work"
-}
-trap cleanup EXIT
-
-fail() {
-  echo "FAIL: $*" >&2
-  echo "--- server log (last 40 lines)" >&2
-  tail -40 "$work/server.log" >&2 2>/dev/null || true
-  exit 1
-}
-step() { echo "== $*"; }
+# shellcheck source=tests/lib/server_harness.sh
+source "$(dirname "$0")/../lib/server_harness.sh"
+harness_init integration
+trap harness_cleanup EXIT
 
 # A tiny run (well under a second in a release build), one that takes a second or two, and
 # one that does not finish before it is cancelled (2e6 tilt steps, no avalanche below 10 deg).
@@ -31,23 +18,6 @@ tiny='{"grains":150,"width":10,"tilt_rate":0.02,"time_step":0.02}'
 short='{"grains":20,"width":4,"tilt_rate":0.00003,"theta_max":10,"series_every":100}'
 slow='{"grains":20,"width":4,"tilt_rate":0.000005,"theta_max":10,"series_every":1000}'
 
-mkdir -p "$work/web"
-echo '<!doctype html><title>granular test page</title>' >"$work/web/index.html"
-
-start_server() {
-  : >"$work/out.txt"
-  "$server_bin" --port 0 --data "$work/data" --web "$work/web" "$@" \
-    >"$work/out.txt" 2>>"$work/server.log" &
-  pid=$!
-  for _ in $(seq 1 300); do
-    grep -q '^listening on http://' "$work/out.txt" && break
-    kill -0 "$pid" 2>/dev/null || fail "the server exited at start-up"
-    sleep 0.1
-  done
-  url=$(sed -n 's/^listening on //p' "$work/out.txt")
-  [ -n "$url" ] || fail "no 'listening on' line within 30 s"
-  [ "$(wc -l <"$work/out.txt")" -eq 1 ] || fail "more than one line on stdout"
-}
 
 # http METHOD PATH [curl args...]: the status code; the body is in $work/body, the headers
 # in $work/headers.
@@ -98,7 +68,7 @@ step "--help"
 if "$server_bin" --port nope >/dev/null 2>&1; then fail "a bad --port was accepted"; fi
 
 step "start on a free port"
-start_server --workers 1 --queue-limit 8
+start_server "$work/data" --workers 1 --queue-limit 8
 status=$(http GET /healthz)
 expect_status 200 "$status" "GET /healthz"
 [ "$(jq -r .status "$work/body")" = ok ] || fail "healthz: $(cat "$work/body")"
@@ -146,6 +116,36 @@ if command -v h5ls >/dev/null; then
 else
   [ "$(head -c 4 "$work/run.h5" | od -An -c | tr -d ' ')" = '211HDF' ] || fail "not HDF5"
 fi
+
+step "data.xmf for ParaView, beside data.h5 under the name it gives"
+status=$(http GET "/runs/$id/data.xmf")
+expect_status 200 "$status" "GET data.xmf"
+grep -qi '^content-type: application/xml' "$work/headers" || fail "data.xmf content type"
+grep -qi "filename=\"$id.xmf\"" "$work/headers" || fail "data.xmf file name"
+mkdir -p "$work/paraview"
+cp "$work/body" "$work/paraview/$id.xmf"
+cp "$work/run.h5" "$work/paraview/$id.h5"
+# Debian's python3 (scripts/setup.sh installs its h5py), not one earlier on the PATH.
+python=$(command -v /usr/bin/python3 || command -v python3)
+xdmf_status=0
+"$python" "$(dirname "$0")/xdmf_check.py" "$work/paraview/$id.xmf" || xdmf_status=$?
+[ "$xdmf_status" -eq 0 ] || [ "$xdmf_status" -eq 77 ] || fail "data.xmf does not describe data.h5"
+
+step "series and texture as CSV"
+status=$(http GET "/runs/$id/series?every=5&format=csv")
+expect_status 200 "$status" "GET series as CSV"
+grep -qi '^content-type: text/csv' "$work/headers" || fail "series CSV content type"
+head -1 "$work/body" | grep -q '^step,theta,mean_eta,kinetic_energy,' || fail "series CSV header"
+rows=$(($(wc -l <"$work/body") - 1))
+status=$(http GET "/runs/$id/series?every=5")
+[ "$rows" -eq "$(jq '.step | length' "$work/body")" ] || fail "series CSV: $rows rows"
+status=$(http GET "/runs/$id/texture?format=csv")
+expect_status 200 "$status" "GET texture as CSV"
+[ "$(wc -l <"$work/body")" -eq 102 ] || fail "texture CSV: not a header and 101 rows"
+head -1 "$work/body" | grep -q '^xi,p_xi,mean_force,fabric_lambda1,' || fail "texture CSV header"
+status=$(http GET "/runs/$id/texture?format=xml")
+expect_status 422 "$status" "GET texture?format=xml"
+[ "$(jq -r '.errors[0].field' "$work/body")" = format ] || fail "422 does not name format"
 
 step "bring your own bed: a bad one is refused, a good one stored"
 # Two free grains closer than their radii (0.2 D apart, radius 0.5): the overlap names both.
@@ -271,7 +271,7 @@ wait_status "$crashed" running 120
 kill -9 "$pid"
 wait "$pid" 2>/dev/null || true
 pid=""
-start_server --workers 1
+start_server "$work/data" --workers 1
 [ "$(post_run "$short" -H 'Idempotency-Key: integration-crash-1')" = "$crashed" ] ||
   fail "a retry with the key made another run"
 grep -qi '^idempotent-replayed: true' "$work/headers" || fail "the retry is not marked replayed"
@@ -287,15 +287,17 @@ stop_server TERM
 [ "$exit_code" = 0 ] || fail "SIGTERM exit code $exit_code"
 
 step "token (from GRANULAR_TOKEN); the interrupted run runs again"
-GRANULAR_TOKEN=integration-secret start_server --workers 1
+GRANULAR_TOKEN=integration-secret start_server "$work/data" --workers 1
 [ "$(run_field "$interrupted" .status)" != cancelled ] || fail "SIGTERM cancelled the run"
+# Queued again by the SIGTERM, it starts again: a second attempt.
+wait_status "$interrupted" running 120
+[ "$(run_field "$interrupted" .attempts)" -ge 2 ] || fail "the interrupted run did not run again"
 status=$(http POST /runs -H 'Content-Type: application/json' -d "$tiny")
 expect_status 401 "$status" "POST without the token"
 status=$(http POST "/runs/$interrupted/cancel" -H 'Authorization: Bearer wrong')
 expect_status 401 "$status" "cancel with a wrong token"
 status=$(http POST "/runs/$interrupted/cancel" -H 'Authorization: Bearer integration-secret')
 expect_status 200 "$status" "cancel with the token"
-[ "$(run_field "$interrupted" .attempts)" -ge 1 ] || fail "attempts"
 if grep -q integration-secret "$work/server.log"; then fail "the token is in the log"; fi
 stop_server INT
 [ "$exit_code" = 0 ] || fail "SIGINT exit code $exit_code"

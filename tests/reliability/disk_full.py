@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """Disk full: the data directory on a small tmpfs fills during a run.
 
-  disk_full.py --server PATH/granular-server [--size-mib 6]
+  disk_full.py --server PATH/granular-server [--size-mib 10]
 
 1. A first run succeeds on the small disk: its run file, texture and bed are the "other
    data" that must come out untouched.
@@ -65,7 +65,7 @@ def integrity(database):
 def run():
     parser = argparse.ArgumentParser()
     parser.add_argument("--server", required=True)
-    parser.add_argument("--size-mib", type=int, default=6)
+    parser.add_argument("--size-mib", type=int, default=10)
     args = parser.parse_args()
 
     work = harness.work_dir("disk-full")

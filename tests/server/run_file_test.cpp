@@ -10,12 +10,14 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <string>
 
 #include "jobs/experiment.hpp"
 #include "nscd/api/cluster_json.hpp"
 #include "nscd/api/texture_json.hpp"
 #include "storage/run_file.hpp"
+#include "storage/xdmf.hpp"
 #include "temporary_folder.hpp"
 
 namespace nscd {
@@ -228,6 +230,133 @@ TEST(RunFile, OneSnapshotIsReadByItsStep) {
   EXPECT_EQ(one.contacts.back().tangential_force, kept[middle].contacts.back().tangential_force);
   EXPECT_EQ(one.grains.front().position, kept[middle].grains.front().position);
   EXPECT_FALSE(storage::read_snapshot(run.file, -5).ok());
+}
+
+// The grains' velocities are stored and read back; past theta_c the bed flows, so they are
+// not all zero.
+TEST(RunFile, SnapshotsKeepTheGrainsVelocities) {
+  const TinyRun& run = tiny();
+  const std::vector<Snapshot> survey =
+      storage::read_snapshots(run.file, storage::SnapshotGroup::survey).value();
+  const std::vector<Snapshot>& kept = run.outcome.result.survey;
+  ASSERT_EQ(survey.size(), kept.size());
+  double largest_speed = 0.0;
+  for (std::size_t k = 0; k < kept.size(); ++k) {
+    ASSERT_EQ(survey[k].grains.size(), kept[k].grains.size());
+    for (std::size_t g = 0; g < kept[k].grains.size(); ++g) {
+      EXPECT_EQ(survey[k].grains[g].velocity, kept[k].grains[g].velocity);
+      EXPECT_EQ(survey[k].grains[g].angular_velocity, kept[k].grains[g].angular_velocity);
+      largest_speed = std::max(largest_speed, kept[k].grains[g].velocity.norm());
+    }
+  }
+  EXPECT_GT(largest_speed, 0.1);  // in D / sqrt(D / g): the avalanche
+}
+
+std::vector<double> read_column(hid_t group, const char* name) {
+  const hid_t set = H5Dopen2(group, name, H5P_DEFAULT);
+  EXPECT_GE(set, 0) << name;
+  const hid_t space = H5Dget_space(set);
+  std::vector<double> values(static_cast<std::size_t>(H5Sget_simple_extent_npoints(space)));
+  if (!values.empty())
+    H5Dread(set, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data());
+  H5Sclose(space);
+  H5Dclose(set);
+  return values;
+}
+
+// What ParaView colours the contacts by: eta and F / F_h as the analysis computes them, and
+// the contacts whose line crosses the periodic seam, found here by hand.
+TEST(RunFile, ContactViewFieldsAreThoseOfTheAnalysis) {
+  const TinyRun& run = tiny();
+  const hid_t file = H5Fopen(run.file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  ASSERT_GE(file, 0);
+  int crossing = 0;
+  for (const Snapshot& snapshot : run.outcome.result.snapshots) {
+    char name[32];
+    std::snprintf(name, sizeof name, "snapshots/%06lld", static_cast<long long>(snapshot.step));
+    const hid_t group = H5Gopen2(file, name, H5P_DEFAULT);
+    const std::vector<double> eta = read_column(group, "contact_eta");
+    const std::vector<double> normalised = read_column(group, "contact_normalised_force");
+    const std::vector<double> seam = read_column(group, "contact_crosses_seam");
+    H5Gclose(group);
+    const std::vector<double> expected = depth_normalised_forces(snapshot, {});
+    ASSERT_EQ(eta.size(), snapshot.contacts.size());
+    ASSERT_EQ(normalised, expected);
+    ASSERT_EQ(seam.size(), snapshot.contacts.size());
+    for (std::size_t c = 0; c < snapshot.contacts.size(); ++c) {
+      const ContactRecord& contact = snapshot.contacts[c];
+      EXPECT_EQ(eta[c], std::min(1.0, std::abs(contact.tangential_force) /
+                                          (snapshot.friction * contact.normal_force)));
+      const double a = snapshot.grains[contact.a].position.x();
+      const double b = snapshot.grains[contact.b].position.x();
+      const bool across = std::abs(a - b) > 0.5 * snapshot.width;
+      EXPECT_EQ(seam[c], across ? 1.0 : 0.0) << c;
+      crossing += across ? 1 : 0;
+    }
+  }
+  H5Fclose(file);
+  EXPECT_GT(crossing, 0);  // a periodic bed has contacts across its seam
+}
+
+// The value of the attribute `name` in the XML tag that starts at `tag` ("" if it has none).
+std::string xml_attribute(const std::string& xml, std::size_t tag, const std::string& name) {
+  const std::size_t close = xml.find('>', tag);
+  const std::size_t at = xml.find(" " + name + "=\"", tag);
+  if (at == std::string::npos || at > close) return "";
+  const std::size_t first = at + name.size() + 3;
+  return xml.substr(first, xml.find('"', first) - first);
+}
+
+// The .xmf beside the run file names, for every snapshot of both groups, datasets that exist
+// with the shapes it gives, in increasing theta. (Read with find, not std::regex: GCC 12's
+// regex trips -Wmaybe-uninitialized in the sanitizer build.)
+TEST(Xdmf, NamesEveryDatasetWithItsShape) {
+  const TinyRun& run = tiny();
+  std::ifstream in(storage::xdmf_path(run.file));
+  ASSERT_TRUE(in) << "no .xmf beside the run file";
+  std::stringstream text;
+  text << in.rdbuf();
+  const std::string xml = text.str();
+  EXPECT_EQ(xml, storage::describe_run_file(run.file, "run.h5").value());
+  const hid_t file = H5Fopen(run.file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  ASSERT_GE(file, 0);
+  const std::string reference = "Format=\"HDF\">run.h5:";
+  int items = 0;
+  for (std::size_t at = xml.find(reference); at != std::string::npos;
+       at = xml.find(reference, at + 1), ++items) {
+    const std::size_t tag = xml.rfind("<DataItem", at);
+    const std::size_t first = at + reference.size();
+    const std::string path = xml.substr(first, xml.find('<', first) - first);
+    ASSERT_TRUE(has_link(file, path.c_str())) << path;
+    const hid_t set = H5Dopen2(file, path.c_str(), H5P_DEFAULT);
+    const hid_t space = H5Dget_space(set);
+    hsize_t dims[2] = {0, 0};
+    const int rank = H5Sget_simple_extent_dims(space, dims, nullptr);
+    const hid_t type = H5Dget_type(set);
+    const std::string shape = rank == 1 ? std::to_string(dims[0])
+                                        : std::to_string(dims[0]) + " " + std::to_string(dims[1]);
+    EXPECT_EQ(xml_attribute(xml, tag, "Dimensions"), shape) << path;
+    EXPECT_EQ(xml_attribute(xml, tag, "Precision"), std::to_string(H5Tget_size(type))) << path;
+    EXPECT_EQ(xml_attribute(xml, tag, "NumberType") == "Float", H5Tget_class(type) == H5T_FLOAT)
+        << path;
+    H5Tclose(type);
+    H5Sclose(space);
+    H5Dclose(set);
+  }
+  H5Fclose(file);
+  const std::size_t snapshots =
+      run.outcome.result.survey.size() + run.outcome.result.snapshots.size();
+  // Per snapshot: position, radius, fixed, velocity and angular velocity of the grains; the
+  // contacts' pairs, the positions again, force, eta, F / F_h and the seam flag.
+  EXPECT_EQ(items, static_cast<int>(11 * snapshots));
+  std::vector<double> times;
+  for (std::size_t at = xml.find("<Time "); at != std::string::npos;
+       at = xml.find("<Time ", at + 1)) {
+    times.push_back(std::stod(xml_attribute(xml, at, "Value")));
+  }
+  ASSERT_EQ(times.size(), 2 * snapshots);
+  EXPECT_TRUE(std::is_sorted(times.begin(), times.begin() + static_cast<long>(snapshots)));
+  EXPECT_DOUBLE_EQ(times.front(), run.outcome.result.survey.front().theta_degrees);
 }
 
 TEST(RunFile, SeriesReadBackExactly) {

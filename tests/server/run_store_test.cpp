@@ -120,7 +120,19 @@ TEST_F(RunStoreTest, ConcurrentClaimsNeverShareARun) {
   for (std::thread& thread : threads) thread.join();
   EXPECT_EQ(claimed.size(), 40u);
   EXPECT_EQ(std::set<std::string>(claimed.begin(), claimed.end()).size(), 40u);
-  EXPECT_EQ(claimed.front(), "r0");  // oldest first
+  // Which thread records its claim first is a race: the order is ClaimsInTheOrderQueued's.
+}
+
+// Claims follow the order of the POSTs, not of the ids (which are random).
+TEST_F(RunStoreTest, ClaimsInTheOrderQueued) {
+  for (const char* id : {"z", "a", "m"}) {
+    ASSERT_EQ(store_->create(id, "", "{}", 10), RunStore::CreateOutcome::created);
+  }
+  for (const char* expected : {"z", "a", "m"}) {
+    auto run = store_->claim_next();
+    ASSERT_TRUE(run.ok() && run.value());
+    EXPECT_EQ(run.value()->id, expected);
+  }
 }
 
 TEST_F(RunStoreTest, RestartRequeuesTheRunsLeftRunning) {

@@ -863,9 +863,12 @@ TEST(Server, RunFilesOfDeletedRunsAreRemovedAtStart) {
   std::filesystem::remove_all(dir, error);
 }
 
+// The reads are answered while the worker runs an experiment: the run is seen running before
+// the readers start and after they end (a tiny run used to finish before they overlapped).
 TEST(Server, HandlersRunConcurrentlyWithAWorker) {
   TestServer server(1);
-  const std::string id = server.create(kTinyRun);
+  const std::string id = server.create(kSlowRun);
+  server.wait_for(id, [](const json& run) { return run.value("status", "") == "running"; });
   std::vector<std::thread> readers;
   std::atomic<int> failures{0};
   for (int t = 0; t < 4; ++t) {
@@ -879,7 +882,8 @@ TEST(Server, HandlersRunConcurrentlyWithAWorker) {
   }
   for (std::thread& reader : readers) reader.join();
   EXPECT_EQ(failures.load(), 0);
-  EXPECT_EQ(server.wait_finished(id)["status"], "succeeded");
+  EXPECT_EQ(server.get("/runs/" + id).document()["status"], "running");
+  EXPECT_EQ(server.post("/runs/" + id + "/cancel", "").status, 200);
 }
 
 // --- Uploaded beds (POST /beds) ---------------------------------------------------------

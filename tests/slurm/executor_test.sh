@@ -16,23 +16,15 @@ here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 # shellcheck source=tests/slurm/cluster.sh
 source "$here/cluster.sh"
 
-work=$(mktemp -d "${TMPDIR:-/tmp}/granular-slurm.XXXXXX")
-pid=""
-url=""
+# shellcheck source=tests/lib/server_harness.sh
+source "$here/../lib/server_harness.sh"
+harness_init slurm
 cleanup() {
-  if [ -n "$pid" ] && kill -0 "$pid" 2>/dev/null; then kill -9 "$pid" 2>/dev/null || true; fi
+  harness_stop_server
   slurm_cluster_stop
-  rm -rf "$work"
+  harness_cleanup
 }
 trap cleanup EXIT
-
-fail() {
-  echo "FAIL: $*" >&2
-  echo "--- server log (last 30 lines)" >&2
-  tail -30 "$work/server.log" >&2 2>/dev/null || true
-  exit 1
-}
-step() { echo "== $*"; }
 
 rc=0
 mkdir -p "$work/cluster"
@@ -46,21 +38,6 @@ fi
 run='{"grains":20,"width":4,"tilt_rate":0.00005,"theta_max":12,"series_every":200}'
 study="{\"name\":\"mu\",\"base\":$run,\"vary\":{\"friction\":[0.3,0.5],\"seed\":[1,2]}}"
 
-start_server() { # data-dir, then extra flags
-  local data=$1
-  shift
-  : >"$work/out.txt"
-  "$server_bin" --port 0 --data "$data" --web "$work/web" "$@" \
-    >"$work/out.txt" 2>>"$work/server.log" &
-  pid=$!
-  for _ in $(seq 1 300); do
-    grep -q '^listening on http://' "$work/out.txt" && break
-    kill -0 "$pid" 2>/dev/null || fail "the server exited at start-up"
-    sleep 0.1
-  done
-  url=$(sed -n 's/^listening on //p' "$work/out.txt")
-  [ -n "$url" ] || fail "no 'listening on' line within 30 s"
-}
 slurm_server() {
   start_server "$work/slurm-data" --executor slurm --slurm-program "$granular_bin" \
     --slurm-poll-ms 200 "$@"
@@ -82,8 +59,6 @@ wait_study() { # id seconds
     sleep 0.2
   done
 }
-mkdir -p "$work/web"
-echo '<!doctype html><title>test</title>' >"$work/web/index.html"
 
 step "a study through sbatch; kill -9 of the server while its jobs run; the restart"
 slurm_server

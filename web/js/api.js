@@ -85,6 +85,9 @@ export const api = {
   textureUrl: (id) => `/runs/${enc(id)}/texture`,
   clustersUrl: (id) => `/runs/${enc(id)}/clusters`,
   dataUrl: (id) => `/runs/${enc(id)}/data.h5`,
+  xdmfUrl: (id) => `/runs/${enc(id)}/data.xmf`,
+  seriesCsvUrl: (id) => `/runs/${enc(id)}/series?format=csv`,
+  textureCsvUrl: (id) => `/runs/${enc(id)}/texture?format=csv`,
 
   // Studies: a product of run-parameter axes (and explicit points), each point run for its seeds.
   listStudies({ limit = 50, pageToken = null } = {}) {

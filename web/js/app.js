@@ -417,12 +417,19 @@ function showRunHeader(run) {
   const changed = changedParams(run.params);
   parts.push(changed.length ? changed.map(([k, v]) => `${k}=${formatValue(v)}`).join(', ') : 'paper parameters');
   $('#view-meta').textContent = parts.join(' · ');
-  $('#download-h5').href = api.dataUrl(run.id);
-  $('#download-h5').setAttribute('download', `${run.id}.h5`);
-  $('#download-texture').href = api.textureUrl(run.id);
-  $('#download-texture').setAttribute('download', `${run.id}-texture.json`);
-  $('#download-clusters').href = api.clustersUrl(run.id);
-  $('#download-clusters').setAttribute('download', `${run.id}-clusters.json`);
+  // Each download saved under a name of the run; the XDMF names the HDF5 file <id>.h5, so the
+  // two saved side by side open in ParaView.
+  for (const [link, url, file] of [
+    ['#download-h5', api.dataUrl(run.id), `${run.id}.h5`],
+    ['#download-texture', api.textureUrl(run.id), `${run.id}-texture.json`],
+    ['#download-clusters', api.clustersUrl(run.id), `${run.id}-clusters.json`],
+    ['#download-xdmf', api.xdmfUrl(run.id), `${run.id}.xmf`],
+    ['#download-series-csv', api.seriesCsvUrl(run.id), `${run.id}-series.csv`],
+    ['#download-texture-csv', api.textureCsvUrl(run.id), `${run.id}-texture.csv`],
+  ]) {
+    $(link).href = url;
+    $(link).setAttribute('download', file);
+  }
 }
 
 // A run whose solver hit its sweep cap is flagged: its forces (and so its texture) are those of

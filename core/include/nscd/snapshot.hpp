@@ -13,6 +13,10 @@ struct GrainRecord {
   Vec2 position;  ///< x in [0, width) when periodic
   double radius;
   bool fixed;  ///< a grain of the rough base
+  /// V_k at the end of the step, for viewers (ParaView colours grains by speed); the texture
+  /// analysis reads none of it. Zero in snapshots of files written before it was stored.
+  Vec2 velocity = Vec2::Zero();
+  double angular_velocity = 0.0;  ///< anticlockwise, rad per sqrt(D/g)
 };
 
 /// An active contact (f_N > 0) between grains a and b (indices into Snapshot::grains).

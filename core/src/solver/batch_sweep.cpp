@@ -172,6 +172,10 @@ __attribute__((target("avx2"))) void sweep_batches(std::span<ConstraintBatch> ba
       }
     }
   }
+  // Leave the upper halves of the vector registers clean for the plain x86-64 code that
+  // follows (docs/performance.md): GCC inserts this itself only from -O2 on, and the
+  // sanitizer build is -O1 (VectorUpdate.LeavesTheUpperHalvesOfTheVectorRegistersClean).
+  _mm256_zeroupper();
 }
 
 #else

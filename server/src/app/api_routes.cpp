@@ -21,10 +21,12 @@
 #include "jobs/experiment.hpp"
 #include "nscd/analysis/texture.hpp"
 #include "nscd/api/bed_document.hpp"
+#include "nscd/api/csv.hpp"
 #include "nscd/api/errors.hpp"
 #include "nscd/api/run_params.hpp"
 #include "nscd/api/texture_json.hpp"
 #include "storage/run_file.hpp"
+#include "storage/xdmf.hpp"
 
 namespace nscd::app {
 namespace {
@@ -62,6 +64,7 @@ json run_to_json(const RunRecord& run) {
     links["network"] = self + "/network";
     links["clusters"] = self + "/clusters";
     links["data"] = self + "/data.h5";
+    links["xdmf"] = self + "/data.xmf";
   }
   return {
       {"id", run.id},
@@ -224,10 +227,37 @@ Response handle_get(const ApiContext& context, const Request& request) {
   return json_ok(run_to_json(*lookup.run));
 }
 
+// ?format= of the documents that also come as CSV: json (the default) or csv.
+bool wants_csv(const Request& request, Status& errors) {
+  const auto format = request.query_param("format");
+  if (!format || *format == "json") return false;
+  if (*format == "csv") return true;
+  errors.add("format", "must be json or csv");
+  return false;
+}
+
+Response csv_download(std::string body, const std::string& file_name) {
+  Response response;
+  response.content_type = "text/csv; charset=utf-8";
+  response.body = std::move(body);
+  response.headers.emplace_back("Content-Disposition",
+                                "attachment; filename=\"" + file_name + "\"");
+  return response;
+}
+
 Response handle_texture(const ApiContext& context, const Request& request) {
+  Status errors = check_query(request, {"format"});
+  const bool csv = wants_csv(request, errors);
+  if (!errors.ok()) return validation_problem(errors);
   Lookup lookup = find_finished_run(context, request);
   if (lookup.failure) return *lookup.failure;
   const RunRecord& run = *lookup.run;
+  if (csv) {
+    Result<std::shared_ptr<const std::string>> document = load_texture(context, run);
+    if (!document.ok()) return problem(500, "the run file: " + document.status().to_string());
+    return csv_download(api::texture_to_csv(json::parse(*document.value(), nullptr, false)),
+                        run.id + "-texture.csv");
+  }
   if (!run.texture_etag.empty()) {
     if (const auto tags = request.header("if-none-match");
         tags && etag_matches(*tags, run.texture_etag)) {
@@ -246,7 +276,8 @@ Response handle_texture(const ApiContext& context, const Request& request) {
 }
 
 Response handle_series(const ApiContext& context, const Request& request) {
-  Status errors = check_query(request, {"every"});
+  Status errors = check_query(request, {"every", "format"});
+  const bool csv = wants_csv(request, errors);
   int every = 1;
   if (const auto text = request.query_param("every")) {
     const auto value = parse_integer(*text);
@@ -262,7 +293,9 @@ Response handle_series(const ApiContext& context, const Request& request) {
   Result<std::vector<SeriesPoint>> series =
       storage::read_series(jobs::run_file_path(context.runs_dir, lookup.run->id));
   if (!series.ok()) return problem(500, "the run file: " + series.status().to_string());
-  return json_ok(api::series_to_json(series.value(), every));
+  json document = api::series_to_json(series.value(), every);
+  if (csv) return csv_download(api::series_to_csv(document), lookup.run->id + "-series.csv");
+  return json_ok(document);
 }
 
 Response handle_network(const ApiContext& context, const Request& request) {
@@ -338,6 +371,29 @@ Response handle_data(const ApiContext& context, const Request& request) {
   response.file = file;
   response.headers.emplace_back("Content-Disposition",
                                 "attachment; filename=\"" + lookup.run->id + ".h5\"");
+  return response;
+}
+
+// The XDMF of the run file (docs/paraview.md), naming it as GET data.h5 names its download, so
+// that the two files saved side by side open in ParaView. Runs that finished before the XDMF
+// was written beside their file get one described on the spot.
+Response handle_xdmf(const ApiContext& context, const Request& request) {
+  Lookup lookup = find_finished_run(context, request);
+  if (lookup.failure) return *lookup.failure;
+  const std::filesystem::path file = jobs::run_file_path(context.runs_dir, lookup.run->id);
+  Response response;
+  response.content_type = "application/xml; charset=utf-8";
+  response.headers.emplace_back("Content-Disposition",
+                                "attachment; filename=\"" + lookup.run->id + ".xmf\"");
+  const std::filesystem::path xdmf = storage::xdmf_path(file);
+  std::error_code error;
+  if (std::filesystem::is_regular_file(xdmf, error)) {
+    response.file = xdmf;
+    return response;
+  }
+  Result<std::string> text = storage::describe_run_file(file, file.filename().string());
+  if (!text.ok()) return problem(500, "the run file: " + text.status().to_string());
+  response.body = std::move(text).value();
   return response;
 }
 
@@ -483,6 +539,7 @@ void register_api_routes(http::HttpServer& server, const ApiContext& context) {
   server.add_route("GET", id + "/series", "/runs/{id}/series", bind_read(handle_series));
   server.add_route("GET", id + "/network", "/runs/{id}/network", bind_read(handle_network));
   server.add_route("GET", id + "/data\\.h5", "/runs/{id}/data.h5", bind_read(handle_data));
+  server.add_route("GET", id + "/data\\.xmf", "/runs/{id}/data.xmf", bind_read(handle_xdmf));
   server.add_route("POST", id + "/cancel", "/runs/{id}/cancel", bind(handle_cancel));
   const std::string bed = "/beds/([^/]+)";
   server.add_route("POST", "/beds", "/beds", bind(handle_create_bed), kMaxBedBodyBytes);

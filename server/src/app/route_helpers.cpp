@@ -14,6 +14,7 @@
 #include "nscd/api/hash.hpp"
 #include "storage/checkpoint_file.hpp"
 #include "storage/run_file.hpp"
+#include "storage/xdmf.hpp"
 
 namespace nscd::app {
 namespace {
@@ -49,13 +50,6 @@ Response json_ok(const json& body, int status) {
   return http::json_response(status, body.dump());
 }
 
-std::string lower(std::string_view text) {
-  std::string out(text);
-  std::transform(out.begin(), out.end(), out.begin(),
-                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  return out;
-}
-
 // 16 hex digits from a random source: ids are unguessable and carry no meaning.
 std::string new_resource_id() {
   static std::mutex mutex;
@@ -78,6 +72,7 @@ void remove_run_files(const ApiContext& context, const std::string& id) {
   const std::filesystem::path file = jobs::run_file_path(context.runs_dir, id);
   std::error_code error;
   std::filesystem::remove(file, error);
+  std::filesystem::remove(storage::xdmf_path(file), error);
   std::filesystem::remove(storage::checkpoint_path(file), error);
 }
 
@@ -85,7 +80,7 @@ std::optional<Response> check_token(const ApiContext& context, const Request& re
   if (context.token.empty()) return std::nullopt;
   const std::string header = request.header("authorization").value_or("");
   const std::string prefix = "bearer ";
-  if (header.size() > prefix.size() && lower(header.substr(0, prefix.size())) == prefix &&
+  if (header.size() > prefix.size() && http::lower(header.substr(0, prefix.size())) == prefix &&
       same_secret(header.substr(prefix.size()), context.token)) {
     return std::nullopt;
   }
@@ -178,7 +173,7 @@ std::optional<std::int64_t> decode_page_token(const std::string& token) {
 // A body labelled as something else than JSON: 415.
 std::optional<Response> check_json_type(const Request& request) {
   if (const auto type = request.header("content-type")) {
-    const std::string media = lower(type->substr(0, type->find(';')));
+    const std::string media = http::lower(type->substr(0, type->find(';')));
     const std::string trimmed = media.substr(0, media.find_last_not_of(" \t") + 1);
     // `curl -d '{...}'` labels its body as a form: take it, the body must still be JSON.
     if (trimmed != "application/json" && trimmed != "application/x-www-form-urlencoded" &&

@@ -25,7 +25,6 @@ http::Response problem(int status, const std::string& detail);
 /// A problem+json naming every rejected field.
 http::Response validation_problem(const Status& errors, int status = 422);
 http::Response json_ok(const nlohmann::json& body, int status = 200);
-std::string lower(std::string_view text);
 /// 16 hex digits from a random source: ids are unguessable and carry no meaning.
 std::string new_resource_id();
 /// Removes a run's file and its checkpoint: the run was deleted, or cancelled (it will not

@@ -32,13 +32,6 @@ namespace {
 // paths of this server are a few dozen bytes.
 constexpr std::size_t kMaxPathBytes = 512;
 
-std::string lower(std::string_view text) {
-  std::string out(text);
-  std::transform(out.begin(), out.end(), out.begin(),
-                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  return out;
-}
-
 std::string join_methods(const std::vector<std::string>& methods) {
   std::string text;
   for (const std::string& method : methods) {
@@ -358,6 +351,13 @@ class HalfCloseSafeServer final : public httplib::Server {
 };
 
 }  // namespace
+
+std::string lower(std::string_view text) {
+  std::string out(text);
+  std::transform(out.begin(), out.end(), out.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return out;
+}
 
 std::optional<std::string> Request::header(std::string_view lower_case_name) const {
   const auto it = headers.find(std::string(lower_case_name));

@@ -106,6 +106,9 @@ Response problem_response(int status, std::string_view detail);
 /// A JSON response of `status`.
 Response json_response(int status, std::string body);
 
+/// `text` in ASCII lower case: header names and media types compare without case (RFC 9110).
+std::string lower(std::string_view text);
+
 class HttpServer {
  public:
   explicit HttpServer(HttpOptions options);

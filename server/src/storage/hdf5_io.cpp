@@ -48,7 +48,7 @@ void write_series(Writer& w, hid_t file, std::span<const SeriesPoint> series) {
   w.doubles(group.get(), "penetration", penetration);
 }
 
-void write_snapshot(Writer& w, hid_t parent, const Snapshot& snapshot) {
+Id write_snapshot(Writer& w, hid_t parent, const Snapshot& snapshot) {
   char name[32];
   std::snprintf(name, sizeof name, "%06lld", static_cast<long long>(snapshot.step));
   Id group = w.group(parent, name);
@@ -56,17 +56,22 @@ void write_snapshot(Writer& w, hid_t parent, const Snapshot& snapshot) {
   w.attribute(group.get(), "step", static_cast<std::int64_t>(snapshot.step));
   w.attribute(group.get(), "width", snapshot.width);
   w.attribute(group.get(), "friction", snapshot.friction);
-  std::vector<double> position, radius;
+  std::vector<double> position, radius, velocity, angular_velocity;
   std::vector<std::uint8_t> fixed;
   for (const GrainRecord& g : snapshot.grains) {
     position.push_back(g.position.x());
     position.push_back(g.position.y());
     radius.push_back(g.radius);
     fixed.push_back(g.fixed ? 1 : 0);
+    velocity.push_back(g.velocity.x());
+    velocity.push_back(g.velocity.y());
+    angular_velocity.push_back(g.angular_velocity);
   }
   w.doubles(group.get(), "grain_position", position, 2);
   w.doubles(group.get(), "grain_radius", radius);
   w.dataset(group.get(), "grain_fixed", H5T_NATIVE_UINT8, fixed.data(), fixed.size());
+  w.doubles(group.get(), "grain_velocity", velocity, 2);
+  w.doubles(group.get(), "grain_angular_velocity", angular_velocity);
   std::vector<std::int32_t> grains;
   std::vector<double> normal, force, point;
   for (const ContactRecord& c : snapshot.contacts) {
@@ -83,6 +88,7 @@ void write_snapshot(Writer& w, hid_t parent, const Snapshot& snapshot) {
   w.doubles(group.get(), "contact_normal", normal, 2);
   w.doubles(group.get(), "contact_force", force, 2);
   w.doubles(group.get(), "contact_point", point, 2);
+  return group;
 }
 
 // Unique per writer (process, thread, call), so that two writers of one bed file (the CLI
@@ -231,9 +237,18 @@ Result<Snapshot> read_snapshot_group(hid_t snapshots, const std::string& name) {
     return Status::failure("storage", "bad snapshot " + name);
   }
   snapshot.step = static_cast<std::int64_t>(step);
+  // Velocities came later than the layout of SPEC section 5: files without them read as at rest.
+  std::vector<double> velocity, angular_velocity;
+  if (!read_doubles(one.get(), "grain_velocity", velocity) || velocity.size() != position.size()) {
+    velocity.assign(position.size(), 0.0);
+  }
+  if (!read_doubles(one.get(), "grain_angular_velocity", angular_velocity) ||
+      angular_velocity.size() != radius.size()) {
+    angular_velocity.assign(radius.size(), 0.0);
+  }
   for (std::size_t i = 0; i < radius.size(); ++i) {
-    snapshot.grains.push_back(
-        {Vec2(position[2 * i], position[2 * i + 1]), radius[i], fixed[i] != 0});
+    snapshot.grains.push_back({Vec2(position[2 * i], position[2 * i + 1]), radius[i], fixed[i] != 0,
+                               Vec2(velocity[2 * i], velocity[2 * i + 1]), angular_velocity[i]});
   }
   for (std::size_t c = 0; c < grains.size() / 2; ++c) {
     snapshot.contacts.push_back(

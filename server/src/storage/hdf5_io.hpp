@@ -116,8 +116,8 @@ class Writer {
 };
 
 void write_series(Writer& w, hid_t file, std::span<const SeriesPoint> series);
-/// One snapshot as the group /snapshots/<NNNNNN> of `parent`.
-void write_snapshot(Writer& w, hid_t parent, const Snapshot& snapshot);
+/// One snapshot as the group <NNNNNN> of `parent`; returns that group.
+Id write_snapshot(Writer& w, hid_t parent, const Snapshot& snapshot);
 
 /// A name unique to this writer beside `path`, <path>.<pid>-<thread>-<n>.partial.
 std::filesystem::path temporary_name(const std::filesystem::path& path);

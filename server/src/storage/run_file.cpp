@@ -12,7 +12,9 @@
 #include <mutex>
 #include <system_error>
 
+#include "nscd/analysis/texture.hpp"
 #include "storage/hdf5_io.hpp"
+#include "storage/xdmf.hpp"
 
 namespace nscd::storage {
 
@@ -130,6 +132,25 @@ void write_clusters(Writer& w, hid_t file, const ClusterReport& report,
   w.text_dataset(g, "document", document);
 }
 
+// What a viewer colours the contacts of a run file's snapshot by (docs/paraview.md): eta and
+// F / F_h as the texture analysis computes them, and whether the line between the two
+// centres would cross the periodic seam. Checkpoints, which only resume, carry none of it.
+void write_contact_view(Writer& w, hid_t group, const Snapshot& snapshot,
+                        const TextureSettings& settings) {
+  std::vector<double> eta;
+  std::vector<std::uint8_t> crosses_seam;
+  for (const ContactRecord& contact : snapshot.contacts) {
+    eta.push_back(mobilisation(contact, snapshot.friction));
+    const double dx =
+        snapshot.grains[contact.a].position.x() - snapshot.grains[contact.b].position.x();
+    crosses_seam.push_back(snapshot.width > 0.0 && std::abs(dx) > 0.5 * snapshot.width ? 1 : 0);
+  }
+  w.doubles(group, "contact_eta", eta);
+  w.doubles(group, "contact_normalised_force", depth_normalised_forces(snapshot, settings));
+  w.dataset(group, "contact_crosses_seam", H5T_NATIVE_UINT8, crosses_seam.data(),
+            crosses_seam.size());
+}
+
 const char* group_name(SnapshotGroup group) {
   return group == SnapshotGroup::survey ? "survey" : "snapshots";
 }
@@ -137,7 +158,7 @@ const char* group_name(SnapshotGroup group) {
 }  // namespace
 
 Status write_run_file(const std::filesystem::path& path, const RunFileContent& content) {
-  return hdf5::write_atomically(path, "run", [&](Writer& w, hid_t file) {
+  Status written = hdf5::write_atomically(path, "run", [&](Writer& w, hid_t file) {
     w.attribute(file, "params_json", content.params_json);
     // Each parameter also as its own root attribute, for h5py users.
     const nlohmann::json params = nlohmann::json::parse(content.params_json, nullptr, false);
@@ -164,11 +185,14 @@ Status write_run_file(const std::filesystem::path& path, const RunFileContent& c
       w.attribute(file, "unconverged_steps", r.unconverged_steps);
       w.attribute(file, "max_penetration", r.max_penetration);
       hdf5::write_series(w, file, r.series);
-      Id snapshots = w.group(file, "snapshots");
-      for (const Snapshot& snapshot : r.snapshots)
-        hdf5::write_snapshot(w, snapshots.get(), snapshot);
-      Id survey = w.group(file, "survey");
-      for (const Snapshot& snapshot : r.survey) hdf5::write_snapshot(w, survey.get(), snapshot);
+      for (const auto& [name, list] :
+           {std::pair{"snapshots", &r.snapshots}, std::pair{"survey", &r.survey}}) {
+        Id group = w.group(file, name);
+        for (const Snapshot& snapshot : *list) {
+          Id one = hdf5::write_snapshot(w, group.get(), snapshot);
+          if (w.ok) write_contact_view(w, one.get(), snapshot, content.texture_settings);
+        }
+      }
     }
     if (content.clusters != nullptr) {
       write_clusters(w, file, *content.clusters, content.clusters_json);
@@ -177,6 +201,11 @@ Status write_run_file(const std::filesystem::path& path, const RunFileContent& c
       write_texture(w, file, *content.texture, content.texture_json);
     }
   });
+  if (!written.ok()) return written;
+  // The run file is whole without its description: GET /runs/{id}/data.xmf describes a run
+  // file that lacks one, so a failure here is not the run's.
+  (void)write_xdmf_file(path);
+  return written;
 }
 
 namespace {

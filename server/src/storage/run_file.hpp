@@ -39,6 +39,8 @@ struct RunFileContent {
   std::string texture_json;  ///< the document of GET /runs/{id}/texture
   const ClusterReport* clusters = nullptr;
   std::string clusters_json;  ///< the document of GET /runs/{id}/clusters
+  /// Those of the texture analysis, for each snapshot's F / F_h (the viewer's fields).
+  TextureSettings texture_settings;
 };
 
 /// The two groups of snapshots of a run file: the window's (/snapshots, those the texture

@@ -1,0 +1,77 @@
+#include "nscd/api/csv.hpp"
+
+#include <algorithm>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+namespace nscd::api {
+
+namespace {
+
+using nlohmann::json;
+
+// One CSV column: its header and the JSON array it is read from.
+struct Column {
+  std::string_view name;
+  const json* values;
+};
+
+std::string field(const json& value) {
+  if (value.is_null()) return "";
+  if (value.is_boolean()) return value.get<bool>() ? "1" : "0";
+  return value.dump();
+}
+
+// The documents are ours and their arrays have one length; a missing or shorter array still
+// gives empty fields rather than a short row.
+std::string columns_to_csv(const std::vector<Column>& columns) {
+  std::size_t rows = 0;
+  std::string out;
+  for (std::size_t c = 0; c < columns.size(); ++c) {
+    if (c > 0) out += ',';
+    out += columns[c].name;
+    if (columns[c].values->is_array()) rows = std::max(rows, columns[c].values->size());
+  }
+  out += "\r\n";
+  for (std::size_t r = 0; r < rows; ++r) {
+    for (std::size_t c = 0; c < columns.size(); ++c) {
+      if (c > 0) out += ',';
+      const json& values = *columns[c].values;
+      if (values.is_array() && r < values.size()) out += field(values[r]);
+    }
+    out += "\r\n";
+  }
+  return out;
+}
+
+const json& member(const json& document, const char* key) {
+  static const json missing;
+  if (!document.is_object()) return missing;
+  const auto found = document.find(key);
+  return found == document.end() ? missing : *found;
+}
+
+}  // namespace
+
+std::string series_to_csv(const json& series) {
+  std::vector<Column> columns;
+  for (const char* name : {"step", "theta", "mean_eta", "kinetic_energy", "contacts", "iterations",
+                           "residual", "converged", "penetration"}) {
+    columns.push_back({name, &member(series, name)});
+  }
+  return columns_to_csv(columns);
+}
+
+std::string texture_to_csv(const json& texture) {
+  const json& fabric = member(texture, "fabric");
+  return columns_to_csv({{"xi", &member(texture, "xi")},
+                         {"p_xi", &member(texture, "p_xi")},
+                         {"mean_force", &member(texture, "mean_force")},
+                         {"fabric_lambda1", &member(fabric, "lambda1")},
+                         {"fabric_lambda2", &member(fabric, "lambda2")},
+                         {"fabric_anisotropy", &member(fabric, "anisotropy")},
+                         {"fabric_direction", &member(fabric, "direction")}});
+}
+
+}  // namespace nscd::api
