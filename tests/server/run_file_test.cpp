@@ -16,6 +16,7 @@
 #include "jobs/experiment.hpp"
 #include "nscd/api/cluster_json.hpp"
 #include "nscd/api/texture_json.hpp"
+#include "storage/hdf5_io.hpp"
 #include "storage/run_file.hpp"
 #include "storage/xdmf.hpp"
 #include "temporary_folder.hpp"
@@ -253,14 +254,8 @@ TEST(RunFile, SnapshotsKeepTheGrainsVelocities) {
 }
 
 std::vector<double> read_column(hid_t group, const char* name) {
-  const hid_t set = H5Dopen2(group, name, H5P_DEFAULT);
-  EXPECT_GE(set, 0) << name;
-  const hid_t space = H5Dget_space(set);
-  std::vector<double> values(static_cast<std::size_t>(H5Sget_simple_extent_npoints(space)));
-  if (!values.empty())
-    H5Dread(set, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data());
-  H5Sclose(space);
-  H5Dclose(set);
+  std::vector<double> values;
+  EXPECT_TRUE(storage::hdf5::read_doubles(group, name, values)) << name;
   return values;
 }
 

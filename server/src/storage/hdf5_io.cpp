@@ -207,6 +207,21 @@ Result<Id> open_file(const std::filesystem::path& path) {
   return file;
 }
 
+Result<std::vector<std::string>> snapshot_names(hid_t group) {
+  H5G_info_t info;
+  if (H5Gget_info(group, &info) < 0) return Status::failure("storage", "bad snapshot group");
+  std::vector<std::string> names;
+  for (hsize_t k = 0; k < info.nlinks; ++k) {
+    char name[64];
+    if (H5Lget_name_by_idx(group, ".", H5_INDEX_NAME, H5_ITER_INC, k, name, sizeof name,
+                           H5P_DEFAULT) < 0) {
+      return Status::failure("storage", "bad snapshot name");
+    }
+    names.emplace_back(name);
+  }
+  return names;
+}
+
 Result<Snapshot> read_snapshot_group(hid_t snapshots, const std::string& name) {
   Id one(H5Gopen2(snapshots, name.c_str(), H5P_DEFAULT), H5Gclose);
   Snapshot snapshot;

@@ -151,6 +151,9 @@ bool read_attribute(hid_t object, const char* name, std::int64_t& out);
 bool read_attribute(hid_t object, const char* name, std::uint64_t& out);
 bool read_text(hid_t object, const char* name, bool dataset, std::string& out);
 Result<Id> open_file(const std::filesystem::path& path);
+/// The names of the snapshot groups under /snapshots or /survey, in increasing step (they are
+/// zero-padded).
+Result<std::vector<std::string>> snapshot_names(hid_t group);
 /// The snapshot group `name` of `snapshots` (written by write_snapshot, or by another code).
 Result<Snapshot> read_snapshot_group(hid_t snapshots, const std::string& name);
 /// The series group written by write_series.

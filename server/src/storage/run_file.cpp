@@ -210,23 +210,6 @@ Status write_run_file(const std::filesystem::path& path, const RunFileContent& c
 
 namespace {
 
-// The names of the groups under /snapshots or /survey, in increasing step (they are
-// zero-padded).
-Result<std::vector<std::string>> snapshot_names(hid_t group) {
-  H5G_info_t info;
-  if (H5Gget_info(group, &info) < 0) return Status::failure("storage", "bad snapshot group");
-  std::vector<std::string> names;
-  for (hsize_t k = 0; k < info.nlinks; ++k) {
-    char name[64];
-    if (H5Lget_name_by_idx(group, ".", H5_INDEX_NAME, H5_ITER_INC, k, name, sizeof name,
-                           H5P_DEFAULT) < 0) {
-      return Status::failure("storage", "bad snapshot name");
-    }
-    names.emplace_back(name);
-  }
-  return names;
-}
-
 // A run file opened with one group of snapshots and their names; the caller holds the HDF5
 // lock. A file without /survey (written before it) has an empty survey.
 struct SnapshotsGroup {
@@ -244,7 +227,7 @@ Result<SnapshotsGroup> open_snapshots(const std::filesystem::path& path, Snapsho
   }
   Id group(H5Gopen2(file.value().get(), name, H5P_DEFAULT), H5Gclose);
   if (!group.ok()) return Status::failure("storage", std::string("no /") + name + " in the file");
-  Result<std::vector<std::string>> names = snapshot_names(group.get());
+  Result<std::vector<std::string>> names = hdf5::snapshot_names(group.get());
   if (!names.ok()) return names.status();
   return SnapshotsGroup{std::move(file).value(), std::move(group), std::move(names).value()};
 }

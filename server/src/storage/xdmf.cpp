@@ -1,7 +1,6 @@
 #include "storage/xdmf.hpp"
 
 #include <algorithm>
-#include <array>
 #include <cstdio>
 #include <fstream>
 #include <optional>
@@ -93,17 +92,11 @@ Result<std::vector<SnapshotLayout>> read_layouts(const std::filesystem::path& ru
   for (const char* group_name : {"survey", "snapshots"}) {
     if (H5Lexists(file.value().get(), group_name, H5P_DEFAULT) <= 0) continue;
     Id group(H5Gopen2(file.value().get(), group_name, H5P_DEFAULT), H5Gclose);
-    H5G_info_t info;
-    if (!group.ok() || H5Gget_info(group.get(), &info) < 0) {
-      return Status::failure("storage", std::string("bad group /") + group_name);
-    }
-    for (hsize_t k = 0; k < info.nlinks; ++k) {
-      std::array<char, 64> name{};
-      if (H5Lget_name_by_idx(group.get(), ".", H5_INDEX_NAME, H5_ITER_INC, k, name.data(),
-                             name.size(), H5P_DEFAULT) < 0) {
-        return Status::failure("storage", std::string("bad name in /") + group_name);
-      }
-      Result<SnapshotLayout> layout = read_layout(group.get(), group_name, name.data());
+    if (!group.ok()) return Status::failure("storage", std::string("bad group /") + group_name);
+    Result<std::vector<std::string>> names = hdf5::snapshot_names(group.get());
+    if (!names.ok()) return names.status();
+    for (const std::string& name : names.value()) {
+      Result<SnapshotLayout> layout = read_layout(group.get(), group_name, name);
       if (!layout.ok()) return layout.status();
       layouts.push_back(std::move(layout).value());
     }
