@@ -27,6 +27,7 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(Threads REQUIRED)
 
 add_subdirectory(core)
+add_subdirectory(core/examples)
 add_subdirectory(api)
 add_subdirectory(server)
 

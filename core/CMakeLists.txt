@@ -1,7 +1,9 @@
 add_library(nscd_core
   src/settings.cpp
   src/world.cpp
+  src/free_surface.cpp
   src/collision/cell_list.cpp
+  src/collision/narrow.cpp
   src/contact/contact_set.cpp
   src/solver/batch_sweep.cpp
   src/solver/gauss_seidel.cpp
@@ -10,6 +12,9 @@ add_library(nscd_core
   src/experiment/onset.cpp
   src/experiment/tilt.cpp
   src/analysis/texture.cpp
+  src/analysis/texture_validation.cpp
+  src/analysis/depth_normalisation.cpp
+  src/analysis/texture_statistics.cpp
   src/analysis/clusters.cpp
 )
 add_library(nscd::core ALIAS nscd_core)

@@ -1,8 +1,14 @@
 find_package(HDF5 REQUIRED COMPONENTS C)
 
 # The HDF5 files of runs and of cached beds.
-add_library(nscd_storage src/storage/hdf5_io.cpp src/storage/run_file.cpp
-                         src/storage/checkpoint_file.cpp src/storage/xdmf.cpp)
+add_library(nscd_storage
+  src/storage/hdf5_io.cpp
+  src/storage/partial_files.cpp
+  src/storage/run_file.cpp
+  src/storage/bed_file.cpp
+  src/storage/bed_document_hdf5.cpp
+  src/storage/checkpoint_file.cpp
+  src/storage/xdmf.cpp)
 add_library(nscd::storage ALIAS nscd_storage)
 target_include_directories(nscd_storage PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/src>)
 target_link_libraries(nscd_storage
@@ -20,9 +26,6 @@ target_compile_definitions(nscd_jobs PRIVATE GRANULAR_VERSION="${PROJECT_VERSION
 add_executable(granular src/cli/granular_main.cpp src/cli/analyse_command.cpp)
 target_link_libraries(granular PRIVATE nscd::jobs granular_warnings granular_sanitizers)
 
-add_executable(granular-demo src/cli/deposit_demo.cpp)
-target_link_libraries(granular-demo PRIVATE nscd::core granular_warnings granular_sanitizers)
-
 # The service (granular-server): everything but main() in a library that the tests link.
 # Debian's cpp-httplib is a compiled library built with OpenSSL, zlib and brotli support; its
 # pkg-config file carries the matching CPPHTTPLIB_*_SUPPORT definitions, which every user of
@@ -34,6 +37,12 @@ find_package(SQLite3 REQUIRED)
 
 add_library(nscd_server_lib
   src/app/api_routes.cpp
+  src/app/auth.cpp
+  src/app/bed_routes.cpp
+  src/app/resource_ids.cpp
+  src/app/run_routes.cpp
+  src/app/texture_cache.cpp
+  src/app/response_cache.cpp
   src/app/study_routes.cpp
   src/app/cluster_routes.cpp
   src/app/application.cpp

@@ -34,6 +34,7 @@ if(GRANULAR_BUILD_TESTS)
     api/bed_document_test.cpp
     api/study_test.cpp
     api/parallel_run_test.cpp
+    api/run_resource_test.cpp
   )
   target_link_libraries(api_tests PRIVATE nscd::api GTest::gtest_main granular_warnings
                                           granular_sanitizers)
@@ -62,6 +63,7 @@ if(GRANULAR_BUILD_TESTS)
   add_executable(server_tests
     server/server_test.cpp
     server/run_store_test.cpp
+    server/response_cache_test.cpp
     server/slurm_executor_test.cpp
     server/bed_fixture.cpp
   )

@@ -28,18 +28,18 @@ template <class E>
 struct EnumNames;
 template <>
 struct EnumNames<SweepOrder> {
-  static constexpr std::array<std::pair<const char*, SweepOrder>, 2> values{
+  static constexpr std::array<std::pair<const char*, SweepOrder>, 2> kValues{
       {{"ordered", SweepOrder::ordered}, {"shuffled", SweepOrder::shuffled}}};
 };
 template <>
 struct EnumNames<ConvergenceNorm> {
-  static constexpr std::array<std::pair<const char*, ConvergenceNorm>, 2> values{
+  static constexpr std::array<std::pair<const char*, ConvergenceNorm>, 2> kValues{
       {{"quad", ConvergenceNorm::quad}, {"qm16", ConvergenceNorm::quad_and_maximum}}};
 };
 
 template <class E>
 const char* enum_name(E value) {
-  for (const auto& [name, candidate] : EnumNames<E>::values) {
+  for (const auto& [name, candidate] : EnumNames<E>::kValues) {
     if (candidate == value) return name;
   }
   return nullptr;
@@ -49,7 +49,7 @@ const char* enum_name(E value) {
 template <class E>
 std::string enum_message() {
   std::string message = "must be ";
-  const auto& values = EnumNames<E>::values;
+  const auto& values = EnumNames<E>::kValues;
   for (std::size_t i = 0; i < values.size(); ++i) {
     if (i > 0) message += i + 1 == values.size() ? " or " : ", ";
     message += std::string("\"") + values[i].first + "\"";
@@ -277,7 +277,7 @@ std::string read_field(const Field& field, const json& value, RunParams& params)
         } else if constexpr (kIsEnum<T>) {
           if (!value.is_string()) return enum_message<T>();
           const auto& text = value.get_ref<const std::string&>();
-          for (const auto& [name, candidate] : EnumNames<T>::values) {
+          for (const auto& [name, candidate] : EnumNames<T>::kValues) {
             if (text == name) {
               params.*member = candidate;
               return {};
@@ -495,7 +495,7 @@ json params_schema_json() {
                      if constexpr (kIsEnum<T>) {
                        property["type"] = "string";
                        json names = json::array();
-                       for (const auto& entry : EnumNames<T>::values) names.push_back(entry.first);
+                       for (const auto& entry : EnumNames<T>::kValues) names.push_back(entry.first);
                        property["enum"] = std::move(names);
                        return true;
                      } else {

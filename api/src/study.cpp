@@ -29,7 +29,7 @@ void check_run_field(const std::string& key, const std::string& where, Status& s
 }
 
 // The axes' order: name order, the seed last, so that a point's seeds are consecutive runs.
-std::vector<std::string> order_axes(std::set<std::string> fields) {
+std::vector<std::string> order_axes(const std::set<std::string>& fields) {
   std::vector<std::string> axes;
   for (const std::string& field : fields) {
     if (field != kSeed) axes.push_back(field);
@@ -149,7 +149,7 @@ json mean_curve(const std::vector<const json*>& textures, std::initializer_list<
 
 std::string csv_cell(const json& value) {
   if (value.is_null()) return "";
-  const std::string text = value.is_string() ? value.get<std::string>() : value.dump();
+  std::string text = value.is_string() ? value.get<std::string>() : value.dump();
   if (text.find_first_of(",\"\r\n") == std::string::npos) return text;
   std::string quoted = "\"";
   for (const char c : text) {
@@ -241,9 +241,10 @@ Result<StudySpec> parse_study_spec(const json& body) {
           continue;
         }
         for (const auto& [key, value] : point.items()) {
-          check_run_field(key, where + "." + key, status);
+          const std::string field = std::string(where).append(1, '.').append(key);
+          check_run_field(key, field, status);
           if (spec.vary.is_object() && spec.vary.contains(key)) {
-            status.add(where + "." + key, "is also an axis in vary: give it in one place");
+            status.add(field, "is also an axis in vary: give it in one place");
           }
           if (is_run_field(key) && key != "name") point_fields.insert(key);
         }
@@ -504,6 +505,7 @@ std::string study_table_csv(const json& summary, const std::vector<std::string>&
     csv += "\r\n";
   };
   std::vector<std::string> cells;
+  cells.reserve(header.size());
   for (const std::string& name : header) cells.push_back(csv_cell(name));
   append_line(cells);
   for (const json& row : summary.value("runs", json::array())) {

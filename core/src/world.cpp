@@ -7,6 +7,7 @@
 
 #include "bodies.hpp"
 #include "collision/cell_list.hpp"
+#include "collision/narrow.hpp"
 #include "contact/contact_set.hpp"
 #include "nscd/fnv1a.hpp"
 #include "solver/gauss_seidel.hpp"
@@ -137,8 +138,7 @@ struct World::Impl {
     for (int w = 0; w < static_cast<int>(walls.size()); ++w) {
       for (int i = 0; i < bodies.count(); ++i) {
         if (bodies.fixed[i] != 0) continue;
-        const double gap =
-            (bodies.predicted[i] - walls[w].point).dot(walls[w].normal) - bodies.radius[i];
+        const double gap = detail::disk_wall_gap(bodies.predicted[i], bodies.radius[i], walls[w]);
         if (gap < settings.alert_distance) keys.push_back({i, w, true});
       }
     }
@@ -474,7 +474,8 @@ std::vector<ContactView> World::active_contacts() const {
     view.wall = keys[k].wall ? WallId{keys[k].other} : WallId{};
     view.normal = Vec2(c.nx, c.ny);
     view.gap = gaps[k];
-    const Vec2 point = bodies.predicted[keys[k].a] + (c.lever_a + 0.5 * gaps[k]) * view.normal;
+    const Vec2 point =
+        detail::contact_point(bodies.predicted[keys[k].a], c.lever_a, gaps[k], view.normal);
     view.point = Vec2(impl_->wrap_x(point.x()), point.y());
     view.normal_force = c.rn * inv_h;
     view.tangential_force = c.rt * inv_h;

@@ -66,6 +66,16 @@ TEST(Settings, BadBodiesAreRefused) {
   EXPECT_EQ(world.settings().friction, 0.5);
 }
 
+TEST(Settings, BedMessagesGiveTheRangeAndTheUnit) {
+  BedSettings bed;
+  bed.size_ratio = 0.5;
+  bed.max_settle_time = std::numeric_limits<double>::quiet_NaN();
+  const Status status = validate(bed);
+  ASSERT_EQ(status.errors().size(), 2u);
+  EXPECT_EQ(status.errors()[0].message, "must be a number in [1, 3]");
+  EXPECT_EQ(status.errors()[1].message, "must be a number in (0, 1e5] sqrt(D/g)");
+}
+
 TEST(Settings, BedRejectsAMismatchedWorld) {
   WorldSettings settings;
   settings.periodic_width = 10.0;

@@ -245,6 +245,23 @@ TEST(TiltExperiment, BadSettingsNameTheirField) {
   EXPECT_FALSE(run_tilt(settings, small_bed()).ok());
 }
 
+// The errors of the nested settings carry the path of their member in TiltSettings, as the
+// onset's always did.
+TEST(TiltExperiment, NestedSettingsNameTheirDottedPath) {
+  TiltSettings settings = small_tilt();
+  settings.bed.grains = 0;
+  settings.world.solver.tolerance = 0.0;
+  settings.world.theta = 0.2;
+  settings.onset.energy = 0.0;
+  const Status status = validate(settings);
+  std::vector<std::string> fields;
+  for (const FieldError& error : status.errors()) fields.push_back(error.field);
+  EXPECT_EQ(fields, (std::vector<std::string>{"bed.grains", "world.theta", "world.solver.tolerance",
+                                              "onset.energy"}));
+  // The messages are those of the nested validate().
+  EXPECT_EQ(status.errors()[0].message, validate(settings.bed).errors()[0].message);
+}
+
 DiskDef disk_at(double x, double y, double radius, bool fixed = false) {
   DiskDef disk;
   disk.position = Vec2(x, y);
@@ -256,6 +273,22 @@ DiskDef disk_at(double x, double y, double radius, bool fixed = false) {
 std::string import_error(std::vector<DiskDef> disks, double width) {
   const Result<BedState> imported = import_bed(std::move(disks), width);
   return imported.ok() ? "" : imported.status().to_string();
+}
+
+// The bed's height: columns of 2 D, the free grains' tops, each at least the base's y = 0, over
+// the columns a free grain reached (the texture's surface fills the others instead).
+TEST(BedSurface, FreeGrainsAboveTheBaseInTheColumnsTheyReach) {
+  WorldSettings settings;
+  settings.periodic_width = 8.0;
+  World world = World::create(settings).value();
+  for (const double x : {1.0, 3.0, 5.0, 7.0})
+    ASSERT_TRUE(world.add_disk(disk_at(x, 0.0, 0.5, true)).ok());
+  EXPECT_EQ(surface_height(world), 0.0);                      // no free grain: no surface
+  ASSERT_TRUE(world.add_disk(disk_at(1.0, 1.0, 0.5)).ok());   // column 0: 1.5
+  ASSERT_TRUE(world.add_disk(disk_at(1.5, 0.5, 0.25)).ok());  // column 0, lower
+  ASSERT_TRUE(world.add_disk(disk_at(3.0, 2.0, 0.5)).ok());   // column 1: 2.5
+  ASSERT_TRUE(world.add_disk(disk_at(7.0, -3.0, 0.5)).ok());  // column 3: below the base, 0
+  EXPECT_EQ(surface_height(world), (1.5 + 2.5 + 0.0) / 3);    // column 2 has none
 }
 
 TEST(ImportBed, OverlapsAreFoundAcrossThePeriodAndInNarrowBeds) {

@@ -1254,9 +1254,7 @@ TEST(Server, EveryRouteIsInTheOpenApiDocument) {
     // The method must appear before the next path entry.
     std::size_t end = spec.find("\n  /", at + key.size());
     if (end == std::string::npos) end = spec.find("\ncomponents:", at);
-    std::string method = route.method;
-    std::transform(method.begin(), method.end(), method.begin(),
-                   [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    const std::string method = nscd::http::lower(route.method);
     const std::string block = spec.substr(at, end - at);
     EXPECT_NE(block.find("\n    " + method + ":"), std::string::npos)
         << route.method << " " << route.template_path << " is not in openapi.yaml";

@@ -6,12 +6,11 @@ import { api, ApiError, ACTIVE, FINISHED } from './api.js';
 import { PARAMS, changedParams } from './params.js';
 import { CLUSTER_QUANTITIES, drawStudyFigures, hasQuantity, purgeStudyFigures, pointLabel, quantityInfo, statText }
   from './studyfigures.js';
-import { $, el, finite, parseTime, formatTime, formatValue } from './util.js';
+import { PagedList } from './paged-list.js';
+import { $, el, finite, formatTime, formatValue, syncRows } from './util.js';
 
 const studies = {
-  items: new Map(),        // id -> study resource (first page + pages loaded with "more")
-  order: [],               // ids, newest first
-  nextPageToken: null,
+  list: new PagedList(),   // the first page (polled) and the pages loaded with "Show older studies"
   pollTimer: null,
   view: { id: null, token: 0, study: null, summary: null, summaryKey: null, done: false },
   hooks: { navigate: () => {}, showTokenField: () => {} },
@@ -92,58 +91,18 @@ function rowSignature(study) {
 
 function renderStudies() {
   const tbody = $('#studies-body');
-  const wanted = studies.order.map((id) => studies.items.get(id)).filter(Boolean);
-  const existing = new Map([...tbody.querySelectorAll('tr[data-study-id]')].map((tr) => [tr.dataset.studyId, tr]));
-  let previous = null;
-  for (const study of wanted) {
-    let tr = existing.get(study.id);
-    const signature = rowSignature(study);
-    if (!tr || tr.dataset.signature !== signature) {
-      const fresh = studyRow(study);
-      fresh.dataset.signature = signature;
-      if (tr) tr.replaceWith(fresh);
-      tr = fresh;
-    }
-    existing.delete(study.id);
-    const before = previous ? previous.nextSibling : tbody.firstChild;
-    if (tr !== before) tbody.insertBefore(tr, before);
-    previous = tr;
-  }
-  for (const tr of existing.values()) tr.remove();
+  const wanted = studies.list.order.map((id) => studies.list.items.get(id)).filter(Boolean);
+  syncRows(tbody, wanted, {
+    selector: 'tr[data-study-id]', datasetKey: 'studyId', signature: rowSignature, buildRow: studyRow,
+  });
   $('#studies-empty').hidden = wanted.length > 0;
-  $('#studies-more').hidden = !studies.nextPageToken;
-}
-
-function createdKey(study) {
-  const d = parseTime(study.created_at);
-  return d ? d.getTime() : 0;
-}
-
-function mergeStudies(list, { replaceFirstPage }) {
-  const fresh = new Set();
-  for (const study of list) {
-    studies.items.set(study.id, study);
-    fresh.add(study.id);
-  }
-  if (replaceFirstPage) {
-    // Studies that were on the first page but are gone from the listing were deleted.
-    const cutoff = list.length ? Math.min(...list.map(createdKey)) : Infinity;
-    for (const [id, study] of studies.items) {
-      if (!fresh.has(id) && createdKey(study) >= cutoff) studies.items.delete(id);
-    }
-    if (list.length === 0) studies.items.clear();
-  }
-  studies.order = [...studies.items.values()]
-    .sort((a, b) => createdKey(b) - createdKey(a))
-    .map((study) => study.id);
+  $('#studies-more').hidden = !studies.list.nextPageToken;
 }
 
 export async function refreshStudies() {
   try {
     const page = await api.listStudies({ limit: 50 });
-    const list = page.studies || [];
-    mergeStudies(list, { replaceFirstPage: true });
-    if (studies.order.length <= list.length) studies.nextPageToken = page.next_page_token || null;
+    studies.list.mergeFirstPage(page.studies || [], page.next_page_token);
     $('#studies-error').textContent = '';
     renderStudies();
   } catch (error) {
@@ -155,11 +114,10 @@ export async function refreshStudies() {
 }
 
 async function loadMoreStudies() {
-  if (!studies.nextPageToken) return;
+  if (!studies.list.nextPageToken) return;
   try {
-    const page = await api.listStudies({ limit: 50, pageToken: studies.nextPageToken });
-    mergeStudies(page.studies || [], { replaceFirstPage: false });
-    studies.nextPageToken = page.next_page_token || null;
+    const page = await api.listStudies({ limit: 50, pageToken: studies.list.nextPageToken });
+    studies.list.mergeOlderPage(page.studies || [], page.next_page_token);
     renderStudies();
   } catch (error) {
     $('#studies-error').textContent = `Cannot list more studies: ${error.message}`;
@@ -174,7 +132,7 @@ function viewActive() {
 /** One poll: the list, and the open study while it has not finished. */
 function schedulePoll() {
   clearTimeout(studies.pollTimer);
-  const active = viewActive() || [...studies.items.values()].some((study) => ACTIVE.has(study.status));
+  const active = viewActive() || [...studies.list.items.values()].some((study) => ACTIVE.has(study.status));
   studies.pollTimer = setTimeout(async () => {
     const work = [refreshStudies()];
     if (viewActive() && $('#study-view').dataset.state !== 'loading') work.push(loadStudy());
@@ -190,13 +148,13 @@ async function studyAction(action, id, button) {
     if (action === 'cancel') {
       await api.cancelStudy(id);
     } else if (action === 'delete') {
-      const study = studies.items.get(id) || studies.view.study;
+      const study = studies.list.items.get(id) || studies.view.study;
       if (!window.confirm(`Delete study "${(study && study.name) || id}"${study && study.runs_total ? ` and its ${study.runs_total} runs` : ''}?`)) {
         if (button) button.disabled = false;
         return;
       }
       await api.deleteStudy(id);
-      studies.items.delete(id);
+      studies.list.items.delete(id);
       if (studies.view.id === id) studies.hooks.navigate({ study: null });
     }
   } catch (error) {
@@ -408,8 +366,7 @@ async function onStudySubmit(event) {
       openLink(studyHref(study.id), study.id, { 'data-action': 'open-study', 'data-study-id': study.id }),
       ` is ${study.status}${study.runs_total ? ` (${study.runs_total} runs)` : ''}.`);
     if (study && study.id) {
-      studies.items.set(study.id, study);
-      mergeStudies([], { replaceFirstPage: false });
+      studies.list.add(study);
       renderStudies();
     }
     await refreshStudies();
@@ -623,7 +580,7 @@ function onViewClick(event) {
 
 // ---------------------------------------------------------------------------------------------
 
-/** `navigate({run} | {study})` and `showTokenField()` come from app.js. Call after GET /params. */
+/** `navigate({run} | {study})` (router.js) and `showTokenField()` (token-field.js), handed in by app.js. Call after GET /params. */
 export function initStudies(hooks) {
   Object.assign(studies.hooks, hooks);
   buildBaseFields();

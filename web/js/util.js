@@ -44,3 +44,27 @@ export function formatValue(value) {
   if (typeof value === 'number') return Number.isInteger(value) ? String(value) : String(+value.toPrecision(6));
   return String(value);
 }
+
+// Makes the rows of `tbody` those of `items`, in order: a row whose `signature(item)` has not
+// changed is kept as it is (no flicker, no lost focus or selection while the table is polled),
+// a changed one is rebuilt by `buildRow(item)`, the rest removed. `selector` finds the rows,
+// `datasetKey` is the dataset field that holds a row's id.
+export function syncRows(tbody, items, { selector, datasetKey, signature, buildRow }) {
+  const existing = new Map([...tbody.querySelectorAll(selector)].map((tr) => [tr.dataset[datasetKey], tr]));
+  let previous = null;
+  for (const item of items) {
+    let tr = existing.get(item.id);
+    const wanted = signature(item);
+    if (!tr || tr.dataset.signature !== wanted) {
+      const fresh = buildRow(item);
+      fresh.dataset.signature = wanted;
+      if (tr) tr.replaceWith(fresh);
+      tr = fresh;
+    }
+    existing.delete(item.id);
+    const before = previous ? previous.nextSibling : tbody.firstChild;
+    if (tr !== before) tbody.insertBefore(tr, before);
+    previous = tr;
+  }
+  for (const tr of existing.values()) tr.remove();
+}

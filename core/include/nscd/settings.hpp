@@ -59,7 +59,9 @@ struct WorldSettings {
   /// experiment takes its h from its run parameters, where h also sets the physical tilt rate
   /// (SPEC section 1; docs/solver-sensitivity.md).
   double time_step = 0.02;
-  /// Moreau–Jean theta: X_{k+1} = X_k + h ((1 - theta) V_k + theta V_{k+1}). Range [0.5, 1].
+  /// Moreau–Jean theta: X_{k+1} = X_k + h ((1 - theta) V_k + theta V_{k+1}); contacts are
+  /// detected at X_k + (1 - theta) h V_k. 0.5 is the midpoint rule, 1 the implicit Euler one,
+  /// which damps more. Range [0.5, 1]. Default 0.5.
   double theta = 0.5;
   /// Acceleration of gravity in the bed frame, in g. Tilting rotates it (SPEC section 1).
   Vec2 gravity{0.0, -1.0};
@@ -81,7 +83,8 @@ struct WorldSettings {
   int threads = 1;
 };
 
-/// Every out-of-range field, named by its dotted path ("solver.tolerance").
+/// Every out-of-range field, named by its dotted path ("solver.tolerance"); a struct that holds
+/// WorldSettings names them under its member ("world.solver.tolerance" in TiltSettings).
 Status validate(const WorldSettings& settings);
 
 }  // namespace nscd

@@ -16,6 +16,7 @@ struct DiskPair {
   std::int32_t a;  // a < b
   std::int32_t b;
   friend bool operator==(DiskPair, DiskPair) = default;
+  // NOLINTNEXTLINE(modernize-use-nullptr): clang-tidy 14 flags the defaulted comparison's 0.
   friend auto operator<=>(DiskPair, DiskPair) = default;
 };
 

@@ -2,9 +2,6 @@
 
 #include <algorithm>
 #include <array>
-#include <cmath>
-
-#include "collision/cell_list.hpp"
 
 namespace nscd::detail {
 namespace {
@@ -31,7 +28,7 @@ int lay_out_in_batches(std::span<const PairKey> keys, std::span<const std::int32
   std::size_t placed_count = 0;
   while (count - placed_count >= kBatchLanes) {
     std::array<std::size_t, kBatchLanes> lanes{};
-    std::array<std::int32_t, 2 * kBatchLanes> bodies{};
+    std::array<std::int32_t, std::size_t{2} * kBatchLanes> bodies{};
     int filled = 0;
     int body_count = 0;
     for (std::size_t i = first_open; i < count && filled < kBatchLanes; ++i) {
@@ -119,42 +116,23 @@ void ContactSet::update_geometry(const BodySet& bodies, std::span<const WallGeom
     const PairKey& key = keys_[k];
     ContactConstraint& c = constraints_[slot_of_key_[k]];
     const int a = key.a;
-    const Vec2& xa = bodies.predicted[a];
-    double gap = 0.0;
-    c.a = slot(a);
-    c.lever_a = bodies.radius[a];
-    c.inv_mass_a = bodies.inv_mass[a];
-    c.spin_a = bodies.inv_inertia[a] * bodies.radius[a];
+    ContactGeometry geometry;
+    ContactInertia inertia_b;  // a wall's: the identity state, which no impulse moves
     if (key.wall) {
-      const WallGeometry& wall = walls[key.other];
-      gap = (xa - wall.point).dot(wall.normal) - bodies.radius[a];
-      c.nx = -wall.normal.x();
-      c.ny = -wall.normal.y();
+      geometry = disk_wall_geometry(bodies.predicted[a], bodies.radius[a], walls[key.other]);
       c.b = slot(bodies.identity_index());
-      c.lever_b = 0.0;
-      c.inv_mass_b = 0.0;
-      c.spin_b = 0.0;
     } else {
       const int b = key.other;
-      const Vec2& xb = bodies.predicted[b];
-      const double dx = minimum_image(xb.x() - xa.x(), periodic_width);
-      const double dy = xb.y() - xa.y();
-      const double distance = std::sqrt(dx * dx + dy * dy);
-      // Coincident centres have no normal; any unit vector keeps the solve well defined.
-      c.nx = distance > 0.0 ? dx / distance : 0.0;
-      c.ny = distance > 0.0 ? dy / distance : 1.0;
-      gap = distance - bodies.radius[a] - bodies.radius[b];
+      geometry = disk_disk_geometry(bodies.predicted[a], bodies.radius[a], bodies.predicted[b],
+                                    bodies.radius[b], periodic_width);
+      inertia_b = disk_inertia(bodies.inv_mass[b], bodies.inv_inertia[b], geometry.lever_b);
       c.b = slot(b);
-      c.lever_b = bodies.radius[b];
-      c.inv_mass_b = bodies.inv_mass[b];
-      c.spin_b = bodies.inv_inertia[b] * bodies.radius[b];
     }
-    const double w_nn = c.inv_mass_a + c.inv_mass_b;
-    const double w_tt = w_nn + c.spin_a * c.lever_a + c.spin_b * c.lever_b;
-    c.normal_mass = 1.0 / w_nn;
-    c.tangent_mass = 1.0 / w_tt;
-    c.bias = std::max(0.0, gap) * inv_h;
-    gaps_[k] = gap;
+    c.a = slot(a);
+    const ContactInertia inertia_a =
+        disk_inertia(bodies.inv_mass[a], bodies.inv_inertia[a], geometry.lever_a);
+    set_local_problem(c, geometry, inertia_a, inertia_b, inv_h);
+    gaps_[k] = geometry.gap;
   }
 }
 

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "bodies.hpp"
+#include "collision/narrow.hpp"
 #include "solver/gauss_seidel.hpp"
 
 namespace nscd::detail {
@@ -26,12 +27,6 @@ struct PairKey {
   std::int32_t other;
   bool wall;
   friend bool operator==(const PairKey&, const PairKey&) = default;
-};
-
-/// Wall k as a half-plane; solid where (x - point) . normal < 0.
-struct WallGeometry {
-  Vec2 point;
-  Vec2 normal;
 };
 
 class ContactSet {
@@ -50,7 +45,8 @@ class ContactSet {
   }
 
   /// Recomputes every candidate's normal, gap, lever arms and masses at the predicted
-  /// configuration; the impulses are kept. The constraints name their bodies' states by
+  /// configuration (collision/narrow.hpp); the impulses are kept. The constraints name their
+  /// bodies' states by
   /// `state_slot[body]` (the identity state by state_slot[count]), or by the body's index
   /// when state_slot is empty.
   void update_geometry(const BodySet& bodies, std::span<const WallGeometry> walls,

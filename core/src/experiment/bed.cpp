@@ -2,9 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <vector>
 
+#include "free_surface.hpp"
 #include "nscd/random.hpp"
+#include "range_check.hpp"
 
 namespace nscd {
 namespace {
@@ -74,25 +77,17 @@ Status add_rain(World& world, const BedSettings& settings, Random& random) {
 }  // namespace
 
 Status validate(const BedSettings& settings) {
+  using detail::check_range;
   Status status;
-  if (settings.grains < 1 || settings.grains > 100000) {
-    status.add("grains", "must be an integer in [1, 100000]");
-  }
-  if (!(settings.size_ratio >= 1.0 && settings.size_ratio <= 3.0)) {
-    status.add("size_ratio", "must be a number in [1, 3]");
-  }
-  if (!(settings.width >= 4.0 && settings.width <= 10000.0)) {
-    status.add("width", "must be a number in [4, 10000] D");
-  }
-  if (!(settings.settle_energy > 0.0 && settings.settle_energy <= 1.0)) {
-    status.add("settle_energy", "must be a number in (0, 1] m g D");
-  }
-  if (!(settings.settle_time > 0.0 && settings.settle_time <= 1000.0)) {
-    status.add("settle_time", "must be a number in (0, 1000] sqrt(D/g)");
-  }
-  if (!(settings.max_settle_time > 0.0 && settings.max_settle_time <= 1e5)) {
-    status.add("max_settle_time", "must be a number in (0, 1e5] sqrt(D/g)");
-  }
+  check_range(status, "grains", settings.grains, 1, 100000);
+  check_range(status, "size_ratio", settings.size_ratio, {.low = 1.0, .high = 3.0});
+  check_range(status, "width", settings.width, {.low = 4.0, .high = 10000.0, .unit = "D"});
+  check_range(status, "settle_energy", settings.settle_energy,
+              {.low = 0.0, .high = 1.0, .low_open = true, .unit = "m g D"});
+  check_range(status, "settle_time", settings.settle_time,
+              {.low = 0.0, .high = 1000.0, .low_open = true, .unit = "sqrt(D/g)"});
+  check_range(status, "max_settle_time", settings.max_settle_time,
+              {.low = 0.0, .high = 1e5, .low_open = true, .unit = "sqrt(D/g)"});
   return status;
 }
 
@@ -152,23 +147,23 @@ SettleOutcome settle(World& world, int free_grains, const BedSettings& settings,
 }
 
 double surface_height(const World& world) {
-  const double width = world.settings().periodic_width;
-  const int columns = std::max(1, static_cast<int>(width / 2.0));
-  std::vector<double> top(columns, 0.0);
-  std::vector<char> filled(columns, 0);
+  std::vector<GrainRecord> grains;
+  grains.reserve(static_cast<std::size_t>(world.body_count()));
   for (int i = 0; i < world.body_count(); ++i) {
     const BodyId id{i};
-    if (world.is_fixed(id)) continue;
-    const Vec2 p = world.position(id);
-    const int column = std::clamp(static_cast<int>(p.x() / width * columns), 0, columns - 1);
-    top[column] = std::max(top[column], p.y() + world.radius(id));
-    filled[column] = 1;
+    grains.push_back({world.position(id), world.radius(id), world.is_fixed(id)});
   }
+  // Columns about 2 D wide over the period. x is not folded: the world keeps it in [0, W)
+  // already, where folding changes nothing (and an x outside has always fallen in an end column).
+  const detail::SurfaceColumns columns =
+      detail::surface_columns(0.0, world.settings().periodic_width, false, 2.0);
+  // Heights above the base at y = 0, averaged over the columns a free grain reached; without
+  // free grains the bed has no surface: 0.
   double sum = 0.0;
   int count = 0;
-  for (int c = 0; c < columns; ++c) {
-    if (filled[c] == 0) continue;
-    sum += top[c];
+  for (const double top : detail::highest_tops(grains, columns, detail::SurfaceGrains::free)) {
+    if (top == -std::numeric_limits<double>::infinity()) continue;  // no grain in the column
+    sum += std::max(0.0, top);
     ++count;
   }
   return count > 0 ? sum / count : 0.0;

@@ -12,6 +12,7 @@
 #include <unordered_map>
 
 #include "nscd/world.hpp"
+#include "range_check.hpp"
 
 namespace nscd {
 namespace {
@@ -25,10 +26,6 @@ double seconds_since(Clock::time_point start) {
 Vec2 tilted_gravity(double theta_degrees) {
   const double theta = theta_degrees * kPi / 180.0;
   return {std::sin(theta), -std::cos(theta)};
-}
-
-void check(Status& status, bool ok, const char* field, const char* message) {
-  if (!ok) status.add(field, message);
 }
 
 // The settings of the world that runs the experiment: the bed's width, gravity at theta.
@@ -165,40 +162,46 @@ std::string_view to_string(TiltPhase phase) {
 }
 
 Status validate(const TiltSettings& settings) {
-  Status status = validate(settings.bed);
+  using detail::check_range;
+  Status status;
+  detail::merge_under(status, "bed", validate(settings.bed));
   WorldSettings world = settings.world;
   world.periodic_width = settings.bed.width;
-  status.merge(validate(world));
-  check(status, settings.preparation_friction >= 0.0 && settings.preparation_friction <= 10.0,
-        "preparation_friction", "must be a number in [0, 10]");
-  check(status, settings.preparation_tolerance > 0.0 && settings.preparation_tolerance <= 0.1,
-        "preparation_tolerance", "must be a number in (0, 0.1]");
-  check(status, settings.tilt_rate > 0.0 && settings.tilt_rate <= 0.1, "tilt_rate",
-        "must be a number in (0, 0.1] degrees per step");
-  check(status, settings.theta_start >= 0.0 && settings.theta_start < 80.0, "theta_start",
-        "must be a number in [0, 80) degrees");
-  check(status, settings.theta_max > settings.theta_start && settings.theta_max <= 80.0,
-        "theta_max", "must be a number in (theta_start, 80] degrees");
-  check(status, settings.window > 0.0 && settings.window <= 20.0, "window",
-        "must be a number in (0, 20] degrees");
-  check(status,
-        settings.snapshot_every >= settings.tilt_rate && settings.snapshot_every <= settings.window,
-        "snapshot_every", "must be a number in [tilt_rate, window] degrees");
-  check(status, settings.survey_every >= 0.0 && settings.survey_every <= 80.0, "survey_every",
-        "must be a number in [0, 80] degrees");
-  check(status, settings.series_every >= 1 && settings.series_every <= 10000, "series_every",
-        "must be an integer in [1, 10000]");
+  detail::merge_under(status, "world", validate(world));
+  check_range(status, "preparation_friction", settings.preparation_friction,
+              {.low = 0.0, .high = 10.0});
+  check_range(status, "preparation_tolerance", settings.preparation_tolerance,
+              {.low = 0.0, .high = 0.1, .low_open = true});
+  check_range(status, "tilt_rate", settings.tilt_rate,
+              {.low = 0.0, .high = 0.1, .low_open = true, .unit = "degrees per step"});
+  check_range(status, "theta_start", settings.theta_start,
+              {.low = 0.0, .high = 80.0, .high_open = true, .unit = "degrees"});
+  check_range(status, "theta_max", settings.theta_max,
+              {.low = {"theta_start", settings.theta_start},
+               .high = 80.0,
+               .low_open = true,
+               .unit = "degrees"});
+  check_range(status, "window", settings.window,
+              {.low = 0.0, .high = 20.0, .low_open = true, .unit = "degrees"});
+  check_range(status, "snapshot_every", settings.snapshot_every,
+              {.low = {"tilt_rate", settings.tilt_rate},
+               .high = {"window", settings.window},
+               .unit = "degrees"});
+  check_range(status, "survey_every", settings.survey_every,
+              {.low = 0.0, .high = 80.0, .unit = "degrees"});
+  check_range(status, "series_every", settings.series_every, 1, 10000);
   const OnsetSettings& onset = settings.onset;
-  check(status, onset.energy > 0.0 && onset.energy <= 1.0, "onset.energy",
-        "must be a number in (0, 1] m g D");
-  check(status, onset.flow_energy > onset.energy && onset.flow_energy <= 10.0, "onset.flow_energy",
-        "must be a number in (onset.energy, 10] m g D");
-  check(status, onset.persistence_time >= 0.0 && onset.persistence_time <= 100.0,
-        "onset.persistence_time", "must be a number in [0, 100] sqrt(D/g)");
-  check(status, onset.run_past_time >= 0.0 && onset.run_past_time <= 100.0, "onset.run_past_time",
-        "must be a number in [0, 100] sqrt(D/g)");
-  check(status, settings.episode_tolerance > 0.0 && settings.episode_tolerance <= 0.1,
-        "episode_tolerance", "must be a number in (0, 0.1]");
+  check_range(status, "onset.energy", onset.energy,
+              {.low = 0.0, .high = 1.0, .low_open = true, .unit = "m g D"});
+  check_range(
+      status, "onset.flow_energy", onset.flow_energy,
+      {.low = {"onset.energy", onset.energy}, .high = 10.0, .low_open = true, .unit = "m g D"});
+  check_range(status, "onset.persistence_time", onset.persistence_time,
+              {.low = 0.0, .high = 100.0, .unit = "sqrt(D/g)"});
+  check_range(status, "onset.run_past_time", onset.run_past_time,
+              {.low = 0.0, .high = 100.0, .unit = "sqrt(D/g)"});
+  check_range(status, "episode_tolerance", settings.episode_tolerance,
+              {.low = 0.0, .high = 0.1, .low_open = true});
   return status;
 }
 
@@ -222,8 +225,8 @@ Result<BedState> prepare_tilt_bed(const TiltSettings& settings, const TiltObserv
   Result<BedReport> report = prepare_bed(world, settings.bed, settle);
   if (!report.ok()) return report.status();
   if (!report.value().settled) {
-    return Status::failure("max_settle_time", unsettled_message(report.value().final_energy,
-                                                                settings.bed, "the rain"));
+    return Status::failure("bed.max_settle_time", unsettled_message(report.value().final_energy,
+                                                                    settings.bed, "the rain"));
   }
 
   BedState bed;
@@ -248,7 +251,8 @@ double physical_tilt_rate(const TiltSettings& settings) {
 
 Result<BedState> import_bed(std::vector<DiskDef> disks, double width) {
   Status status;
-  if (!(width >= 4.0 && width <= 10000.0)) status.add("width", "must be a number in [4, 10000] D");
+  // The range of BedSettings::width.
+  detail::check_range(status, "width", width, {.low = 4.0, .high = 10000.0, .unit = "D"});
   if (disks.empty()) status.add("grains", "the bed has no grain");
   if (!status.ok()) return status;
   if (count_free(disks) == 0) return Status::failure("grains", "the bed has no free grain");
@@ -523,7 +527,7 @@ Result<TiltResult> run_tilt(const TiltSettings& settings, const BedState& bed,
   const SettleOutcome relaxed = settle(world, free_grains, settings.bed, relax_progress);
   if (relaxed.stopped) return Status::failure("run", "cancelled");
   if (!relaxed.settled) {
-    return Status::failure("max_settle_time",
+    return Status::failure("bed.max_settle_time",
                            unsettled_message(relaxed.final_energy, settings.bed,
                                              "the bed, relaxed under the run's friction,"));
   }

@@ -10,7 +10,7 @@
 #include "jobs/experiment.hpp"
 #include "jobs/slurm_executor.hpp"
 #include "jobs/worker_pool.hpp"
-#include "storage/run_file.hpp"
+#include "storage/partial_files.hpp"
 
 namespace nscd::app {
 namespace {

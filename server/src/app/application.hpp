@@ -43,7 +43,7 @@ struct ServerConfig {
   std::string token;
   /// With a token: the GETs of runs need it too (not /healthz, /params nor the page).
   bool private_reads = false;
-  std::size_t max_body_bytes = 64 * 1024;
+  std::size_t max_body_bytes = std::size_t{64} * 1024;
   /// httplib serves a kept-alive connection on one thread until it closes: fewer threads than
   /// clients and the others wait in its queue (p99 of seconds under 32 connections with 8).
   int http_threads = 48;

@@ -1,14 +1,12 @@
 #include "app/route_helpers.hpp"
 
 #include <algorithm>
-#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
-#include <mutex>
-#include <random>
 #include <system_error>
 
+#include "app/auth.hpp"
 #include "jobs/experiment.hpp"
 #include "nscd/api/errors.hpp"
 #include "nscd/api/hash.hpp"
@@ -22,15 +20,6 @@ namespace {
 using http::Request;
 using http::Response;
 using nlohmann::json;
-
-// Constant-time comparison, so the token cannot be guessed byte by byte from timings.
-bool same_secret(std::string_view a, std::string_view b) {
-  unsigned char diff = a.size() == b.size() ? 0 : 1;
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    diff |= static_cast<unsigned char>(a[i] ^ (i < b.size() ? b[i] : 0));
-  }
-  return diff == 0;
-}
 
 }  // namespace
 
@@ -50,45 +39,12 @@ Response json_ok(const json& body, int status) {
   return http::json_response(status, body.dump());
 }
 
-// 16 hex digits from a random source: ids are unguessable and carry no meaning.
-std::string new_resource_id() {
-  static std::mutex mutex;
-  static std::mt19937_64 engine = [] {
-    std::random_device device;
-    std::seed_seq seed{device(), device(), device(), device()};
-    return std::mt19937_64(seed);
-  }();
-  std::uint64_t value = 0;
-  {
-    std::lock_guard lock(mutex);
-    value = engine();
-  }
-  char text[17];
-  std::snprintf(text, sizeof text, "%016llx", static_cast<unsigned long long>(value));
-  return text;
-}
-
 void remove_run_files(const ApiContext& context, const std::string& id) {
   const std::filesystem::path file = jobs::run_file_path(context.runs_dir, id);
   std::error_code error;
   std::filesystem::remove(file, error);
   std::filesystem::remove(storage::xdmf_path(file), error);
   std::filesystem::remove(storage::checkpoint_path(file), error);
-}
-
-std::optional<Response> check_token(const ApiContext& context, const Request& request) {
-  if (context.token.empty()) return std::nullopt;
-  const std::string header = request.header("authorization").value_or("");
-  const std::string prefix = "bearer ";
-  if (header.size() > prefix.size() && http::lower(header.substr(0, prefix.size())) == prefix &&
-      same_secret(header.substr(prefix.size()), context.token)) {
-    return std::nullopt;
-  }
-  Response response = problem(401, header.empty() ? "this endpoint needs an Authorization: "
-                                                    "Bearer header"
-                                                  : "the bearer token is not valid");
-  response.headers.emplace_back("WWW-Authenticate", "Bearer realm=\"granular-server\"");
-  return response;
 }
 
 // Unknown query parameters are errors, like unknown body fields (SPEC section 4).
@@ -131,10 +87,6 @@ std::optional<double> parse_number(const std::string& text) {
   } catch (const std::exception&) {
     return std::nullopt;
   }
-}
-
-json optional_time(const std::optional<std::int64_t>& ms) {
-  return ms ? json(storage::format_rfc3339(*ms)) : json(nullptr);
 }
 
 std::string encode_page_token(std::int64_t before) {

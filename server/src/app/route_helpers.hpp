@@ -1,5 +1,6 @@
-// What the routes of runs (api_routes.cpp) and of studies (study_routes.cpp) share: the
-// problem responses, the token check, query and body checks, ids and page tokens.
+// What the routes of runs, beds, clusters and studies share: the problem responses, query and
+// body checks, page tokens, Idempotency-Key replays, the run a path names, and the binding of
+// handlers to their context (the token itself is checked in auth.hpp).
 #pragma once
 
 #include <cstdint>
@@ -25,21 +26,15 @@ http::Response problem(int status, const std::string& detail);
 /// A problem+json naming every rejected field.
 http::Response validation_problem(const Status& errors, int status = 422);
 http::Response json_ok(const nlohmann::json& body, int status = 200);
-/// 16 hex digits from a random source: ids are unguessable and carry no meaning.
-std::string new_resource_id();
 /// Removes a run's file and its checkpoint: the run was deleted, or cancelled (it will not
 /// resume; a worker running it removes them too once the cancellation is recorded).
 void remove_run_files(const ApiContext& context, const std::string& id);
-/// nullopt when the request may go on; else the 401 to answer.
-std::optional<http::Response> check_token(const ApiContext& context, const http::Request& request);
 /// Unknown query parameters are errors, like unknown body fields (SPEC section 4).
 Status check_query(const http::Request& request, std::initializer_list<std::string_view> allowed);
 std::optional<std::int64_t> parse_integer(const std::string& text);
 /// The items of a comma-separated query value ("a,b,,c" has an empty third item).
 std::vector<std::string> split_list(const std::string& text);
 std::optional<double> parse_number(const std::string& text);
-/// RFC 3339, or null.
-nlohmann::json optional_time(const std::optional<std::int64_t>& ms);
 std::string encode_page_token(std::int64_t before);
 /// A list's `limit` (default kDefaultLimit) and `page_token` (where the page starts).
 struct PageQuery {

@@ -8,6 +8,8 @@
 #include <system_error>
 #include <vector>
 
+#include "app/auth.hpp"
+#include "app/resource_ids.hpp"
 #include "app/route_helpers.hpp"
 #include "jobs/experiment.hpp"
 #include "nscd/api/run_params.hpp"
@@ -318,6 +320,7 @@ Response handle_delete_study(const ApiContext& context, const Request& request) 
   for (const std::string& run_id : removed) {
     remove_run_files(context, run_id);
     context.textures->erase(run_id);
+    context.responses->erase(run_id);
   }
   Response response;
   response.status = 204;

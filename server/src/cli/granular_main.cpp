@@ -18,6 +18,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <exception>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -32,8 +33,8 @@
 #include "jobs/experiment.hpp"
 #include "nscd/api/bed_document.hpp"
 #include "nscd/api/run_params.hpp"
+#include "storage/bed_document_hdf5.hpp"
 #include "storage/checkpoint_file.hpp"
-#include "storage/run_file.hpp"
 
 namespace {
 
@@ -234,9 +235,7 @@ int write_bed(const nscd::api::RunParams& params, const Options& options, bool u
   return 0;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
+int run_command(int argc, char** argv) {
   if (argc < 2) return fail(std::string("missing command\n") + kUsage, 2);
   const std::string_view command = argv[1];
   if (command == "--help" || command == "-h" || command == "help") {
@@ -451,4 +450,17 @@ int main(int argc, char** argv) {
     std::fputc('\n', stdout);
   }
   return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  // What the commands do not handle themselves (std::bad_alloc, a library's exception) ends
+  // the program with a message and status 1, not std::terminate's abort.
+  try {
+    return run_command(argc, argv);
+  } catch (const std::exception& error) {
+    std::fprintf(stderr, "granular: unexpected error: %s\n", error.what());
+    return 1;
+  }
 }

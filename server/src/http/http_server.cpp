@@ -78,6 +78,87 @@ void write_problem(httplib::Response& res, int status, std::string_view detail) 
                   std::string(api::kProblemContentType).c_str());
 }
 
+// A refusal sent before the body is read: the connection is closed after it (see
+// HalfCloseSafeServer), since the unread body would otherwise be read as the next request.
+void refuse_and_close(httplib::Response& res, int status, std::string_view detail) {
+  write_problem(res, status, detail);
+  res.set_header("Connection", "close");
+}
+
+// Range headers are ignored (RFC 9110 section 14.2 allows it): httplib 0.11 applies them to
+// every response, so a problem document came out cut ("bytes=0-1") or wrapped in
+// multipart/byteranges, an API answer cut but still 200, and a static file's 416 without a
+// problem body. The Request is httplib's own non-const object; it reads the ranges later.
+void ignore_ranges(const httplib::Request& req) {
+  auto& request = const_cast<httplib::Request&>(req);
+  request.ranges.clear();
+  request.headers.erase("Range");  // httplib would still answer 206 to a static file
+}
+
+// Checked before any route is matched (see kMaxPathBytes).
+bool refuse_unservable_path(const httplib::Request& req, httplib::Response& res) {
+  if (req.path.size() > kMaxPathBytes) {
+    refuse_and_close(res, 414,
+                     "the path is longer than " + std::to_string(kMaxPathBytes) + " bytes");
+    return true;
+  }
+  // httplib decodes %00 into the path, and opens a static file by its C string: /index.html%00.js
+  // was served as index.html with the type of a script. No path of this server has a NUL.
+  if (req.path.find('\0') != std::string::npos) {
+    refuse_and_close(res, 400, "the path contains a NUL byte");
+    return true;
+  }
+  return false;
+}
+
+// Any Transfer-Encoding, not only chunked: httplib 0.11 would read a chunked body without
+// bound, and decodes no other (with "identity" and no Content-Length a POST /runs was read as
+// an empty body, queueing the paper's run). `limit` is the body limit of the request's route.
+bool refuse_transfer_encoding(const httplib::Request& req, httplib::Response& res,
+                              std::size_t limit) {
+  if (!req.has_header("Transfer-Encoding")) return false;
+  refuse_and_close(res, 411,
+                   (contains_token(req.get_header_value("Transfer-Encoding"), "chunked")
+                        ? std::string("chunked request bodies are not accepted")
+                        : "request bodies with a Transfer-Encoding are not accepted") +
+                       "; send a Content-Length (at most " + std::to_string(limit) + " bytes)");
+  return true;
+}
+
+// httplib reads the first of several Content-Length headers; RFC 9112 section 6.3: the
+// framing is invalid, answer 400 and close.
+bool refuse_several_content_lengths(const httplib::Request& req, httplib::Response& res) {
+  if (req.get_header_value_count("Content-Length") <= 1) return false;
+  refuse_and_close(res, 400, "the request has several Content-Length headers");
+  return true;
+}
+
+// A Content-Length that is not a number, or announces more than `limit` bytes.
+bool refuse_content_length(const httplib::Request& req, httplib::Response& res, std::size_t limit) {
+  if (!req.has_header("Content-Length")) return false;
+  const std::string value = req.get_header_value("Content-Length");
+  const bool digits =
+      !value.empty() && value.size() <= 19 &&
+      std::all_of(value.begin(), value.end(), [](unsigned char c) { return std::isdigit(c) != 0; });
+  if (digits && std::stoull(value) <= limit) return false;
+  refuse_and_close(res, digits ? 413 : 400,
+                   digits ? "the body is longer than " + std::to_string(limit) + " bytes"
+                          : "the Content-Length header is not a number");
+  return true;
+}
+
+// httplib reads a body for POST, PUT, PATCH, DELETE and PRI only: the body of a GET would be
+// read as the next request on the connection (a POST /runs smuggled in it was served). No
+// route here takes one. Called once refuse_content_length() has passed the header.
+bool refuse_body_of_bodiless_method(const httplib::Request& req, httplib::Response& res) {
+  if (!req.has_header("Content-Length")) return false;
+  const bool body_is_read = req.method == "POST" || req.method == "PUT" || req.method == "PATCH" ||
+                            req.method == "DELETE";
+  if (body_is_read || std::stoull(req.get_header_value("Content-Length")) == 0) return false;
+  refuse_and_close(res, 400, "a " + req.method + " request must not have a body");
+  return true;
+}
+
 // Copies a handler's Response into httplib's; a file body is streamed from an open stream,
 // which keeps the file readable even if it is deleted meanwhile.
 void write_response(const Response& value, httplib::Response& res) {
@@ -99,7 +180,7 @@ void write_response(const Response& value, httplib::Response& res) {
   res.set_content_provider(
       static_cast<std::size_t>(size), value.content_type,
       [stream](std::size_t offset, std::size_t length, httplib::DataSink& sink) {
-        constexpr std::size_t kChunk = 64 * 1024;
+        constexpr std::size_t kChunk = std::size_t{64} * 1024;
         std::string buffer(std::min(length, kChunk), '\0');
         stream->seekg(static_cast<std::streamoff>(offset));
         stream->read(buffer.data(), static_cast<std::streamsize>(buffer.size()));
@@ -270,13 +351,13 @@ class HalfCloseSafeServer final : public httplib::Server {
     // on the thread that serves the connection, inside process_request(), hence the
     // thread_local. HttpServer must not set another post-routing handler.
     set_post_routing_handler([](const httplib::Request&, httplib::Response& res) {
-      answer_closes_connection_ = contains_token(res.get_header_value("Connection"), "close");
+      answer_closes_connection = contains_token(res.get_header_value("Connection"), "close");
     });
   }
 
  private:
   // Whether the answer httplib wrote last on this thread says Connection: close.
-  static inline thread_local bool answer_closes_connection_ = false;
+  static inline thread_local bool answer_closes_connection = false;
 
   bool process_and_close_socket(socket_t sock) override {
     bool served = false;
@@ -287,9 +368,9 @@ class HalfCloseSafeServer final : public httplib::Server {
       ConnectionStream stream(sock, read_timeout_sec_, read_timeout_usec_, write_timeout_sec_,
                               write_timeout_usec_);
       bool connection_closed = false;
-      answer_closes_connection_ = false;
+      answer_closes_connection = false;
       served = process_request(stream, requests_left == 1, connection_closed, nullptr);
-      closing_after_answer = served && (connection_closed || answer_closes_connection_);
+      closing_after_answer = served && (connection_closed || answer_closes_connection);
       if (!served || closing_after_answer) break;
     }
     if (closing_after_answer) {
@@ -309,10 +390,10 @@ class HalfCloseSafeServer final : public httplib::Server {
   // what a client that keeps sending costs a thread. Nothing read here is ever parsed.
   static void close_after_answer(socket_t sock) {
     constexpr auto kLingerTime = std::chrono::milliseconds(150);
-    constexpr std::size_t kLingerBytes = 1024 * 1024;
+    constexpr std::size_t kLingerBytes = std::size_t{1024} * 1024;
     ::shutdown(sock, SHUT_WR);
     const auto deadline = std::chrono::steady_clock::now() + kLingerTime;
-    std::array<char, 16 * 1024> discarded{};
+    std::array<char, std::size_t{16} * 1024> discarded{};
     std::size_t discarded_bytes = 0;
     while (discarded_bytes < kLingerBytes) {
       const auto left =
@@ -426,10 +507,51 @@ class HttpServer::Impl {
     }
     return methods;
   }
+
+  // No route of the request's method matches its path: 405 with Allow if a route of another
+  // method does, else 404.
+  void write_no_route(const httplib::Request& req, httplib::Response& res) const {
+    const std::vector<std::string> allowed = methods_for(req.path);
+    if (allowed.empty()) {
+      write_problem(res, 404, "nothing at " + req.path);
+    } else {
+      write_problem(res, 405, req.method + " is not allowed on " + req.path);
+      res.set_header("Allow", join_methods(allowed));
+    }
+  }
+
+  // A POST without Content-Length nor Transfer-Encoding has no body (RFC 9112 section 6.3),
+  // but httplib 0.11 would wait for one until its read timeout: such a request is served here,
+  // before httplib tries to read. False for any other request.
+  bool serve_bodiless_request(const httplib::Request& req, httplib::Response& res) const {
+    if (req.has_header("Content-Length") ||
+        (req.method != "POST" && req.method != "PUT" && req.method != "PATCH")) {
+      return false;
+    }
+    std::smatch match;
+    for (const CompiledRoute& route : compiled) {
+      if (route.method == req.method && std::regex_match(req.path, match, route.pattern)) {
+        std::vector<std::string> params;
+        for (std::size_t i = 1; i < match.size(); ++i) params.push_back(match[i].str());
+        serve(route.handler, req, std::move(params), res);
+        return true;
+      }
+    }
+    write_no_route(req, res);
+    return true;
+  }
 };
 
 HttpServer::HttpServer(HttpOptions options)
     : options_(std::move(options)), impl_(std::make_unique<Impl>()) {
+  configure_connections();
+  install_pre_routing();
+  install_expect_continue();
+  install_error_handlers();
+  install_logger();
+}
+
+void HttpServer::configure_connections() {
   httplib::Server& server = impl_->server;
   const int threads = std::max(1, options_.threads);
   server.new_task_queue = [threads] {
@@ -447,103 +569,31 @@ HttpServer::HttpServer(HttpOptions options)
   server.set_tcp_nodelay(true);
   server.set_read_timeout(10);
   server.set_write_timeout(30);
+}
 
-  // Before httplib reads a body: refuse the chunked ones (httplib 0.11 would read them without
-  // bound) and announced lengths beyond the limit, and close the connection since the body is
-  // left unread.
-  server.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
-    // Range headers are ignored (RFC 9110 section 14.2 allows it): httplib 0.11 applies them to
-    // every response, so a problem document came out cut ("bytes=0-1") or wrapped in
-    // multipart/byteranges, an API answer cut but still 200, and a static file's 416 without a
-    // problem body. The Request is httplib's own non-const object; it reads the ranges later.
-    auto& request = const_cast<httplib::Request&>(req);
-    request.ranges.clear();
-    request.headers.erase("Range");  // httplib would still answer 206 to a static file
-    // Before any route is matched (see kMaxPathBytes); closed like the refusals below, since a
-    // body would be left unread.
-    if (req.path.size() > kMaxPathBytes) {
-      write_problem(res, 414,
-                    "the path is longer than " + std::to_string(kMaxPathBytes) + " bytes");
-      res.set_header("Connection", "close");
-      return httplib::Server::HandlerResponse::Handled;
-    }
-    // httplib decodes %00 into the path, and opens a static file by its C string: /index.html%00.js
-    // was served as index.html with the type of a script. No path of this server has a NUL.
-    if (req.path.find('\0') != std::string::npos) {
-      write_problem(res, 400, "the path contains a NUL byte");
-      res.set_header("Connection", "close");
-      return httplib::Server::HandlerResponse::Handled;
-    }
-    // The body limit of the route the request goes to.
-    const std::size_t limit = impl_->body_limit(req.method, req.path, options_.max_body_bytes);
-    // Any Transfer-Encoding, not only chunked: httplib decodes no other, and with "identity"
-    // and no Content-Length a POST /runs was read as an empty body, queueing the paper's run.
-    if (req.has_header("Transfer-Encoding")) {
-      write_problem(res, 411,
-                    (contains_token(req.get_header_value("Transfer-Encoding"), "chunked")
-                         ? std::string("chunked request bodies are not accepted")
-                         : "request bodies with a Transfer-Encoding are not accepted") +
-                        "; send a Content-Length (at most " + std::to_string(limit) + " bytes)");
-      res.set_header("Connection", "close");
-      return httplib::Server::HandlerResponse::Handled;
-    }
-    // httplib reads the first of several Content-Length headers; RFC 9112 section 6.3: the
-    // framing is invalid, answer 400 and close.
-    if (req.get_header_value_count("Content-Length") > 1) {
-      write_problem(res, 400, "the request has several Content-Length headers");
-      res.set_header("Connection", "close");
-      return httplib::Server::HandlerResponse::Handled;
-    }
-    if (req.has_header("Content-Length")) {
-      const std::string value = req.get_header_value("Content-Length");
-      const bool digits = !value.empty() && value.size() <= 19 &&
-                          std::all_of(value.begin(), value.end(),
-                                      [](unsigned char c) { return std::isdigit(c) != 0; });
-      if (!digits || std::stoull(value) > limit) {
-        write_problem(res, digits ? 413 : 400,
-                      digits ? "the body is longer than " + std::to_string(limit) + " bytes"
-                             : "the Content-Length header is not a number");
-        res.set_header("Connection", "close");
-        return httplib::Server::HandlerResponse::Handled;
-      }
-      // httplib reads a body for POST, PUT, PATCH, DELETE and PRI only: the body of a GET
-      // would be read as the next request on the connection (a POST /runs smuggled in it was
-      // served). No route here takes one.
-      const bool body_is_read = req.method == "POST" || req.method == "PUT" ||
-                                req.method == "PATCH" || req.method == "DELETE";
-      if (!body_is_read && std::stoull(value) > 0) {
-        write_problem(res, 400, "a " + req.method + " request must not have a body");
-        res.set_header("Connection", "close");
-        return httplib::Server::HandlerResponse::Handled;
-      }
-    }
-    // A POST without Content-Length nor Transfer-Encoding has no body (RFC 9112 section 6.3),
-    // but httplib 0.11 would wait for one until its read timeout: dispatch it here.
-    if (!req.has_header("Content-Length") &&
-        (req.method == "POST" || req.method == "PUT" || req.method == "PATCH")) {
-      std::smatch match;
-      for (const Impl::CompiledRoute& route : impl_->compiled) {
-        if (route.method == req.method && std::regex_match(req.path, match, route.pattern)) {
-          std::vector<std::string> params;
-          for (std::size_t i = 1; i < match.size(); ++i) params.push_back(match[i].str());
-          serve(route.handler, req, std::move(params), res);
-          return httplib::Server::HandlerResponse::Handled;
+// Before httplib reads a body: refuse the requests whose body would be read wrongly (without
+// bound, as the next request, or not at all) or is too long, and close the connection since
+// the body is left unread; serve a bodiless POST at once.
+void HttpServer::install_pre_routing() {
+  impl_->server.set_pre_routing_handler(
+      [this](const httplib::Request& req, httplib::Response& res) {
+        using Outcome = httplib::Server::HandlerResponse;
+        ignore_ranges(req);
+        // The path first: body_limit() runs the route patterns over it.
+        if (refuse_unservable_path(req, res)) return Outcome::Handled;
+        const std::size_t limit = impl_->body_limit(req.method, req.path, options_.max_body_bytes);
+        if (refuse_transfer_encoding(req, res, limit) || refuse_several_content_lengths(req, res) ||
+            refuse_content_length(req, res, limit) || refuse_body_of_bodiless_method(req, res) ||
+            impl_->serve_bodiless_request(req, res)) {
+          return Outcome::Handled;
         }
-      }
-      const std::vector<std::string> allowed = impl_->methods_for(req.path);
-      if (allowed.empty()) {
-        write_problem(res, 404, "nothing at " + req.path);
-      } else {
-        write_problem(res, 405, req.method + " is not allowed on " + req.path);
-        res.set_header("Allow", join_methods(allowed));
-      }
-      return httplib::Server::HandlerResponse::Handled;
-    }
-    return httplib::Server::HandlerResponse::Unhandled;
-  });
+        return Outcome::Unhandled;
+      });
+}
 
-  // A client that asks before sending a body (Expect: 100-continue) is told at once.
-  server.set_expect_100_continue_handler(
+// A client that asks before sending a body (Expect: 100-continue) is told at once.
+void HttpServer::install_expect_continue() {
+  impl_->server.set_expect_100_continue_handler(
       [this](const httplib::Request& req, httplib::Response& res) {
         // httplib writes this response without adding a Content-Length: set it here.
         const auto refuse = [&res](int status, const std::string& detail) {
@@ -561,36 +611,34 @@ HttpServer::HttpServer(HttpOptions options)
         }
         return 100;
       });
+}
 
+void HttpServer::install_error_handlers() {
+  httplib::Server& server = impl_->server;
   // Every error httplib produces by itself (no route, too long, unparsable) gets the problem
   // envelope; responses of the handlers already carry a body and are left alone.
   server.set_error_handler(httplib::Server::HandlerWithResponse(
       [this](const httplib::Request& req, httplib::Response& res) {
         if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
         if (res.status == 404) {
-          const std::vector<std::string> allowed = impl_->methods_for(req.path);
-          if (!allowed.empty()) {
-            write_problem(res, 405, req.method + " is not allowed on " + req.path);
-            res.set_header("Allow", join_methods(allowed));
-            return httplib::Server::HandlerResponse::Handled;
-          }
-          write_problem(res, 404, "nothing at " + req.path);
+          impl_->write_no_route(req, res);
           return httplib::Server::HandlerResponse::Handled;
         }
         // httplib's own refusals (an unparsable request, a request line over 8 KiB, a Range it
         // cannot parse) come before the body is read: close, so that it is not read as a
         // request of its own.
-        write_problem(res, res.status, "the request could not be served");
-        res.set_header("Connection", "close");
+        refuse_and_close(res, res.status, "the request could not be served");
         return httplib::Server::HandlerResponse::Handled;
       }));
 
   server.set_exception_handler(
-      [](const httplib::Request&, httplib::Response& res, std::exception_ptr) {
+      [](const httplib::Request&, httplib::Response& res, const std::exception_ptr&) {
         write_problem(res, 500, "internal error");
       });
+}
 
-  server.set_logger([this](const httplib::Request& req, const httplib::Response& res) {
+void HttpServer::install_logger() {
+  impl_->server.set_logger([this](const httplib::Request& req, const httplib::Response& res) {
     if (options_.log) options_.log(req.method + " " + req.path + " " + std::to_string(res.status));
   });
 }
@@ -599,8 +647,9 @@ HttpServer::~HttpServer() {
   stop();
 }
 
-void HttpServer::add_route(std::string method, std::string pattern, std::string template_path,
-                           Handler handler, std::size_t max_body_bytes) {
+void HttpServer::add_route(const std::string& method, const std::string& pattern,
+                           std::string template_path, const Handler& handler,
+                           std::size_t max_body_bytes) {
   impl_->compiled.push_back({method, std::regex(pattern), handler, max_body_bytes});
   if (max_body_bytes > 0) impl_->any_body_limit = true;
   if (max_body_bytes > impl_->largest_body) {

@@ -91,7 +91,7 @@ struct HttpOptions {
   std::string host = "127.0.0.1";
   int port = 8080;  ///< 0 picks a free port
   /// Longest request body accepted, in bytes.
-  std::size_t max_body_bytes = 64 * 1024;
+  std::size_t max_body_bytes = std::size_t{64} * 1024;
   /// Folder served at "/" (index.html for "/"); empty or missing: no static files.
   std::filesystem::path static_dir;
   /// Threads that serve connections.
@@ -118,8 +118,8 @@ class HttpServer {
 
   /// Registers a route; only before bind(). Routes are tried in registration order.
   /// `max_body_bytes`: the longest body of this route, 0 for HttpOptions::max_body_bytes.
-  void add_route(std::string method, std::string pattern, std::string template_path,
-                 Handler handler, std::size_t max_body_bytes = 0);
+  void add_route(const std::string& method, const std::string& pattern, std::string template_path,
+                 const Handler& handler, std::size_t max_body_bytes = 0);
   const std::vector<RouteInfo>& routes() const { return routes_; }
 
   /// Binds and listens on the socket (connections queue from then on); returns the port.
@@ -135,6 +135,18 @@ class HttpServer {
 
  private:
   class Impl;
+
+  // The stages of the constructor, in order.
+  /// Threads, keep-alive, timeouts and httplib's bound on bodies.
+  void configure_connections();
+  /// The refusals that come before a body is read, and the dispatch of bodiless POSTs.
+  void install_pre_routing();
+  /// The answer to Expect: 100-continue.
+  void install_expect_continue();
+  /// The problem envelope of httplib's own errors, and the 500 of an escaped exception.
+  void install_error_handlers();
+  void install_logger();
+
   HttpOptions options_;
   std::vector<RouteInfo> routes_;
   std::unique_ptr<Impl> impl_;

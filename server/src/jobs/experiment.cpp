@@ -1,14 +1,11 @@
 #include "jobs/experiment.hpp"
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
 #include <fstream>
-#include <functional>
 #include <sstream>
 #include <system_error>
 #include <thread>
@@ -17,7 +14,9 @@
 #include "nscd/api/cluster_json.hpp"
 #include "nscd/api/hash.hpp"
 #include "nscd/api/texture_json.hpp"
+#include "storage/bed_file.hpp"
 #include "storage/checkpoint_file.hpp"
+#include "storage/partial_files.hpp"
 #include "storage/run_file.hpp"
 
 namespace nscd::jobs {
@@ -344,11 +343,7 @@ nlohmann::json run_result_json(const ExperimentOutcome& outcome, double wall_sec
 }
 
 Status write_text_atomically(const std::filesystem::path& path, const std::string& text) {
-  static std::atomic<std::uint64_t> counter{0};
-  const auto thread = std::hash<std::thread::id>{}(std::this_thread::get_id());
-  const std::filesystem::path temporary = path.string() + "." + std::to_string(::getpid()) + "-" +
-                                          std::to_string(thread % 100000) + "-" +
-                                          std::to_string(counter++) + ".partial";
+  const std::filesystem::path temporary = storage::temporary_name(path);
   std::error_code error;
   {
     std::ofstream file(temporary, std::ios::binary | std::ios::trunc);

@@ -87,8 +87,9 @@ std::string texture_etag(const std::string& document);
 /// time went (`granular run --result` writes it too).
 nlohmann::json run_result_json(const ExperimentOutcome& outcome, double wall_seconds);
 
-/// Writes `text` under a name unique to this writer (which storage::remove_abandoned_partials
-/// recognises), then renames it into place: a reader sees the old file or the new one.
+/// Writes `text` under a name unique to this writer (storage::temporary_name, which
+/// storage::remove_abandoned_partials recognises), then renames it into place: a reader sees
+/// the old file or the new one.
 Status write_text_atomically(const std::filesystem::path& path, const std::string& text);
 
 /// The program's version, stored in every run file.

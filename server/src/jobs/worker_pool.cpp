@@ -12,7 +12,7 @@
 #include "jobs/experiment.hpp"
 #include "nscd/api/run_params.hpp"
 #include "storage/checkpoint_file.hpp"
-#include "storage/run_file.hpp"
+#include "storage/partial_files.hpp"
 
 namespace nscd::jobs {
 namespace {

@@ -1,12 +1,11 @@
 // The HDF5 plumbing shared by the files of storage/ (run files, beds, checkpoints): scoped
-// identifiers, a writer that remembers the first failure, the series and snapshot groups of
-// SPEC section 5, and the atomic write (a temporary name renamed into place).
+// identifiers, a writer that remembers the first failure, readers of datasets and attributes,
+// the series and snapshot groups of SPEC section 5, and the atomic write (a partial file
+// renamed into place, partial_files.hpp).
 // Every call into HDF5 holds hdf5_mutex(): the library may be built without thread safety.
 #pragma once
 
 #include <hdf5.h>
-
-#include <sys/types.h>
 
 #include <algorithm>
 #include <cstdint>
@@ -119,13 +118,6 @@ void write_series(Writer& w, hid_t file, std::span<const SeriesPoint> series);
 /// One snapshot as the group <NNNNNN> of `parent`; returns that group.
 Id write_snapshot(Writer& w, hid_t parent, const Snapshot& snapshot);
 
-/// A name unique to this writer beside `path`, <path>.<pid>-<thread>-<n>.partial.
-std::filesystem::path temporary_name(const std::filesystem::path& path);
-/// The writer's process id in a name made by temporary_name(); 0 if it is not one.
-pid_t writer_of(const std::string& file_name);
-/// Renames `temporary` to `path` if `ok`, else removes it and explains (a full disk is named).
-Status finish_atomically(bool ok, const std::filesystem::path& temporary,
-                         const std::filesystem::path& path, const char* what);
 /// Writes the HDF5 file `path` (the `what` file, for the message) with `fill`, under a
 /// temporary name renamed into place once it is complete and flushed; holds hdf5_mutex().
 Status write_atomically(const std::filesystem::path& path, const char* what,
@@ -137,6 +129,26 @@ bool read_values(hid_t parent, const char* name, hid_t memory_type, std::vector<
   Id set(H5Dopen2(parent, name, H5P_DEFAULT), H5Dclose);
   if (!set.ok()) return false;
   Id space(H5Dget_space(set.get()), H5Sclose);
+  const hssize_t count = H5Sget_simple_extent_npoints(space.get());
+  if (count < 0) return false;
+  out.resize(static_cast<std::size_t>(count));
+  return count == 0 ||
+         H5Dread(set.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) >= 0;
+}
+
+// The same with the dataset's dimensions (none for a scalar); false when `parent` has no
+// dataset `name` or it cannot be read.
+template <class T>
+bool read_values(hid_t parent, const char* name, hid_t memory_type, std::vector<T>& out,
+                 std::vector<hsize_t>& dims) {
+  if (H5Lexists(parent, name, H5P_DEFAULT) <= 0) return false;
+  Id set(H5Dopen2(parent, name, H5P_DEFAULT), H5Dclose);
+  if (!set.ok()) return false;
+  Id space(H5Dget_space(set.get()), H5Sclose);
+  const int rank = H5Sget_simple_extent_ndims(space.get());
+  if (rank < 0) return false;
+  dims.assign(static_cast<std::size_t>(rank), 0);
+  H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr);
   const hssize_t count = H5Sget_simple_extent_npoints(space.get());
   if (count < 0) return false;
   out.resize(static_cast<std::size_t>(count));

@@ -2,15 +2,11 @@
 
 #include <hdf5.h>
 
-#include <nlohmann/json.hpp>
-
-#include <signal.h>
-#include <unistd.h>
-
-#include <cerrno>
 #include <cmath>
+#include <cstdint>
+#include <cstdio>
 #include <mutex>
-#include <system_error>
+#include <nlohmann/json.hpp>
 
 #include "nscd/analysis/texture.hpp"
 #include "storage/hdf5_io.hpp"
@@ -22,8 +18,6 @@ using hdf5::hdf5_mutex;
 using hdf5::Id;
 using hdf5::open_file;
 using hdf5::read_attribute;
-using hdf5::read_doubles;
-using hdf5::read_ints;
 using hdf5::read_text;
 using hdf5::Writer;
 
@@ -337,204 +331,6 @@ Result<std::optional<std::string>> read_clusters_json(const std::filesystem::pat
     return Status::failure("storage", "no /clusters/document in the file");
   }
   return std::optional<std::string>(std::move(document));
-}
-
-Status write_bed_file(const std::filesystem::path& path, const BedState& bed,
-                      const std::string& key) {
-  return hdf5::write_atomically(path, "bed", [&](Writer& w, hid_t f) {
-    w.attribute(f, "key", key);
-    w.attribute(f, "free_grains", static_cast<std::int64_t>(bed.report.free_grains));
-    w.attribute(f, "base_grains", static_cast<std::int64_t>(bed.report.base_grains));
-    w.attribute(f, "height", bed.report.height);
-    w.attribute(f, "solid_fraction", bed.report.solid_fraction);
-    w.attribute(f, "settle_steps", bed.report.settle_steps);
-    w.attribute(f, "final_energy", bed.report.final_energy);
-    std::vector<double> state;  // x, y, r, vx, vy, w per disk
-    std::vector<std::uint8_t> fixed;
-    for (const DiskDef& d : bed.disks) {
-      state.insert(state.end(), {d.position.x(), d.position.y(), d.radius, d.velocity.x(),
-                                 d.velocity.y(), d.angular_velocity});
-      fixed.push_back(d.fixed ? 1 : 0);
-    }
-    w.doubles(f, "disks", state, 6);
-    w.dataset(f, "fixed", H5T_NATIVE_UINT8, fixed.data(), fixed.size());
-  });
-}
-
-Result<BedState> read_bed_file(const std::filesystem::path& path, const std::string& key) {
-  std::lock_guard lock(hdf5_mutex());
-  hdf5::silence_errors();
-  std::error_code error;
-  if (!std::filesystem::exists(path, error)) return Status::failure("storage", "no cached bed");
-  Result<Id> file = open_file(path);
-  if (!file.ok()) return file.status();
-  const hid_t f = file.value().get();
-  std::string stored_key;
-  if (!read_text(f, "key", false, stored_key) || stored_key != key) {
-    return Status::failure("storage", "the cached bed was made for other parameters");
-  }
-  BedState bed;
-  double free_grains = 0, base_grains = 0, settle_steps = 0;
-  std::vector<double> state;
-  std::vector<std::int64_t> fixed;
-  const bool ok = read_attribute(f, "free_grains", free_grains) &&
-                  read_attribute(f, "base_grains", base_grains) &&
-                  read_attribute(f, "height", bed.report.height) &&
-                  read_attribute(f, "solid_fraction", bed.report.solid_fraction) &&
-                  read_attribute(f, "settle_steps", settle_steps) &&
-                  read_attribute(f, "final_energy", bed.report.final_energy) &&
-                  read_doubles(f, "disks", state) && read_ints(f, "fixed", fixed);
-  if (!ok || state.size() != 6 * fixed.size()) {
-    return Status::failure("storage", "the cached bed file is damaged");
-  }
-  bed.report.free_grains = static_cast<int>(free_grains);
-  bed.report.base_grains = static_cast<int>(base_grains);
-  bed.report.settle_steps = static_cast<std::int64_t>(settle_steps);
-  bed.report.settled = true;
-  for (std::size_t i = 0; i < fixed.size(); ++i) {
-    DiskDef d;
-    d.position = Vec2(state[6 * i], state[6 * i + 1]);
-    d.radius = state[6 * i + 2];
-    d.velocity = Vec2(state[6 * i + 3], state[6 * i + 4]);
-    d.angular_velocity = state[6 * i + 5];
-    d.fixed = fixed[i] != 0;
-    bed.disks.push_back(d);
-  }
-  return bed;
-}
-
-namespace {
-
-// A root dataset of `file` read as `memory_type`, with its dimensions; false if it is not there.
-template <class T>
-bool read_root_dataset(hid_t file, const char* name, hid_t memory_type, std::vector<T>& values,
-                       std::vector<hsize_t>& dims) {
-  if (H5Lexists(file, name, H5P_DEFAULT) <= 0) return false;
-  Id set(H5Dopen2(file, name, H5P_DEFAULT), H5Dclose);
-  if (!set.ok()) return false;
-  Id space(H5Dget_space(set.get()), H5Sclose);
-  const int rank = H5Sget_simple_extent_ndims(space.get());
-  if (rank < 0 || rank > 2) return false;
-  dims.assign(static_cast<std::size_t>(rank), 0);
-  H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr);
-  const hssize_t count = H5Sget_simple_extent_npoints(space.get());
-  if (count < 0) return false;
-  values.resize(static_cast<std::size_t>(count));
-  return count == 0 ||
-         H5Dread(set.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()) >= 0;
-}
-
-}  // namespace
-
-// Other objects in the file are ignored.
-Result<nlohmann::json> read_bed_hdf5(const std::filesystem::path& path) {
-  std::lock_guard lock(hdf5_mutex());
-  hdf5::silence_errors();
-  Id file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
-  if (!file.ok()) return Status::failure("", "cannot open " + path.string() + " as an HDF5 file");
-  nlohmann::json document = nlohmann::json::object();
-  Status status;
-  if (H5Aexists(file.get(), "width") > 0) {
-    Id attribute(H5Aopen(file.get(), "width", H5P_DEFAULT), H5Aclose);
-    double width = 0.0;
-    if (attribute.ok() && H5Aread(attribute.get(), H5T_NATIVE_DOUBLE, &width) >= 0) {
-      document["width"] = width;
-    } else {
-      status.add("width", "must be a numeric attribute of the root");
-    }
-  }
-  std::vector<double> numbers;
-  std::vector<std::int64_t> integers;
-  std::vector<hsize_t> dims;
-  if (read_root_dataset(file.get(), "grain_position", H5T_NATIVE_DOUBLE, numbers, dims)) {
-    if (dims.size() != 2 || dims[1] != 2) {
-      status.add("grain_position", "must be an N x 2 dataset of numbers");
-    } else {
-      nlohmann::json positions = nlohmann::json::array();
-      for (std::size_t i = 0; i + 1 < numbers.size(); i += 2) {
-        positions.push_back({numbers[i], numbers[i + 1]});
-      }
-      document["grain_position"] = std::move(positions);
-    }
-  }
-  if (read_root_dataset(file.get(), "grain_radius", H5T_NATIVE_DOUBLE, numbers, dims)) {
-    if (dims.size() != 1) {
-      status.add("grain_radius", "must be a 1-D dataset of numbers");
-    } else {
-      document["grain_radius"] = numbers;
-    }
-  }
-  if (read_root_dataset(file.get(), "grain_fixed", H5T_NATIVE_INT64, integers, dims)) {
-    if (dims.size() != 1) {
-      status.add("grain_fixed", "must be a 1-D dataset of 0 and 1");
-    } else {
-      document["grain_fixed"] = integers;
-    }
-  }
-  if (!status.ok()) return status;
-  return document;
-}
-
-bool write_bed_hdf5(const std::filesystem::path& path, const BedState& bed, double width) {
-  std::lock_guard lock(hdf5_mutex());
-  hdf5::silence_errors();
-  const std::string temporary = path.string() + ".partial";
-  bool ok = false;
-  {
-    Id file(H5Fcreate(temporary.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
-    ok = file.ok();
-    const auto write = [&](const char* name, hid_t type, const void* data, int rank,
-                           const hsize_t* dims) {
-      Id space(H5Screate_simple(rank, dims, nullptr), H5Sclose);
-      Id set(H5Dcreate2(file.get(), name, type, space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
-             H5Dclose);
-      ok = ok && space.ok() && set.ok() &&
-           (dims[0] == 0 || H5Dwrite(set.get(), type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data) >= 0);
-    };
-    if (ok) {
-      Id scalar(H5Screate(H5S_SCALAR), H5Sclose);
-      Id attribute(H5Acreate2(file.get(), "width", H5T_NATIVE_DOUBLE, scalar.get(), H5P_DEFAULT,
-                              H5P_DEFAULT),
-                   H5Aclose);
-      ok = attribute.ok() && H5Awrite(attribute.get(), H5T_NATIVE_DOUBLE, &width) >= 0;
-      std::vector<double> positions, radii;
-      std::vector<std::uint8_t> fixed;
-      for (const DiskDef& disk : bed.disks) {
-        positions.insert(positions.end(), {disk.position.x(), disk.position.y()});
-        radii.push_back(disk.radius);
-        fixed.push_back(disk.fixed ? 1 : 0);
-      }
-      const hsize_t n = bed.disks.size();
-      const hsize_t pairs[2] = {n, 2};
-      write("grain_position", H5T_NATIVE_DOUBLE, positions.data(), 2, pairs);
-      write("grain_radius", H5T_NATIVE_DOUBLE, radii.data(), 1, &n);
-      write("grain_fixed", H5T_NATIVE_UINT8, fixed.data(), 1, &n);
-    }
-  }
-  std::error_code error;
-  if (ok) std::filesystem::rename(temporary, path, error);
-  if (!ok || error) {
-    std::filesystem::remove(temporary, error);
-    return false;
-  }
-  return true;
-}
-
-int remove_abandoned_partials(const std::filesystem::path& directory) {
-  std::error_code error;
-  int removed = 0;
-  for (const auto& entry : std::filesystem::directory_iterator(directory, error)) {
-    const pid_t writer = hdf5::writer_of(entry.path().filename().string());
-    if (writer == 0) continue;
-    // Called before this process writes, a file named with our own pid is a dead
-    // predecessor's (a restarted container's server is pid 1 again); another live process
-    // may be writing still.
-    if (writer == ::getpid() || (::kill(writer, 0) != 0 && errno == ESRCH)) {
-      std::error_code ignored;
-      if (std::filesystem::remove(entry.path(), ignored)) ++removed;
-    }
-  }
-  return removed;
 }
 
 }  // namespace nscd::storage

@@ -12,14 +12,12 @@
 //                     datasets, and "document": the exact JSON of GET /runs/{id}/clusters
 //   /texture          the statistics of SPEC section 3 as datasets and attributes (a null of
 //                     the JSON is NaN here), and "document": the exact JSON the API serves
-// Files are written under a temporary name (<name>.<writer>.partial) and renamed into place,
-// so a reader never sees a partial file.
+// Files are written under a temporary name and renamed into place (partial_files.hpp), so a
+// reader never sees a partial file.
 #pragma once
 
 #include <filesystem>
-#include <nlohmann/json.hpp>
 #include <optional>
-#include <span>
 #include <string>
 #include <vector>
 
@@ -70,25 +68,5 @@ Result<double> read_root_attribute(const std::filesystem::path& path, const char
 Result<std::string> read_texture_json(const std::filesystem::path& path);
 /// The clusters document stored in a run file; nullopt for a file written before it.
 Result<std::optional<std::string>> read_clusters_json(const std::filesystem::path& path);
-
-/// Removes the temporary files in `directory` that a writer which is no longer alive left
-/// behind (a kill -9 in the middle of a write); a live writer's file is left alone, so a CLI
-/// and a server can share a bed cache. Call it before this process writes any. Returns how
-/// many were removed.
-int remove_abandoned_partials(const std::filesystem::path& directory);
-
-/// The HDF5 variant of the bed document (api/include/nscd/api/bed_document.hpp): root attribute
-/// `width`, root datasets grain_position (N x 2), grain_radius (N), grain_fixed (N, uint8).
-/// Read as the JSON document, so that the one parser of api/ checks both; a dataset of the
-/// wrong shape is named. Written under a temporary name and renamed into place.
-Result<nlohmann::json> read_bed_hdf5(const std::filesystem::path& path);
-bool write_bed_hdf5(const std::filesystem::path& path, const BedState& bed, double width);
-
-/// A prepared bed, cached so that runs differing only in the tilt or the friction skip the
-/// rain. Written atomically like run files.
-Status write_bed_file(const std::filesystem::path& path, const BedState& bed,
-                      const std::string& key);
-/// Fails when the file is missing, unreadable or was written for another key.
-Result<BedState> read_bed_file(const std::filesystem::path& path, const std::string& key);
 
 }  // namespace nscd::storage

@@ -131,7 +131,7 @@ struct IdempotencyKey {
 };
 
 /// How long a key is remembered: a day.
-inline constexpr std::int64_t kIdempotencyKeepMs = 24 * 3600 * 1000;
+inline constexpr std::int64_t kIdempotencyKeepMs = std::int64_t{24} * 3600 * 1000;
 
 /// What a state transition did.
 enum class Transition : std::uint8_t {

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "storage/hdf5_io.hpp"
+#include "storage/partial_files.hpp"
 
 namespace nscd::storage {
 
@@ -241,7 +242,7 @@ Status write_xdmf_file(const std::filesystem::path& run_file) {
   Result<std::string> text = describe_run_file(run_file, run_file.filename().string());
   if (!text.ok()) return text.status();
   const std::filesystem::path path = xdmf_path(run_file);
-  const std::filesystem::path temporary = hdf5::temporary_name(path);
+  const std::filesystem::path temporary = temporary_name(path);
   bool ok = false;
   {
     std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
@@ -249,7 +250,7 @@ Status write_xdmf_file(const std::filesystem::path& run_file) {
     out.flush();
     ok = static_cast<bool>(out);
   }
-  return hdf5::finish_atomically(ok, temporary, path, "XDMF");
+  return finish_atomically(ok, temporary, path, "XDMF");
 }
 
 }  // namespace nscd::storage

@@ -17,23 +17,33 @@
 namespace nscd {
 
 struct TextureSettings {
-  /// Contacts with eta >= 1 - xi - threshold_tolerance belong to C_xi (SPEC section 2).
+  /// Contacts with eta >= 1 - xi - threshold_tolerance belong to C_xi (SPEC section 2): the
+  /// allowance keeps a contact on the Coulomb cone in C_0 despite rounding (its |f_T| / mu f_N
+  /// may come out just below 1); the mobilisation groups' thresholds carry it too. Range
+  /// [0, 1e-3]. Default 1e-9.
   double threshold_tolerance = 1e-9;
-  /// Number of xi values, evenly spaced over [0, 1] (SPEC: 101).
+  /// Number of xi values, evenly spaced over [0, 1]. Range [2, 10001]. Default 101 (SPEC).
   int xi_count = 101;
-  /// Width of the angular sectors of eta_phi over (-90, 90], in degrees; divides 180.
+  /// Width of the angular sectors of eta_phi over (-90, 90], in degrees. Range [0.01, 180], and
+  /// it must divide 180. Default 10.
   double sector_degrees = 10.0;
-  /// Thickness of the depth layers in which F_h is averaged, in D.
+  /// Thickness of the depth layers in which F_h is averaged, in D. Range (0, 1e6]. Default 1.
   double layer_thickness = 1.0;
-  /// Width of the columns in which the local free surface is found, in D.
+  /// Width of the columns in which the local free surface is found, in D. Range (0, 1e6].
+  /// Default 2, as the bed's height (experiment/bed.hpp, surface_height).
   double surface_column_width = 2.0;
-  /// The subset whose F/F_h distribution is reported (paper: C_0.05), and the PDF's bin width.
+  /// The subset C_pdf_xi whose F/F_h distribution and weak shares are reported. Range [0, 1].
+  /// Default 0.05 (the paper's C_0.05).
   double pdf_xi = 0.05;
+  /// Bin width of that PDF, in units of F_h. Range [1e-4, 10]. Default 0.05.
   double pdf_bin_width = 0.05;
-  /// Contacts with the fixed base count in every statistic when true (the default).
+  /// Contacts with the fixed base count in every statistic when true. Default true.
   bool include_base_contacts = true;
 };
 
+/// Every out-of-range field, by name ("xi_count"). analyse_texture refuses them;
+/// depth_normalised_forces and network_view, which return no Status, use the default of an
+/// invalid threshold_tolerance, layer_thickness or surface_column_width instead.
 Status validate(const TextureSettings& settings);
 
 /// Eigen-decomposition of a symmetric 2x2 tensor (fabric or stress).

@@ -74,7 +74,8 @@ SettleOutcome settle(World& world, int free_grains, const BedSettings& settings,
                      const SettleProgress& progress = {});
 
 /// Mean height of the free surface: the top of the highest free grain in each column of width
-/// about 2 D, averaged over the columns.
+/// about 2 D (at least 0: heights above the base at y = 0), averaged over the columns that hold
+/// a free grain; 0 without free grains.
 double surface_height(const World& world);
 
 /// Fraction of the band [low, high] covered by free and fixed grains (exact circle–band areas).

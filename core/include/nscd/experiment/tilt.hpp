@@ -25,6 +25,9 @@
 namespace nscd {
 
 struct TiltSettings {
+  /// The rain; its rest criterion (settle_energy, settle_time, max_settle_time) is also that
+  /// of the relaxation before the tilt. A bed that does not come to rest fails the run under
+  /// "bed.max_settle_time".
   BedSettings bed;
   /// Engine settings; world.friction is the tilt's mu, world.gravity and periodic_width are
   /// set by the experiment.
@@ -68,6 +71,9 @@ struct TiltSettings {
   double episode_tolerance = 1e-3;
 };
 
+/// Every out-of-range field, named by its dotted path in TiltSettings: "bed.grains",
+/// "world.solver.tolerance", "onset.energy", "tilt_rate". world.periodic_width is checked as
+/// bed.width, which the experiment gives the world.
 Status validate(const TiltSettings& settings);
 
 /// One point of the series of Fig. 1 (and of the solver's diagnostics).
