@@ -3,6 +3,7 @@ project(granular_texture VERSION 0.1.0 LANGUAGES C CXX)
 
 option(GRANULAR_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(GRANULAR_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+option(GRANULAR_UNITY_BUILD "Build api/, server/ and the tests as unity translation units" ON)
 option(GRANULAR_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
@@ -22,6 +23,19 @@ if(GRANULAR_SANITIZE)
     -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
   target_link_options(granular_sanitizers INTERFACE -fsanitize=address,undefined)
 endif()
+
+# The API, the server and the tests build as unity translation units of a few files each: their
+# files instantiate the same nlohmann/json and GoogleTest templates, and compiling those once
+# per batch instead of once per file halves a fresh build. The engine (core/) is left out: its
+# files are few and its optimiser's view of each stays the one its benchmarks measured.
+set(granular_unity_batch 6)
+function(granular_unity_build target)
+  if(NOT GRANULAR_UNITY_BUILD)
+    return()
+  endif()
+  set_target_properties(${target} PROPERTIES UNITY_BUILD ON
+                                             UNITY_BUILD_BATCH_SIZE ${granular_unity_batch})
+endfunction()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(Threads REQUIRED)

@@ -15,3 +15,4 @@ target_include_directories(nscd_api PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOU
 target_link_libraries(nscd_api
   PUBLIC nscd::core nlohmann_json::nlohmann_json
   PRIVATE granular_warnings granular_sanitizers)
+granular_unity_build(nscd_api)

@@ -14,6 +14,7 @@ target_include_directories(nscd_storage PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT
 target_link_libraries(nscd_storage
   PUBLIC nscd::core nscd::api HDF5::HDF5
   PRIVATE granular_warnings granular_sanitizers)
+granular_unity_build(nscd_storage)
 
 # One experiment from parameters to files, shared by the CLI and the server's workers.
 add_library(nscd_jobs src/jobs/experiment.cpp)
@@ -25,6 +26,7 @@ target_compile_definitions(nscd_jobs PRIVATE GRANULAR_VERSION="${PROJECT_VERSION
 
 add_executable(granular src/cli/granular_main.cpp src/cli/analyse_command.cpp)
 target_link_libraries(granular PRIVATE nscd::jobs granular_warnings granular_sanitizers)
+granular_unity_build(granular)
 
 # The service (granular-server): everything but main() in a library that the tests link.
 # Debian's cpp-httplib is a compiled library built with OpenSSL, zlib and brotli support; its
@@ -60,10 +62,14 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   set_source_files_properties(src/http/http_server.cpp PROPERTIES
     COMPILE_OPTIONS -Wno-maybe-uninitialized)
 endif()
+# httplib.h includes <resolv.h>, whose `_res` macro breaks the Eigen headers that a unity batch
+# may parse after it: the files that include httplib.h compile alone.
+set_source_files_properties(src/http/http_server.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 target_include_directories(nscd_server_lib PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/src>)
 target_link_libraries(nscd_server_lib
   PUBLIC nscd::jobs SQLite::SQLite3 Threads::Threads
   PRIVATE PkgConfig::CPPHTTPLIB granular_warnings granular_sanitizers)
+granular_unity_build(nscd_server_lib)
 
 add_executable(granular-server src/main.cpp)
 target_link_libraries(granular-server PRIVATE nscd::server granular_warnings granular_sanitizers)

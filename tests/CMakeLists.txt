@@ -2,6 +2,10 @@ if(GRANULAR_BUILD_TESTS)
   find_package(GTest REQUIRED)
   include(GoogleTest)
 
+  # Helpers shared by the suites (tests/support/).
+  add_library(granular_test_support INTERFACE)
+  target_include_directories(granular_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
+
   add_executable(core_tests
     core/free_fall_test.cpp
     core/rolling_test.cpp
@@ -21,8 +25,9 @@ if(GRANULAR_BUILD_TESTS)
   )
   # White-box tests reach the engine's private headers (cell list, solver) too.
   target_include_directories(core_tests PRIVATE ${PROJECT_SOURCE_DIR}/core/src)
-  target_link_libraries(core_tests PRIVATE nscd::core GTest::gtest_main granular_warnings
-                                           granular_sanitizers)
+  target_link_libraries(core_tests PRIVATE nscd::core granular_test_support GTest::gtest_main
+                                           granular_warnings granular_sanitizers)
+  granular_unity_build(core_tests)
   gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60)
 
   add_executable(api_tests
@@ -36,16 +41,18 @@ if(GRANULAR_BUILD_TESTS)
     api/parallel_run_test.cpp
     api/run_resource_test.cpp
   )
-  target_link_libraries(api_tests PRIVATE nscd::api GTest::gtest_main granular_warnings
-                                          granular_sanitizers)
+  target_link_libraries(api_tests PRIVATE nscd::api granular_test_support GTest::gtest_main
+                                          granular_warnings granular_sanitizers)
+  granular_unity_build(api_tests)
   gtest_discover_tests(api_tests DISCOVERY_TIMEOUT 60)
 
   add_executable(storage_tests
     server/run_file_test.cpp
     server/checkpoint_file_test.cpp
   )
-  target_link_libraries(storage_tests PRIVATE nscd::jobs GTest::gtest_main granular_warnings
-                                              granular_sanitizers)
+  target_link_libraries(storage_tests PRIVATE nscd::jobs granular_test_support GTest::gtest_main
+                                              granular_warnings granular_sanitizers)
+  granular_unity_build(storage_tests)
   gtest_discover_tests(storage_tests DISCOVERY_TIMEOUT 60)
 endif()
 
@@ -67,10 +74,14 @@ if(GRANULAR_BUILD_TESTS)
     server/slurm_executor_test.cpp
     server/bed_fixture.cpp
   )
-  target_link_libraries(server_tests PRIVATE nscd::server PkgConfig::CPPHTTPLIB GTest::gtest_main
-                                             granular_warnings granular_sanitizers)
+  target_link_libraries(server_tests PRIVATE nscd::server PkgConfig::CPPHTTPLIB granular_test_support
+                                             GTest::gtest_main granular_warnings granular_sanitizers)
   target_compile_definitions(server_tests PRIVATE
     GRANULAR_OPENAPI_PATH="${PROJECT_SOURCE_DIR}/api/openapi.yaml")
+  granular_unity_build(server_tests)
+  # Alone for httplib.h's `_res` macro (server/CMakeLists.txt).
+  set_source_files_properties(server/server_test.cpp server/bed_fixture.cpp
+                              PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
   gtest_discover_tests(server_tests TEST_PREFIX "server." DISCOVERY_TIMEOUT 60
                        PROPERTIES TIMEOUT 300)
 
@@ -154,4 +165,16 @@ endif()
 if(GRANULAR_BUILD_TESTS AND TARGET granular-server)
   add_subdirectory(container)
   add_subdirectory(examples)
+endif()
+
+# clang-tidy over every translation unit of this build (scripts/tidy.sh, .clang-tidy), in the
+# release pass only: the sanitizer build's sources and flags are the same. Second in COST to
+# the image's build, so that ctest -j starts it early and the short tests run beside it.
+find_program(GRANULAR_CLANG_TIDY clang-tidy)
+if(GRANULAR_BUILD_TESTS AND NOT GRANULAR_SANITIZE AND GRANULAR_CLANG_TIDY)
+  add_test(NAME static.clang_tidy
+           COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/tidy.sh ${CMAKE_BINARY_DIR})
+  set_tests_properties(static.clang_tidy PROPERTIES LABELS static TIMEOUT 1200 COST 5000)
+elseif(GRANULAR_BUILD_TESTS AND NOT GRANULAR_SANITIZE)
+  message(STATUS "clang-tidy not found: the static.clang_tidy test is not registered")
 endif()

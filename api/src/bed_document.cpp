@@ -10,21 +10,17 @@
 #include <vector>
 
 #include "nscd/api/hash.hpp"
+#include "number_text.hpp"
 
 namespace nscd::api {
 namespace {
+
+using detail::format_number;
 
 using nlohmann::json;
 
 constexpr std::array<std::string_view, 4> kKeys{"width", "grain_position", "grain_radius",
                                                 "grain_fixed"};
-
-std::string format_number(double value) {
-  std::array<char, 64> buffer{};
-  const auto [end, error] = std::to_chars(buffer.data(), buffer.data() + buffer.size(), value);
-  if (error != std::errc{}) return "?";
-  return std::string(buffer.data(), end);
-}
 
 /// The first bad entry of an array and how many there are: "entry 3 <what>" or
 /// "entry 3 <what> (and 5 more)".

@@ -13,9 +13,12 @@
 #include <variant>
 
 #include "nscd/api/hash.hpp"
+#include "number_text.hpp"
 
 namespace nscd::api {
 namespace {
+
+using detail::format_number;
 
 using nlohmann::json;
 
@@ -148,14 +151,6 @@ const std::array<Field, 30> kFields{{
    "grains, size_ratio and width."},
 }};
 // clang-format on
-
-/// Shortest round-trip text of a double ("0.05", "1e-08", "20000").
-std::string format_number(double value) {
-  std::array<char, 64> buffer{};
-  const auto [end, error] = std::to_chars(buffer.data(), buffer.data() + buffer.size(), value);
-  if (error != std::errc{}) return "?";
-  return std::string(buffer.data(), end);
-}
 
 std::string format_integer(double value) {
   return std::to_string(static_cast<std::int64_t>(value));

@@ -16,9 +16,13 @@
 #include "nscd/api/run_params.hpp"
 #include "nscd/experiment/tilt.hpp"
 #include "nscd/world.hpp"
+#include "support/field_errors.hpp"
 
 namespace nscd::api {
 namespace {
+
+using test_support::fields_of;
+using test_support::message_for;
 
 using nlohmann::json;
 
@@ -36,19 +40,6 @@ json little_bed() {
 
 bool contains(const std::string& text, const std::string& part) {
   return text.find(part) != std::string::npos;
-}
-
-std::set<std::string> fields_of(const Status& status) {
-  std::set<std::string> fields;
-  for (const FieldError& error : status.errors()) fields.insert(error.field);
-  return fields;
-}
-
-std::string message_of(const Status& status, const std::string& field) {
-  for (const FieldError& error : status.errors()) {
-    if (error.field == field) return error.message;
-  }
-  return "(no error for " + field + ")";
 }
 
 TEST(BedDocument, FnvHexIsTheReferenceHash) {
@@ -92,7 +83,7 @@ TEST(BedDocument, TypeErrorsNameTheirKey) {
   EXPECT_EQ(fields_of(parse_bed_document(json::array()).status()), std::set<std::string>{""});
   EXPECT_EQ(fields_of(parse_bed_document(json::object()).status()),
             (std::set<std::string>{"width", "grain_position", "grain_radius", "grain_fixed"}));
-  EXPECT_PRED2(contains, message_of(parse_bed_document(json::object()).status(), "width"),
+  EXPECT_PRED2(contains, message_for(parse_bed_document(json::object()).status(), "width"),
                "is required");
 
   json bad = little_bed();
@@ -104,10 +95,10 @@ TEST(BedDocument, TypeErrorsNameTheirKey) {
   const Status status = parse_bed_document(bad).status();
   EXPECT_EQ(fields_of(status),
             (std::set<std::string>{"width", "grain_position", "grain_radius", "grain_fixed"}));
-  EXPECT_EQ(message_of(status, "grain_position"),
+  EXPECT_EQ(message_for(status, "grain_position"),
             "entry 2 must be a pair [x, y] of finite numbers (and 1 more)");
-  EXPECT_EQ(message_of(status, "grain_radius"), "entry 1 must be a finite number");
-  EXPECT_EQ(message_of(status, "grain_fixed"), "entry 3 must be 0, 1, false or true");
+  EXPECT_EQ(message_for(status, "grain_radius"), "entry 1 must be a finite number");
+  EXPECT_EQ(message_for(status, "grain_fixed"), "entry 3 must be 0, 1, false or true");
 
   json arrays = little_bed();
   arrays["grain_radius"] = 0.5;
@@ -115,7 +106,7 @@ TEST(BedDocument, TypeErrorsNameTheirKey) {
 
   json out_of_range = little_bed();
   out_of_range["width"] = 1000.0;
-  EXPECT_EQ(message_of(parse_bed_document(out_of_range).status(), "width"),
+  EXPECT_EQ(message_for(parse_bed_document(out_of_range).status(), "width"),
             "must be a number in [4, 400] D");
 }
 
@@ -139,7 +130,7 @@ TEST(BedDocument, LengthsThatDoNotMatchAreNamed) {
   }
   const Status status = parse_bed_document(bed).status();
   EXPECT_EQ(fields_of(status), std::set<std::string>{"grain_radius"});
-  EXPECT_EQ(message_of(status, "grain_radius"), "has 1999 entries, grain_position has 2000");
+  EXPECT_EQ(message_for(status, "grain_radius"), "has 1999 entries, grain_position has 2000");
 }
 
 TEST(BedDocument, NonFiniteAndFarNumbersAreRefused) {
@@ -154,7 +145,7 @@ TEST(BedDocument, NonFiniteAndFarNumbersAreRefused) {
 
   json width = little_bed();
   width["width"] = std::numeric_limits<double>::infinity();
-  EXPECT_EQ(message_of(parse_bed_document(width).status(), "width"), "must be a finite number");
+  EXPECT_EQ(message_for(parse_bed_document(width).status(), "width"), "must be a finite number");
 }
 
 TEST(BedDocument, TwoGrainsThatOverlapAreNamedTogether) {
@@ -163,7 +154,7 @@ TEST(BedDocument, TwoGrainsThatOverlapAreNamedTogether) {
   const Status status = parse_bed_document(bed).status();
   ASSERT_FALSE(status.ok());
   EXPECT_EQ(fields_of(status), std::set<std::string>{"grains"});
-  EXPECT_PRED2(contains, message_of(status, "grains"), "grains 4 and 6 overlap");
+  EXPECT_PRED2(contains, message_for(status, "grains"), "grains 4 and 6 overlap");
 }
 
 TEST(BedDocument, AGrainOutsideThePeriodIsNamed) {
@@ -173,7 +164,7 @@ TEST(BedDocument, AGrainOutsideThePeriodIsNamed) {
     const Status status = parse_bed_document(bed).status();
     ASSERT_FALSE(status.ok()) << x;
     EXPECT_EQ(fields_of(status), std::set<std::string>{"grains"}) << x;
-    EXPECT_PRED2(contains, message_of(status, "grains"), "grain 5") << x;
+    EXPECT_PRED2(contains, message_for(status, "grains"), "grain 5") << x;
   }
 }
 
@@ -189,7 +180,7 @@ TEST(BedDocument, TooManyFreeGrainsAreRefusedBeforeTheImport) {
   }
   const Status status = parse_bed_document(bed).status();
   EXPECT_EQ(fields_of(status), std::set<std::string>{"grain_fixed"});
-  EXPECT_PRED2(contains, message_of(status, "grain_fixed"), "20001 free grains");
+  EXPECT_PRED2(contains, message_for(status, "grain_fixed"), "20001 free grains");
 }
 
 // A rained bed as the CLI writes it and the server reads it: the same disks, bit for bit, the

@@ -17,7 +17,7 @@ namespace {
 TEST(Csv, SeriesHasOneRowPerKeptPoint) {
   std::vector<SeriesPoint> series(3);
   for (int k = 0; k < 3; ++k) {
-    series[k].step = 10 * k;
+    series[k].step = 10 * static_cast<std::int64_t>(k);
     series[k].theta = 0.1 * k;
     series[k].mean_eta = 0.25;
     series[k].kinetic_energy = 1e-9;

@@ -179,13 +179,11 @@ std::vector<std::string> seed_documents() {
   changed.max_iterations = 7;
   changed.check_every = 7;
   changed.sweep_order = SweepOrder::shuffled;
-  return {to_json(RunParams{}).dump(),
-          to_json(changed).dump(),
-          to_json(changed).dump(2),
-          R"({"grains": 150, "width": 10, "tilt_rate": 0.02})",
-          R"({})",
+  return {to_json(RunParams{}).dump(), to_json(changed).dump(), to_json(changed).dump(2),
+          R"({"grains": 150, "width": 10, "tilt_rate": 0.02})", R"({})",
           R"({"name": null, "seed": 0, "grains": 10.0})",
           R"({"check_every": 5, "max_iterations": 5, "series_every": 10000})",
+          // NOLINTNEXTLINE(bugprone-suspicious-missing-comma): one body over two lines.
           R"({"theta_start": 0, "theta_max": 1e-3, "tilt_rate": 1e-3, "snapshot_every": 1e-3,)"
           R"( "window": 1e-3})",
           R"({"tolerance": 1e-8, "time_step": 0.1, "onset_energy": 1, "onset_persistence": 10})",
@@ -234,7 +232,7 @@ const std::vector<std::string>& dictionary() {
                                                  " ",
                                                  "\t",
                                                  "\n",
-                                                 "\x00",
+                                                 std::string(1, '\0'),
                                                  "\xef\xbb\xbf",
                                                  "[[[[[[[[",
                                                  "]]]]]]]]",
@@ -456,7 +454,7 @@ TEST(RunParamsFuzz, EveryFieldWithValuesOfEveryType) {
   }
   // Random combinations, unknown and odd keys among them.
   Random random(kSeed + 1);
-  const std::vector<std::string> keys = key_pool();
+  const std::vector<std::string>& keys = key_pool();
   const json defaults = default_params_json();
   for (int i = 0; i < kFieldValues; ++i) {
     json body = random.chance(0.5) ? defaults : json::object();

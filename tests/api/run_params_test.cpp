@@ -15,30 +15,21 @@
 #include "nscd/experiment/bed.hpp"
 #include "nscd/experiment/tilt.hpp"
 #include "nscd/settings.hpp"
+#include "support/field_errors.hpp"
 
 namespace nscd::api {
 namespace {
 
-using nlohmann::json;
+using test_support::fields_in_order;
+using test_support::message_for;
 
-std::vector<std::string> fields_of(const Status& status) {
-  std::vector<std::string> fields;
-  for (const FieldError& error : status.errors()) fields.push_back(error.field);
-  return fields;
-}
+using nlohmann::json;
 
 /// The errors of parsing `body` (empty when it parses).
 Status errors_of(const json& body) {
   Result<RunParams> parsed = parse_run_params(body);
   if (parsed.ok()) return {};
   return parsed.status();
-}
-
-std::string message_for(const Status& status, const std::string& field) {
-  for (const FieldError& error : status.errors()) {
-    if (error.field == field) return error.message;
-  }
-  return "<no error for " + field + ">";
 }
 
 /// A run whose every field differs from the default, and is valid.
@@ -229,7 +220,7 @@ TEST(RunParams, EveryUnknownFieldIsNamed) {
   const Status status =
       errors_of({{"grain", 8000}, {"Friction", 0.3}, {"extra", json::object()}, {"grains", 100}});
   ASSERT_EQ(status.errors().size(), 3u) << status.to_string();
-  std::vector<std::string> fields = fields_of(status);
+  std::vector<std::string> fields = fields_in_order(status);
   std::sort(fields.begin(), fields.end());
   EXPECT_EQ(fields, (std::vector<std::string>{"Friction", "extra", "grain"}));
   for (const FieldError& error : status.errors()) EXPECT_EQ(error.message, "unknown field");
@@ -465,31 +456,31 @@ TEST(RunParams, NameCountsCharactersAndRejectsInvalidUtf8) {
   std::string greek;
   for (int i = 0; i < 200; ++i) greek += "ξ";  // 400 bytes, 200 characters
   EXPECT_TRUE(errors_of({{"name", greek}}).ok());
-  EXPECT_EQ(fields_of(errors_of({{"name", greek + "ξ"}})), std::vector<std::string>{"name"});
+  EXPECT_EQ(fields_in_order(errors_of({{"name", greek + "ξ"}})), std::vector<std::string>{"name"});
 
   RunParams p;
   p.name = "bad \xC3";  // truncated sequence: only a C++ caller can make it
-  EXPECT_EQ(fields_of(validate(p)), std::vector<std::string>{"name"});
+  EXPECT_EQ(fields_in_order(validate(p)), std::vector<std::string>{"name"});
   p.name = "\xC0\xAF";  // overlong "/"
-  EXPECT_EQ(fields_of(validate(p)), std::vector<std::string>{"name"});
+  EXPECT_EQ(fields_in_order(validate(p)), std::vector<std::string>{"name"});
   p.name = "\xED\xA0\x80";  // a surrogate
-  EXPECT_EQ(fields_of(validate(p)), std::vector<std::string>{"name"});
+  EXPECT_EQ(fields_in_order(validate(p)), std::vector<std::string>{"name"});
   p.name = "\xC2\x85";  // C1 control (NEL)
-  EXPECT_EQ(fields_of(validate(p)), std::vector<std::string>{"name"});
+  EXPECT_EQ(fields_in_order(validate(p)), std::vector<std::string>{"name"});
   p.name = "run \xF0\x9F\x8C\x8B ok";  // an emoji
   EXPECT_TRUE(validate(p).ok());
 }
 
 TEST(RunParams, CrossFieldBounds) {
-  EXPECT_EQ(fields_of(errors_of({{"max_iterations", 10}, {"check_every", 11}})),
+  EXPECT_EQ(fields_in_order(errors_of({{"max_iterations", 10}, {"check_every", 11}})),
             std::vector<std::string>{"check_every"});
-  EXPECT_EQ(fields_of(errors_of({{"theta_start", 30}, {"theta_max", 30}})),
+  EXPECT_EQ(fields_in_order(errors_of({{"theta_start", 30}, {"theta_max", 30}})),
             std::vector<std::string>{"theta_max"});
-  EXPECT_EQ(fields_of(errors_of({{"theta_start", 30}, {"theta_max", 20}})),
+  EXPECT_EQ(fields_in_order(errors_of({{"theta_start", 30}, {"theta_max", 20}})),
             std::vector<std::string>{"theta_max"});
-  EXPECT_EQ(fields_of(errors_of({{"tilt_rate", 0.01}, {"snapshot_every", 0.005}})),
+  EXPECT_EQ(fields_in_order(errors_of({{"tilt_rate", 0.01}, {"snapshot_every", 0.005}})),
             std::vector<std::string>{"snapshot_every"});
-  EXPECT_EQ(fields_of(errors_of({{"window", 1}, {"snapshot_every", 1.5}})),
+  EXPECT_EQ(fields_in_order(errors_of({{"window", 1}, {"snapshot_every", 1.5}})),
             std::vector<std::string>{"snapshot_every"});
   EXPECT_TRUE(errors_of({{"window", 1}, {"snapshot_every", 1}}).ok());
 }
@@ -499,8 +490,9 @@ TEST(RunParams, TiltStepCapIsReportedOnTiltRate) {
   const double rate = 1.0 / 65536.0;
   EXPECT_TRUE(errors_of({{"tilt_rate", rate}, {"theta_max", 30.517578125}}).ok());
   const Status over = errors_of({{"tilt_rate", rate}, {"theta_max", 30.6}});
-  EXPECT_EQ(fields_of(over), std::vector<std::string>{"tilt_rate"});
-  EXPECT_EQ(fields_of(errors_of({{"tilt_rate", 1e-5}})), std::vector<std::string>{"tilt_rate"});
+  EXPECT_EQ(fields_in_order(over), std::vector<std::string>{"tilt_rate"});
+  EXPECT_EQ(fields_in_order(errors_of({{"tilt_rate", 1e-5}})),
+            std::vector<std::string>{"tilt_rate"});
   // Starting higher shortens the tilt.
   EXPECT_TRUE(errors_of({{"tilt_rate", 1e-5}, {"theta_start", 25}, {"theta_max", 40}}).ok());
 }
@@ -514,7 +506,7 @@ TEST(RunParams, AllErrorsAreCollectedAtOnce) {
                                    {"window", 0},
                                    {"sweep_order", "backwards"},
                                    {"time_step", 1}});
-  std::vector<std::string> fields = fields_of(status);
+  std::vector<std::string> fields = fields_in_order(status);
   std::sort(fields.begin(), fields.end());
   EXPECT_EQ(fields, (std::vector<std::string>{"colour", "friction", "grains", "seed", "sweep_order",
                                               "time_step", "width", "window"}))
@@ -524,11 +516,11 @@ TEST(RunParams, AllErrorsAreCollectedAtOnce) {
 TEST(RunParams, NoSecondErrorFromARejectedPartner) {
   // check_every would exceed the default max_iterations, but the user's max_iterations was
   // rejected: only that is reported.
-  EXPECT_EQ(fields_of(errors_of({{"max_iterations", "many"}, {"check_every", 5000}})),
+  EXPECT_EQ(fields_in_order(errors_of({{"max_iterations", "many"}, {"check_every", 5000}})),
             std::vector<std::string>{"max_iterations"});
-  EXPECT_EQ(fields_of(errors_of({{"theta_start", 70}, {"theta_max", 50}})),
+  EXPECT_EQ(fields_in_order(errors_of({{"theta_start", 70}, {"theta_max", 50}})),
             std::vector<std::string>{"theta_start"});
-  EXPECT_EQ(fields_of(errors_of({{"tilt_rate", 0}, {"snapshot_every", 0.1}})),
+  EXPECT_EQ(fields_in_order(errors_of({{"tilt_rate", 0}, {"snapshot_every", 0.1}})),
             std::vector<std::string>{"tilt_rate"});
 }
 
@@ -549,7 +541,7 @@ TEST(RunParams, ValidateNamesFieldsByTheirJsonNames) {
   p.onset_energy = std::numeric_limits<double>::quiet_NaN();
   p.width = std::numeric_limits<double>::infinity();
   p.sweep_order = static_cast<SweepOrder>(7);
-  std::vector<std::string> fields = fields_of(validate(p));
+  std::vector<std::string> fields = fields_in_order(validate(p));
   std::sort(fields.begin(), fields.end());
   EXPECT_EQ(fields, (std::vector<std::string>{"grains", "max_iterations", "onset_energy",
                                               "sweep_order", "width"}));

@@ -9,23 +9,15 @@
 #include <string>
 #include <vector>
 
+#include "support/field_errors.hpp"
+
 namespace nscd::api {
 namespace {
 
+using test_support::fields_of;
+using test_support::message_for;
+
 using nlohmann::json;
-
-std::set<std::string> fields_of(const Status& status) {
-  std::set<std::string> fields;
-  for (const FieldError& error : status.errors()) fields.insert(error.field);
-  return fields;
-}
-
-std::string message_for(const Status& status, const std::string& field) {
-  for (const FieldError& error : status.errors()) {
-    if (error.field == field) return error.message;
-  }
-  return "";
-}
 
 // The errors of parsing and expanding `body`, empty when both succeed.
 Status errors_of(const json& body) {

@@ -199,19 +199,19 @@ TEST(TextureJson, EveryOptionalLeftEmptyIsNull) {
 }
 
 TEST(TextureJson, NonFiniteNumbersBecomeNull) {
-  constexpr double nan = std::numeric_limits<double>::quiet_NaN();
-  constexpr double inf = std::numeric_limits<double>::infinity();
+  constexpr double kNan = std::numeric_limits<double>::quiet_NaN();
+  constexpr double kInf = std::numeric_limits<double>::infinity();
   TextureReport report = hand_made_report();
-  report.theta_c = nan;
-  report.mean_eta = inf;
-  report.p_xi[7] = -inf;
-  report.mean_force[8] = nan;
-  report.fabric[9] = PrincipalValues{nan, 0.4, nan, 10.0};
-  report.stress = PrincipalValues{1.0, 0.5, 0.5, nan};
-  report.window_low = nan;
-  report.gravity_direction_degrees = inf;
-  report.force_pdf.density[1] = nan;
-  report.strong_fraction = nan;
+  report.theta_c = kNan;
+  report.mean_eta = kInf;
+  report.p_xi[7] = -kInf;
+  report.mean_force[8] = kNan;
+  report.fabric[9] = PrincipalValues{kNan, 0.4, kNan, 10.0};
+  report.stress = PrincipalValues{1.0, 0.5, 0.5, kNan};
+  report.window_low = kNan;
+  report.gravity_direction_degrees = kInf;
+  report.force_pdf.density[1] = kNan;
+  report.strong_fraction = kNan;
   const json doc = texture_to_json(report);
   EXPECT_TRUE(doc["theta_c"].is_null());
   EXPECT_TRUE(doc["mean_eta"].is_null());
@@ -234,6 +234,7 @@ TEST(TextureJson, NonFiniteNumbersBecomeNull) {
 
 std::vector<SeriesPoint> make_series(int n) {
   std::vector<SeriesPoint> series;
+  series.reserve(static_cast<std::size_t>(n));
   for (int i = 0; i < n; ++i) {
     series.push_back(
         SeriesPoint{i, 1e-3 * i, 0.3, 1e-6 * i, 1000 + i, 20 + i, 1e-5, i % 2 == 0, 1e-4 * i});

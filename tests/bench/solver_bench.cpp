@@ -173,6 +173,7 @@ void per_contact_counter(benchmark::State& state, double updates_per_iteration) 
 void BM_SweepKeyOrder(benchmark::State& state) {
   LoadedContacts loaded = loaded_contacts(1);
   std::vector<nscd::detail::ContactConstraint> in_key_order;
+  in_key_order.reserve(static_cast<std::size_t>(loaded.contacts.size()));
   for (int k = 0; k < loaded.contacts.size(); ++k) {
     in_key_order.push_back(loaded.contacts.constraint_of(k));
   }

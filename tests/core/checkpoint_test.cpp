@@ -27,7 +27,8 @@ World dropping_pile(int threads) {
   world.add_wall({}).value();
   Random random(9);
   for (int k = 0; k < 160; ++k) {
-    const Vec2 at(1.25 * (k % 16) + 0.6, 0.6 + 1.25 * (k / 16));
+    const int row = k / 16, column = k % 16;
+    const Vec2 at(1.25 * column + 0.6, 0.6 + 1.25 * row);
     world.add_disk({at, random.uniform(0.4, 0.6), Vec2(random.uniform(-0.5, 0.5), 0.0)}).value();
   }
   return world;

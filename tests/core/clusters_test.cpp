@@ -12,7 +12,7 @@ namespace {
 
 constexpr double kFriction = 0.5;
 
-ContactRecord contact(std::int32_t a, std::int32_t b, Vec2 point, double normal_force,
+ContactRecord contact(std::int32_t a, std::int32_t b, const Vec2& point, double normal_force,
                       double tangential_force) {
   return {a, b, point, Vec2(1.0, 0.0), normal_force, tangential_force};
 }

@@ -72,6 +72,7 @@ TEST(ContactOrder, ADenseCloudIsAlmostAllInBatches) {
   std::vector<DiskPair> pairs;
   cells.find_pairs({bodies.predicted, bodies.radius, bodies.fixed, kWidth, 0.05}, pairs);
   std::vector<PairKey> keys;
+  keys.reserve(pairs.size());
   for (const DiskPair& pair : pairs) keys.push_back({pair.a, pair.b, false});
   std::vector<std::int32_t> strips(3000);
   for (int i = 0; i < 3000; ++i) {

@@ -6,16 +6,12 @@
 
 #include "nscd/experiment/bed.hpp"
 #include "nscd/world.hpp"
+#include "support/field_errors.hpp"
 
 namespace nscd {
 namespace {
 
-bool names_field(const Status& status, const std::string& field) {
-  for (const FieldError& error : status.errors()) {
-    if (error.field == field) return true;
-  }
-  return false;
-}
+using test_support::names_field;
 
 TEST(Settings, DefaultsAreValid) {
   EXPECT_TRUE(validate(WorldSettings{}).ok());

@@ -8,17 +8,14 @@
 #include <string>
 #include <vector>
 
+#include "support/field_errors.hpp"
+
 namespace nscd {
 namespace {
 
-constexpr double kTight = 1e-12;
+using test_support::names_field;
 
-bool names_field(const Status& status, const std::string& field) {
-  for (const FieldError& error : status.errors()) {
-    if (error.field == field) return true;
-  }
-  return false;
-}
+constexpr double kTight = 1e-12;
 
 Vec2 unit(double degrees) {
   const double radians = degrees * kPi / 180.0;

@@ -66,7 +66,7 @@ const TiltCheckpoint& with_episode() {
 }
 
 fs::path write_one(const fs::path& folder, const TiltCheckpoint& tilt) {
-  const fs::path file = folder / "run.checkpoint.h5";
+  fs::path file = folder / "run.checkpoint.h5";
   storage::CheckpointContent content{"{\"grains\":200}", "test", "{\"bed_from_cache\":true}", tilt};
   EXPECT_TRUE(storage::write_checkpoint_file(file, content).ok());
   return file;

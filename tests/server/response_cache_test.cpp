@@ -94,6 +94,7 @@ TEST(ResponseCache, ConcurrentFirstRequestsWaitForOneRead) {
     return answer(200, "network of a");
   };
   std::vector<std::thread> clients;
+  clients.reserve(8);
   std::atomic<int> right = 0;
   for (int i = 0; i < 8; ++i) {
     clients.emplace_back([&] {

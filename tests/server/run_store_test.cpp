@@ -107,6 +107,7 @@ TEST_F(RunStoreTest, ConcurrentClaimsNeverShareARun) {
   std::mutex mutex;
   std::vector<std::string> claimed;
   std::vector<std::thread> threads;
+  threads.reserve(4);
   for (int t = 0; t < 4; ++t) {
     threads.emplace_back([&] {
       for (;;) {

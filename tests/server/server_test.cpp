@@ -49,8 +49,8 @@ const json kSlowRun = {{"grains", 60}, {"width", 8}, {"tilt_rate", 0.00002}, {"t
 
 std::filesystem::path fresh_directory() {
   std::random_device device;
-  const auto dir = std::filesystem::temp_directory_path() /
-                   ("granular-server-test-" + std::to_string(device()) + std::to_string(device()));
+  auto dir = std::filesystem::temp_directory_path() /
+             ("granular-server-test-" + std::to_string(device()) + std::to_string(device()));
   std::filesystem::create_directories(dir);
   return dir;
 }
@@ -459,8 +459,9 @@ TEST(Server, ClustersServeEverySnapshotAndTheNetworkLabelsThem) {
       server.get("/runs/" + id + "/clusters?theta=1," + std::to_string(theta_c)).document();
   ASSERT_EQ(chosen["distributions"].size(), 2u);
   EXPECT_EQ(chosen["distributions"][0]["theta"], 1.0);
-  for (const std::string bad : {"xi=2", "xi=abc", "theta=1,x", "colour=red"}) {
-    const Reply refused = server.get("/runs/" + id + "/clusters?" + bad);
+  const std::string clusters = "/runs/" + id + "/clusters?";
+  for (const char* bad : {"xi=2", "xi=abc", "theta=1,x", "colour=red"}) {
+    const Reply refused = server.get(clusters + bad);
     EXPECT_TRUE(is_problem(refused, 422)) << bad;
   }
   EXPECT_EQ(problem_fields(server.get("/runs/" + id + "/clusters?xi=-1")),
@@ -515,7 +516,7 @@ TEST(Server, BadBodiesAreRefusedWithProblems) {
   EXPECT_TRUE(is_problem(server.post("/runs", "<grains/>", "application/xml"), 415));
 
   // Oversized: refused before it is read.
-  const std::string big = "{\"name\": \"" + std::string(100 * 1024, 'a') + "\"}";
+  const std::string big = "{\"name\": \"" + std::string(std::size_t{100} * 1024, 'a') + "\"}";
   EXPECT_TRUE(is_problem(server.post("/runs", big), 413));
 
   // Chunked: refused, since httplib 0.11 would not bound it (sent by hand: an HTTP client
@@ -610,8 +611,9 @@ TEST(Server, UnknownIdsRoutesAndMethods) {
 TEST(Server, ResultsOfAnUnfinishedRunAreAConflict) {
   TestServer server(0);  // no worker: runs stay queued
   const std::string id = server.create(kTinyRun);
-  for (const std::string suffix : {"/texture", "/series", "/network", "/clusters", "/data.h5"}) {
-    EXPECT_TRUE(is_problem(server.get("/runs/" + id + suffix), 409)) << suffix;
+  const std::string run = "/runs/" + id;
+  for (const char* suffix : {"/texture", "/series", "/network", "/clusters", "/data.h5"}) {
+    EXPECT_TRUE(is_problem(server.get(run + suffix), 409)) << suffix;
   }
   EXPECT_EQ(server.get("/runs/" + id).document()["status"], "queued");
   EXPECT_TRUE(is_problem(server.del("/runs/" + id), 409));
@@ -870,6 +872,7 @@ TEST(Server, HandlersRunConcurrentlyWithAWorker) {
   const std::string id = server.create(kSlowRun);
   server.wait_for(id, [](const json& run) { return run.value("status", "") == "running"; });
   std::vector<std::thread> readers;
+  readers.reserve(4);
   std::atomic<int> failures{0};
   for (int t = 0; t < 4; ++t) {
     readers.emplace_back([&] {
@@ -1101,7 +1104,7 @@ TEST(Server, AStudyRunsEveryPointAndSummarisesItsSeeds) {
   const json summary = summary_reply.document();
   EXPECT_EQ(summary["axes"], json::array({"friction"}));
   ASSERT_EQ(summary["points"].size(), 2u);
-  for (int p = 0; p < 2; ++p) {
+  for (std::size_t p = 0; p < 2; ++p) {
     // Two seeds: the mean, sd |a - b| / sqrt(2), and t(1) sd / sqrt(2) about the mean.
     const json& point = summary["points"][p];
     const double a = textures[2 * p]["theta_c"].get<double>();

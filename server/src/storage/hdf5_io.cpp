@@ -43,10 +43,14 @@ void write_series(Writer& w, hid_t file, std::span<const SeriesPoint> series) {
   w.doubles(group.get(), "penetration", penetration);
 }
 
-Id write_snapshot(Writer& w, hid_t parent, const Snapshot& snapshot) {
+std::string snapshot_group_name(std::int64_t step) {
   char name[32];
-  std::snprintf(name, sizeof name, "%06lld", static_cast<long long>(snapshot.step));
-  Id group = w.group(parent, name);
+  std::snprintf(name, sizeof name, "%06lld", static_cast<long long>(step));
+  return name;
+}
+
+Id write_snapshot(Writer& w, hid_t parent, const Snapshot& snapshot) {
+  Id group = w.group(parent, snapshot_group_name(snapshot.step).c_str());
   w.attribute(group.get(), "theta", snapshot.theta_degrees);
   w.attribute(group.get(), "step", static_cast<std::int64_t>(snapshot.step));
   w.attribute(group.get(), "width", snapshot.width);

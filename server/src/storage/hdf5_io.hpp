@@ -117,6 +117,9 @@ class Writer {
 void write_series(Writer& w, hid_t file, std::span<const SeriesPoint> series);
 /// One snapshot as the group <NNNNNN> of `parent`; returns that group.
 Id write_snapshot(Writer& w, hid_t parent, const Snapshot& snapshot);
+/// The name of step `step`'s snapshot group: the step on six digits ("000420"), so that the
+/// groups list in step order.
+std::string snapshot_group_name(std::int64_t step);
 
 /// Writes the HDF5 file `path` (the `what` file, for the message) with `fill`, under a
 /// temporary name renamed into place once it is complete and flushed; holds hdf5_mutex().

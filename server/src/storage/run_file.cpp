@@ -274,9 +274,8 @@ Result<Snapshot> read_snapshot(const std::filesystem::path& path, std::int64_t s
   if (!opened.ok()) return opened.status();
   const Id& group = opened.value().group;
   if (!group.ok()) return Status::failure("step", "no snapshot at step " + std::to_string(step));
-  char name[32];
-  std::snprintf(name, sizeof name, "%06lld", static_cast<long long>(step));
-  if (H5Lexists(group.get(), name, H5P_DEFAULT) <= 0) {
+  const std::string name = hdf5::snapshot_group_name(step);
+  if (H5Lexists(group.get(), name.c_str(), H5P_DEFAULT) <= 0) {
     return Status::failure("step", "no snapshot at step " + std::to_string(step));
   }
   return hdf5::read_snapshot_group(group.get(), name);
