@@ -9,6 +9,7 @@ add_library(nscd_api
   src/bed_document.cpp
   src/study.cpp
   src/run_resource.cpp
+  src/study_resource.cpp
 )
 add_library(nscd::api ALIAS nscd_api)
 target_include_directories(nscd_api PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)

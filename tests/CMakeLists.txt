@@ -40,6 +40,7 @@ if(GRANULAR_BUILD_TESTS)
     api/study_test.cpp
     api/parallel_run_test.cpp
     api/run_resource_test.cpp
+    api/study_resource_test.cpp
   )
   target_link_libraries(api_tests PRIVATE nscd::api granular_test_support GTest::gtest_main
                                           granular_warnings granular_sanitizers)

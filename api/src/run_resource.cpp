@@ -2,17 +2,12 @@
 
 #include <utility>
 
+#include "nscd/api/stored_json.hpp"
+
 namespace nscd::api {
 namespace {
 
 using nlohmann::json;
-
-// A stored document that does not parse is shown as null rather than failing the whole
-// resource: the run's other fields are still worth reading.
-json parse_or_null(const std::string& text) {
-  json value = json::parse(text, nullptr, false);
-  return value.is_discarded() ? json(nullptr) : value;
-}
 
 json text_or_null(const std::string& text) {
   return text.empty() ? json(nullptr) : json(text);

@@ -16,6 +16,7 @@
 #include "nscd/api/run_params.hpp"
 #include "nscd/experiment/tilt.hpp"
 #include "nscd/world.hpp"
+#include "support/bed_documents.hpp"
 #include "support/field_errors.hpp"
 
 namespace nscd::api {
@@ -26,17 +27,7 @@ using test_support::message_for;
 
 using nlohmann::json;
 
-// A 4 D wide bed by hand: four base grains touching along y = 0, four free grains resting on
-// them (each touches the two below it, no overlap).
-json little_bed() {
-  const double y = std::sqrt(0.75);  // 0.5 D offsets: centres 1 D apart
-  return {
-      {"width", 4.0},
-      {"grain_position",
-       {{0.5, 0.0}, {1.5, 0.0}, {2.5, 0.0}, {3.5, 0.0}, {1.0, y}, {2.0, y}, {3.0, y}, {0.0, y}}},
-      {"grain_radius", {0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5}},
-      {"grain_fixed", {1, 1, 1, 1, 0, 0, 0, 0}}};
-}
+using test_support::little_bed;
 
 bool contains(const std::string& text, const std::string& part) {
   return text.find(part) != std::string::npos;

@@ -8,30 +8,20 @@
 #include <vector>
 
 #include "nscd/experiment/tilt.hpp"
-#include "nscd/random.hpp"
 #include "nscd/world.hpp"
+#include "support/small_beds.hpp"
 
 namespace nscd {
 namespace {
 
-// 160 disks over a floor, 20 D wide, dropped with sideways velocities: after 60 steps they
-// still move and collide, and the candidate list is rebuilt every few steps.
-World dropping_pile(int threads) {
+// The dropped pile (tests/support): after 60 steps its disks still move and collide, and the
+// candidate list is rebuilt every few steps.
+World pile_in_strips(int threads) {
   WorldSettings settings;
-  settings.periodic_width = 20.0;
-  settings.solver.max_sweeps = 200;
   settings.solver.strip_width = 4.0;  // five strips: the solve order depends on them
   settings.solver.min_contacts_per_thread = 0;
   settings.threads = threads;
-  World world = World::create(settings).value();
-  world.add_wall({}).value();
-  Random random(9);
-  for (int k = 0; k < 160; ++k) {
-    const int row = k / 16, column = k % 16;
-    const Vec2 at(1.25 * column + 0.6, 0.6 + 1.25 * row);
-    world.add_disk({at, random.uniform(0.4, 0.6), Vec2(random.uniform(-0.5, 0.5), 0.0)}).value();
-  }
-  return world;
+  return test_support::dropping_pile(settings);
 }
 
 // The next `steps` steps of `world`, one hash and sweep count per step.
@@ -45,21 +35,21 @@ std::vector<std::uint64_t> trace(World& world, int steps) {
 }
 
 TEST(Checkpoint, RestoredWorldStepsOnWithTheSameBits) {
-  World original = dropping_pile(1);
+  World original = pile_in_strips(1);
   for (int k = 0; k < 60; ++k) original.step();
   const WorldState saved = original.save_state();
   ASSERT_FALSE(saved.candidates.empty());
   const std::vector<std::uint64_t> expected = trace(original, 100);
   // Restored on one and on two threads: the thread count is speed only.
   for (const int threads : {1, 2}) {
-    World restored = World::restore(dropping_pile(threads).settings(), saved).value();
+    World restored = World::restore(pile_in_strips(threads).settings(), saved).value();
     EXPECT_EQ(restored.step_count(), 60);
     EXPECT_EQ(trace(restored, 100), expected) << threads << " thread(s)";
   }
 }
 
 TEST(Checkpoint, RestoredWorldShowsTheSavedContacts) {
-  World original = dropping_pile(1);
+  World original = pile_in_strips(1);
   for (int k = 0; k < 60; ++k) original.step();
   World restored = World::restore(original.settings(), original.save_state()).value();
   const std::vector<ContactView> before = original.active_contacts();
@@ -74,7 +64,7 @@ TEST(Checkpoint, RestoredWorldShowsTheSavedContacts) {
 }
 
 TEST(Checkpoint, InconsistentStatesAreRefused) {
-  World original = dropping_pile(1);
+  World original = pile_in_strips(1);
   for (int k = 0; k < 20; ++k) original.step();
   const WorldState saved = original.save_state();
   const WorldSettings settings = original.settings();
@@ -100,17 +90,10 @@ TEST(Checkpoint, InconsistentStatesAreRefused) {
   EXPECT_FALSE(World::restore(settings, bad_strip).ok());
 }
 
-// The small bed of tilt_test.cpp, with episodes that die before the avalanche's and are
+// The small tilt of tilt_test.cpp, with episodes that die before the avalanche's and are
 // solved loosely then rerun (so that some checkpoints fall inside a loose episode).
-TiltSettings small_tilt() {
-  TiltSettings settings;
-  settings.bed.grains = 300;
-  settings.bed.width = 20.0;
-  settings.bed.seed = 2;
-  settings.tilt_rate = 0.02;
-  settings.theta_max = 40.0;
-  settings.window = 3.0;
-  settings.snapshot_every = 0.2;
+TiltSettings tilt_with_loose_episodes() {
+  TiltSettings settings = test_support::small_tilt();
   settings.onset.energy = 1e-5;
   settings.episode_tolerance = 1e-3;
   return settings;
@@ -150,7 +133,7 @@ void expect_same_result(const TiltResult& resumed, const TiltResult& reference) 
 }
 
 TEST(Checkpoint, ResumedTiltEndsWithTheUninterruptedResult) {
-  const TiltSettings settings = small_tilt();
+  const TiltSettings settings = tilt_with_loose_episodes();
   const BedState bed = prepare_tilt_bed(settings).value();
   const TiltResult reference = run_tilt(settings, bed).value();
   ASSERT_TRUE(reference.avalanched);
@@ -190,7 +173,7 @@ TEST(Checkpoint, ResumedTiltEndsWithTheUninterruptedResult) {
 }
 
 TEST(Checkpoint, TiltCheckpointOutsideTheSettingsIsRefused) {
-  TiltSettings settings = small_tilt();
+  TiltSettings settings = tilt_with_loose_episodes();
   settings.theta_max = 2.0;
   const BedState bed = prepare_tilt_bed(settings).value();
   std::vector<TiltCheckpoint> checkpoints;

@@ -3,9 +3,9 @@
 #include <gtest/gtest.h>
 
 #include "nscd/experiment/bed.hpp"
-#include "nscd/random.hpp"
 #include "nscd/world.hpp"
 #include "solver/batch_sweep.hpp"
+#include "support/small_beds.hpp"
 
 namespace nscd {
 namespace {
@@ -25,21 +25,7 @@ std::uint64_t rain_hash(std::uint64_t seed, SweepOrder order) {
   return world.state_hash();
 }
 
-// 160 disks (diameters in [0.8, 1.2]) over a floor, 20 D wide, in a loose lattice with
-// sideways velocities, solved with at most 200 sweeps per step: dropped, they form a pile.
-World dropping_pile(WorldSettings settings) {
-  settings.periodic_width = 20.0;
-  settings.solver.max_sweeps = 200;
-  World world = World::create(settings).value();
-  world.add_wall({}).value();
-  Random random(9);
-  for (int k = 0; k < 160; ++k) {
-    const int row = k / 16, column = k % 16;
-    const Vec2 at(1.25 * column + 0.6, 0.6 + 1.25 * row);
-    world.add_disk({at, random.uniform(0.4, 0.6), Vec2(random.uniform(-0.5, 0.5), 0.0)}).value();
-  }
-  return world;
-}
+using test_support::dropping_pile;
 
 // The pile after 150 steps, while grains still move.
 std::uint64_t drop_hash(int threads, double strip_width, bool symmetric, bool vector = true) {

@@ -8,21 +8,12 @@
 #include <vector>
 
 #include "nscd/experiment/tilt.hpp"
+#include "support/small_beds.hpp"
 
 namespace nscd {
 namespace {
 
-TiltSettings small_tilt() {
-  TiltSettings settings;
-  settings.bed.grains = 300;
-  settings.bed.width = 20.0;
-  settings.bed.seed = 2;
-  settings.tilt_rate = 0.02;
-  settings.theta_max = 40.0;
-  settings.window = 3.0;
-  settings.snapshot_every = 0.2;
-  return settings;
-}
+using test_support::small_tilt;
 
 const BedState& small_bed() {
   static const BedState bed = prepare_tilt_bed(small_tilt()).value();

@@ -32,6 +32,7 @@
 #include "bed_fixture.hpp"
 #include "jobs/worker_pool.hpp"
 #include "storage/run_store.hpp"
+#include "support/bed_documents.hpp"
 
 namespace {
 
@@ -891,17 +892,7 @@ TEST(Server, HandlersRunConcurrentlyWithAWorker) {
 
 // --- Uploaded beds (POST /beds) ---------------------------------------------------------
 
-// A bed document by hand, 4 D wide: four base grains touching along y = 0, four free grains
-// resting on them.
-json little_bed() {
-  const double y = std::sqrt(0.75);
-  return {
-      {"width", 4.0},
-      {"grain_position",
-       {{0.5, 0.0}, {1.5, 0.0}, {2.5, 0.0}, {3.5, 0.0}, {1.0, y}, {2.0, y}, {3.0, y}, {0.0, y}}},
-      {"grain_radius", {0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5}},
-      {"grain_fixed", {1, 1, 1, 1, 0, 0, 0, 0}}};
-}
+using nscd::test_support::little_bed;  // the 4 D wide bed by hand (tests/support)
 
 TEST(Server, BedUploadIsIdempotentAndServedBack) {
   TestServer server(0);

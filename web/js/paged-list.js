@@ -10,6 +10,9 @@ function createdKey(item) {
   return d ? d.getTime() : 0;
 }
 
+/** Items asked for per request, for the first page and for each older one. */
+export const PAGE_SIZE = 50;
+
 export class PagedList {
   items = new Map();     // id -> resource
   order = [];            // ids, newest first

@@ -2,6 +2,7 @@
 // polled every second while a run is active (4 s otherwise), and older pages on demand.
 
 import { api, ACTIVE, FINISHED } from './api.js';
+import { PAGE_SIZE } from './paged-list.js';
 import { changedParams } from './params.js';
 import { navigate } from './router.js';
 import { onRunsUpdated, renderOverlayOptions } from './run-view.js';
@@ -119,7 +120,7 @@ export function renderRuns() {
 
 export async function refreshRuns() {
   try {
-    const page = await api.listRuns({ limit: 50 });
+    const page = await api.listRuns({ limit: PAGE_SIZE });
     state.runs.mergeFirstPage(page.runs || [], page.next_page_token);
     $('#runs-error').textContent = '';
     renderRuns();
@@ -135,7 +136,7 @@ export async function refreshRuns() {
 async function loadMoreRuns() {
   if (!state.runs.nextPageToken) return;
   try {
-    const page = await api.listRuns({ limit: 50, pageToken: state.runs.nextPageToken });
+    const page = await api.listRuns({ limit: PAGE_SIZE, pageToken: state.runs.nextPageToken });
     state.runs.mergeOlderPage(page.runs || [], page.next_page_token);
     renderRuns();
   } catch (error) {

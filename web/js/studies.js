@@ -6,7 +6,7 @@ import { api, ApiError, ACTIVE, FINISHED } from './api.js';
 import { PARAMS, changedParams } from './params.js';
 import { CLUSTER_QUANTITIES, drawStudyFigures, hasQuantity, purgeStudyFigures, pointLabel, quantityInfo, statText }
   from './studyfigures.js';
-import { PagedList } from './paged-list.js';
+import { PAGE_SIZE, PagedList } from './paged-list.js';
 import { $, el, finite, formatTime, formatValue, syncRows } from './util.js';
 
 const studies = {
@@ -101,7 +101,7 @@ function renderStudies() {
 
 export async function refreshStudies() {
   try {
-    const page = await api.listStudies({ limit: 50 });
+    const page = await api.listStudies({ limit: PAGE_SIZE });
     studies.list.mergeFirstPage(page.studies || [], page.next_page_token);
     $('#studies-error').textContent = '';
     renderStudies();
@@ -116,7 +116,7 @@ export async function refreshStudies() {
 async function loadMoreStudies() {
   if (!studies.list.nextPageToken) return;
   try {
-    const page = await api.listStudies({ limit: 50, pageToken: studies.list.nextPageToken });
+    const page = await api.listStudies({ limit: PAGE_SIZE, pageToken: studies.list.nextPageToken });
     studies.list.mergeOlderPage(page.studies || [], page.next_page_token);
     renderStudies();
   } catch (error) {

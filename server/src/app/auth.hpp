@@ -5,7 +5,7 @@
 
 #include <optional>
 
-#include "app/api_routes.hpp"
+#include "app/api_context.hpp"
 #include "http/http_server.hpp"
 
 namespace nscd::app {

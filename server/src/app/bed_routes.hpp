@@ -6,7 +6,7 @@
 //   GET    /beds/{id}/data.json     the bed document
 #pragma once
 
-#include "app/api_routes.hpp"
+#include "app/api_context.hpp"
 #include "http/http_server.hpp"
 
 namespace nscd::app {

@@ -10,7 +10,7 @@
 
 #include <optional>
 
-#include "app/api_routes.hpp"
+#include "app/api_context.hpp"
 #include "http/http_server.hpp"
 #include "nscd/analysis/clusters.hpp"
 #include "nscd/status.hpp"

@@ -69,8 +69,9 @@ std::size_t ResponseCache::bytes() const {
 
 void ResponseCache::evict_locked() {
   while (bytes_ > budget_bytes_) {
-    // The least recently used answer that is not being read; a linear scan, as the cache
-    // holds a few hundred answers at most.
+    // The least recently used answer that is not being read. A linear scan: it runs only when
+    // an answer takes the cache over its budget, and a few thousand entries (the resources of
+    // a few thousand runs, some series and networks) take tens of microseconds to scan.
     std::map<std::string, std::map<std::string, Entry>>::iterator oldest_run = runs_.end();
     std::map<std::string, Entry>::iterator oldest;
     for (auto run = runs_.begin(); run != runs_.end(); ++run) {

@@ -1,8 +1,9 @@
-// Answers of the read routes of finished runs (series, network) kept in memory. A finished
-// run's file never changes, so its answers are read from HDF5 once: later requests do not
-// queue for the HDF5 library (serialised, one call at a time in the process) and leave the
-// HTTP threads to the other routes. Concurrent first requests for one answer wait for the one
-// that reads it instead of reading it again.
+// Answers of the read routes of finished runs (resource, series, network) kept in memory. A
+// finished run's record and file never change, so its answers are made once (the series and
+// network from HDF5): later requests do not queue for the HDF5 library (serialised, one call
+// at a time in the process) nor parse stored JSON, and leave the HTTP threads to the others.
+// Concurrent first requests for one answer wait for the one that reads it instead of reading
+// it again.
 #pragma once
 
 #include <cstddef>

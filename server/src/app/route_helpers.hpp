@@ -13,7 +13,7 @@
 #include <string_view>
 #include <vector>
 
-#include "app/api_routes.hpp"
+#include "app/api_context.hpp"
 #include "http/http_server.hpp"
 #include "nscd/status.hpp"
 

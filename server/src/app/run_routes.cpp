@@ -63,6 +63,15 @@ json run_to_json(const RunRecord& run) {
   return api::run_resource_json(stored);
 }
 
+// A run's resource as JSON text. A finished run's row never changes again (the store updates
+// only queued and running runs), so its text is made once and kept with the run's other answers
+// (ResponseCache, forgotten when the run is deleted): a list of finished runs costs no JSON
+// parsing. A queued or running run's is made for each request.
+std::string run_resource_text(const ApiContext& context, const RunRecord& run) {
+  if (!storage::is_finished(run.status)) return run_to_json(run).dump();
+  return context.responses->get(run.id, "resource", [&] { return json_ok(run_to_json(run)); }).body;
+}
+
 bool etag_matches(const std::string& if_none_match, const std::string& etag) {
   std::size_t start = 0;
   while (start <= if_none_match.size()) {
@@ -168,17 +177,23 @@ Response handle_list(const ApiContext& context, const Request& request) {
 
   Result<storage::RunPage> page = context.store->list(statuses, limit, before);
   if (!page.ok()) return problem(503, page.status().to_string());
-  json runs = json::array();
-  for (const RunRecord& run : page.value().runs) runs.push_back(run_to_json(run));
+  // The page's text is assembled from the runs' texts, in the key order json_ok would give.
   const auto& next = page.value().next_before;
-  return json_ok({{"runs", std::move(runs)},
-                  {"next_page_token", next ? json(encode_page_token(*next)) : json(nullptr)}});
+  std::string body = "{\"next_page_token\":";
+  body += next ? json(encode_page_token(*next)).dump() : "null";
+  body += ",\"runs\":[";
+  for (std::size_t k = 0; k < page.value().runs.size(); ++k) {
+    if (k > 0) body += ',';
+    body += run_resource_text(context, page.value().runs[k]);
+  }
+  body += "]}";
+  return http::json_response(200, std::move(body));
 }
 
 Response handle_get(const ApiContext& context, const Request& request) {
   Lookup lookup = find_run(context, request);
   if (lookup.failure) return *lookup.failure;
-  return json_ok(run_to_json(*lookup.run));
+  return http::json_response(200, run_resource_text(context, *lookup.run));
 }
 
 // ?format= of the documents that also come as CSV: json (the default) or csv.
@@ -256,31 +271,6 @@ Response handle_series(const ApiContext& context, const Request& request) {
   });
 }
 
-Response read_network(const ApiContext& context, const RunRecord& run,
-                      const std::optional<double>& theta, const std::optional<double>& xi);
-
-Response handle_network(const ApiContext& context, const Request& request) {
-  Status errors = check_query(request, {"theta", "xi"});
-  std::optional<double> theta;
-  if (const auto text = request.query_param("theta")) {
-    theta = parse_number(*text);
-    if (!theta) errors.add("theta", "must be a number (degrees)");
-  }
-  const std::optional<double> xi = read_xi_query(request, errors);
-  if (!errors.ok()) return validation_problem(errors);
-  Lookup lookup = find_finished_run(context, request);
-  if (lookup.failure) return *lookup.failure;
-  auto number_or_none = [](const std::optional<double>& value) {
-    if (!value) return std::string("none");
-    char text[32];
-    std::snprintf(text, sizeof text, "%.17g", *value);
-    return std::string(text);
-  };
-  const std::string key = "network?theta=" + number_or_none(theta) + "&xi=" + number_or_none(xi);
-  return context.responses->get(lookup.run->id, key,
-                                [&] { return read_network(context, *lookup.run, theta, xi); });
-}
-
 // The network document of the snapshot nearest `theta` (else the window's middle one), its
 // contacts labelled with the critical clusters at `xi` (else the run's own).
 Response read_network(const ApiContext& context, const RunRecord& run,
@@ -332,6 +322,28 @@ Response read_network(const ApiContext& context, const RunRecord& run,
   for (const Entry& one : all) available.push_back(one.where.theta_degrees);
   document["snapshot_thetas"] = std::move(available);
   return json_ok(document);
+}
+
+Response handle_network(const ApiContext& context, const Request& request) {
+  Status errors = check_query(request, {"theta", "xi"});
+  std::optional<double> theta;
+  if (const auto text = request.query_param("theta")) {
+    theta = parse_number(*text);
+    if (!theta) errors.add("theta", "must be a number (degrees)");
+  }
+  const std::optional<double> xi = read_xi_query(request, errors);
+  if (!errors.ok()) return validation_problem(errors);
+  Lookup lookup = find_finished_run(context, request);
+  if (lookup.failure) return *lookup.failure;
+  auto number_or_none = [](const std::optional<double>& value) {
+    if (!value) return std::string("none");
+    char text[32];
+    std::snprintf(text, sizeof text, "%.17g", *value);
+    return std::string(text);
+  };
+  const std::string key = "network?theta=" + number_or_none(theta) + "&xi=" + number_or_none(xi);
+  return context.responses->get(lookup.run->id, key,
+                                [&] { return read_network(context, *lookup.run, theta, xi); });
 }
 
 Response handle_data(const ApiContext& context, const Request& request) {

@@ -14,7 +14,7 @@
 // A run's clusters (GET /runs/{id}/clusters) are in cluster_routes.hpp.
 #pragma once
 
-#include "app/api_routes.hpp"
+#include "app/api_context.hpp"
 #include "http/http_server.hpp"
 
 namespace nscd::app {

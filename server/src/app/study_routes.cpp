@@ -13,7 +13,9 @@
 #include "app/route_helpers.hpp"
 #include "jobs/experiment.hpp"
 #include "nscd/api/run_params.hpp"
+#include "nscd/api/stored_json.hpp"
 #include "nscd/api/study.hpp"
+#include "nscd/api/study_resource.hpp"
 
 namespace nscd::app {
 namespace {
@@ -26,10 +28,7 @@ using storage::StudyMember;
 using storage::StudyRecord;
 using storage::Transition;
 
-json parse_or_null(const std::string& text) {
-  json value = json::parse(text, nullptr, false);
-  return value.is_discarded() ? json(nullptr) : value;
-}
+using api::parse_or_null;
 
 std::vector<std::string> axes_of(const StudyRecord& study) {
   const json axes = parse_or_null(study.axes_json);
@@ -42,50 +41,23 @@ std::vector<std::string> axes_of(const StudyRecord& study) {
   return out;
 }
 
+// The records in the wire's types; api/ shapes the resource from them.
 json study_to_json(const StudyRecord& study, const std::vector<StudyMember>& members,
                    bool with_runs) {
-  std::int64_t counts[5] = {0, 0, 0, 0, 0};
-  double progress = 0.0;
-  json runs = json::array();
+  api::StoredStudy stored;
+  stored.id = study.id;
+  stored.name = study.name;
+  stored.status = std::string(storage::to_string(storage::study_status(study, members)));
+  stored.spec_json = study.spec_json;
+  stored.axes_json = study.axes_json;
+  stored.created_at = storage::format_rfc3339(study.created_ms);
+  std::vector<api::StoredStudyRun> runs;
+  runs.reserve(members.size());
   for (const StudyMember& member : members) {
-    const storage::RunRecord& run = member.run;
-    ++counts[static_cast<int>(run.status)];
-    const double fraction = storage::is_finished(run.status)   ? 1.0
-                            : run.status == RunStatus::running ? run.progress.fraction
-                                                               : 0.0;
-    progress += fraction;
-    if (!with_runs) continue;
-    const json result = parse_or_null(run.result_json);
-    runs.push_back(
-        {{"id", run.id},
-         {"status", std::string(storage::to_string(run.status))},
-         {"point", parse_or_null(member.point_json)},
-         {"progress", fraction},
-         {"theta_c", result.is_object() ? result.value("theta_c", json(nullptr)) : json(nullptr)},
-         {"links", {{"self", "/runs/" + run.id}, {"page", "/?run=" + run.id}}}});
+    runs.push_back({member.run.id, std::string(storage::to_string(member.run.status)),
+                    member.run.progress.fraction, member.point_json, member.run.result_json});
   }
-  const std::string self = "/studies/" + study.id;
-  json out = {{"id", study.id},
-              {"name", study.name},
-              {"status", std::string(storage::to_string(storage::study_status(study, members)))},
-              {"spec", parse_or_null(study.spec_json)},
-              {"axes", parse_or_null(study.axes_json)},
-              {"created_at", storage::format_rfc3339(study.created_ms)},
-              {"runs_total", members.size()},
-              {"counts",
-               {{"queued", counts[static_cast<int>(RunStatus::queued)]},
-                {"running", counts[static_cast<int>(RunStatus::running)]},
-                {"succeeded", counts[static_cast<int>(RunStatus::succeeded)]},
-                {"failed", counts[static_cast<int>(RunStatus::failed)]},
-                {"cancelled", counts[static_cast<int>(RunStatus::cancelled)]}}},
-              {"progress", members.empty() ? 0.0 : progress / static_cast<double>(members.size())},
-              {"links",
-               {{"self", self},
-                {"summary", self + "/summary"},
-                {"table", self + "/runs.csv"},
-                {"page", "/?study=" + study.id}}}};
-  if (with_runs) out["runs"] = std::move(runs);
-  return out;
+  return api::study_resource_json(stored, runs, with_runs);
 }
 
 // The study of the path and its runs, or the response that explains why there are none.

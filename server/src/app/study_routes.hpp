@@ -15,7 +15,7 @@
 
 #include <string>
 
-#include "app/api_routes.hpp"
+#include "app/api_context.hpp"
 #include "http/http_server.hpp"
 
 namespace nscd::app {

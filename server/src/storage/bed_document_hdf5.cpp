@@ -23,8 +23,7 @@ bool read_root_dataset(hid_t file, const char* name, hid_t memory_type, std::vec
 }  // namespace
 
 Result<nlohmann::json> read_bed_hdf5(const std::filesystem::path& path) {
-  std::lock_guard lock(hdf5::hdf5_mutex());
-  hdf5::silence_errors();
+  const hdf5::LibraryLock library;
   Id file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
   if (!file.ok()) return Status::failure("", "cannot open " + path.string() + " as an HDF5 file");
   nlohmann::json document = nlohmann::json::object();

@@ -9,8 +9,8 @@
 
 namespace nscd::storage {
 
-using hdf5::hdf5_mutex;
 using hdf5::Id;
+using hdf5::LibraryLock;
 using hdf5::read_attribute;
 using hdf5::Writer;
 
@@ -37,8 +37,7 @@ Status write_bed_file(const std::filesystem::path& path, const BedState& bed,
 }
 
 Result<BedState> read_bed_file(const std::filesystem::path& path, const std::string& key) {
-  std::lock_guard lock(hdf5_mutex());
-  hdf5::silence_errors();
+  const LibraryLock library;
   std::error_code error;
   if (!std::filesystem::exists(path, error)) return Status::failure("storage", "no cached bed");
   Result<Id> file = hdf5::open_file(path);

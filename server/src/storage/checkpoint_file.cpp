@@ -326,8 +326,7 @@ Status write_checkpoint_file(const std::filesystem::path& path, const Checkpoint
 }
 
 Result<CheckpointContent> read_checkpoint_file(const std::filesystem::path& path) {
-  std::lock_guard lock(hdf5::hdf5_mutex());
-  hdf5::silence_errors();
+  const hdf5::LibraryLock library;
   Id file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
   if (!file.ok()) {
     return Status::failure(

@@ -7,12 +7,16 @@
 
 namespace nscd::storage::hdf5 {
 
-std::mutex& hdf5_mutex() {
+namespace {
+
+std::mutex& library_mutex() {
   static std::mutex mutex;
   return mutex;
 }
 
-void silence_errors() {
+}  // namespace
+
+LibraryLock::LibraryLock() : lock_(library_mutex()) {
   static std::once_flag once;
   std::call_once(once, [] { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); });
 }
@@ -92,8 +96,7 @@ Id write_snapshot(Writer& w, hid_t parent, const Snapshot& snapshot) {
 
 Status write_atomically(const std::filesystem::path& path, const char* what,
                         const std::function<void(Writer& w, hid_t file)>& fill) {
-  std::lock_guard lock(hdf5_mutex());
-  silence_errors();
+  const LibraryLock library;
   const std::filesystem::path temporary = temporary_name(path);
   Writer w;
   {
@@ -105,6 +108,20 @@ Status write_atomically(const std::filesystem::path& path, const char* what,
     }
   }
   return finish_atomically(w.ok, temporary, path, what);
+}
+
+std::optional<std::vector<hsize_t>> dataset_extent(hid_t parent, const char* name) {
+  if (H5Lexists(parent, name, H5P_DEFAULT) <= 0) return std::nullopt;
+  Id set(H5Dopen2(parent, name, H5P_DEFAULT), H5Dclose);
+  if (!set.ok()) return std::nullopt;
+  Id space(H5Dget_space(set.get()), H5Sclose);
+  const int rank = H5Sget_simple_extent_ndims(space.get());
+  if (rank < 0) return std::nullopt;
+  std::vector<hsize_t> dims(static_cast<std::size_t>(rank));
+  if (rank > 0 && H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr) < 0) {
+    return std::nullopt;
+  }
+  return dims;
 }
 
 bool read_doubles(hid_t parent, const char* name, std::vector<double>& out) {

@@ -2,7 +2,7 @@
 // identifiers, a writer that remembers the first failure, readers of datasets and attributes,
 // the series and snapshot groups of SPEC section 5, and the atomic write (a partial file
 // renamed into place, partial_files.hpp).
-// Every call into HDF5 holds hdf5_mutex(): the library may be built without thread safety.
+// Every use of HDF5 holds a LibraryLock: the library may be built without thread safety.
 #pragma once
 
 #include <hdf5.h>
@@ -12,8 +12,10 @@
 #include <filesystem>
 #include <functional>
 #include <mutex>
+#include <optional>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "nscd/experiment/tilt.hpp"
@@ -22,9 +24,15 @@
 
 namespace nscd::storage::hdf5 {
 
-std::mutex& hdf5_mutex();
-/// HDF5 prints its error stack by default; this module reports errors itself.
-void silence_errors();
+/// Held around every use of the HDF5 library: one thread at a time in the process, and
+/// HDF5's own printing of its error stack off (this module reports errors itself).
+class LibraryLock {
+ public:
+  LibraryLock();
+
+ private:
+  std::lock_guard<std::mutex> lock_;
+};
 
 // An HDF5 identifier closed on scope exit.
 class Id {
@@ -122,7 +130,7 @@ Id write_snapshot(Writer& w, hid_t parent, const Snapshot& snapshot);
 std::string snapshot_group_name(std::int64_t step);
 
 /// Writes the HDF5 file `path` (the `what` file, for the message) with `fill`, under a
-/// temporary name renamed into place once it is complete and flushed; holds hdf5_mutex().
+/// temporary name renamed into place once it is complete and flushed; holds a LibraryLock.
 Status write_atomically(const std::filesystem::path& path, const char* what,
                         const std::function<void(Writer& w, hid_t file)>& fill);
 
@@ -139,24 +147,19 @@ bool read_values(hid_t parent, const char* name, hid_t memory_type, std::vector<
          H5Dread(set.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) >= 0;
 }
 
-// The same with the dataset's dimensions (none for a scalar); false when `parent` has no
-// dataset `name` or it cannot be read.
+/// The dimensions of dataset `name` of `parent` (none for a scalar); nullopt when `parent` has
+/// no dataset of that name or its extent cannot be read.
+std::optional<std::vector<hsize_t>> dataset_extent(hid_t parent, const char* name);
+
+// The values with the dataset's dimensions; false when `parent` has no dataset `name` or it
+// cannot be read.
 template <class T>
 bool read_values(hid_t parent, const char* name, hid_t memory_type, std::vector<T>& out,
                  std::vector<hsize_t>& dims) {
-  if (H5Lexists(parent, name, H5P_DEFAULT) <= 0) return false;
-  Id set(H5Dopen2(parent, name, H5P_DEFAULT), H5Dclose);
-  if (!set.ok()) return false;
-  Id space(H5Dget_space(set.get()), H5Sclose);
-  const int rank = H5Sget_simple_extent_ndims(space.get());
-  if (rank < 0) return false;
-  dims.assign(static_cast<std::size_t>(rank), 0);
-  H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr);
-  const hssize_t count = H5Sget_simple_extent_npoints(space.get());
-  if (count < 0) return false;
-  out.resize(static_cast<std::size_t>(count));
-  return count == 0 ||
-         H5Dread(set.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) >= 0;
+  std::optional<std::vector<hsize_t>> extent = dataset_extent(parent, name);
+  if (!extent) return false;
+  dims = std::move(*extent);
+  return read_values(parent, name, memory_type, out);
 }
 
 bool read_doubles(hid_t parent, const char* name, std::vector<double>& out);

@@ -14,8 +14,8 @@
 
 namespace nscd::storage {
 
-using hdf5::hdf5_mutex;
 using hdf5::Id;
+using hdf5::LibraryLock;
 using hdf5::open_file;
 using hdf5::read_attribute;
 using hdf5::read_text;
@@ -230,8 +230,7 @@ Result<SnapshotsGroup> open_snapshots(const std::filesystem::path& path, Snapsho
 
 Result<std::vector<Snapshot>> read_snapshots(const std::filesystem::path& path,
                                              SnapshotGroup which) {
-  std::lock_guard lock(hdf5_mutex());
-  hdf5::silence_errors();
+  const LibraryLock library;
   Result<SnapshotsGroup> opened = open_snapshots(path, which);
   if (!opened.ok()) return opened.status();
   const Id& group = opened.value().group;
@@ -246,8 +245,7 @@ Result<std::vector<Snapshot>> read_snapshots(const std::filesystem::path& path,
 
 Result<std::vector<SnapshotEntry>> list_snapshots(const std::filesystem::path& path,
                                                   SnapshotGroup which) {
-  std::lock_guard lock(hdf5_mutex());
-  hdf5::silence_errors();
+  const LibraryLock library;
   Result<SnapshotsGroup> opened = open_snapshots(path, which);
   if (!opened.ok()) return opened.status();
   const Id& group = opened.value().group;
@@ -268,8 +266,7 @@ Result<std::vector<SnapshotEntry>> list_snapshots(const std::filesystem::path& p
 
 Result<Snapshot> read_snapshot(const std::filesystem::path& path, std::int64_t step,
                                SnapshotGroup which) {
-  std::lock_guard lock(hdf5_mutex());
-  hdf5::silence_errors();
+  const LibraryLock library;
   Result<SnapshotsGroup> opened = open_snapshots(path, which);
   if (!opened.ok()) return opened.status();
   const Id& group = opened.value().group;
@@ -282,8 +279,7 @@ Result<Snapshot> read_snapshot(const std::filesystem::path& path, std::int64_t s
 }
 
 Result<std::vector<SeriesPoint>> read_series(const std::filesystem::path& path) {
-  std::lock_guard lock(hdf5_mutex());
-  hdf5::silence_errors();
+  const LibraryLock library;
   Result<Id> file = open_file(path);
   if (!file.ok()) return file.status();
   Id group(H5Gopen2(file.value().get(), "series", H5P_DEFAULT), H5Gclose);
@@ -292,8 +288,7 @@ Result<std::vector<SeriesPoint>> read_series(const std::filesystem::path& path) 
 }
 
 Result<double> read_root_attribute(const std::filesystem::path& path, const char* name) {
-  std::lock_guard lock(hdf5_mutex());
-  hdf5::silence_errors();
+  const LibraryLock library;
   Result<Id> file = open_file(path);
   if (!file.ok()) return file.status();
   double value = 0.0;
@@ -304,8 +299,7 @@ Result<double> read_root_attribute(const std::filesystem::path& path, const char
 }
 
 Result<std::string> read_texture_json(const std::filesystem::path& path) {
-  std::lock_guard lock(hdf5_mutex());
-  hdf5::silence_errors();
+  const LibraryLock library;
   Result<Id> file = open_file(path);
   if (!file.ok()) return file.status();
   Id group(H5Gopen2(file.value().get(), "texture", H5P_DEFAULT), H5Gclose);
@@ -317,8 +311,7 @@ Result<std::string> read_texture_json(const std::filesystem::path& path) {
 }
 
 Result<std::optional<std::string>> read_clusters_json(const std::filesystem::path& path) {
-  std::lock_guard lock(hdf5_mutex());
-  hdf5::silence_errors();
+  const LibraryLock library;
   Result<Id> file = open_file(path);
   if (!file.ok()) return file.status();
   if (H5Lexists(file.value().get(), "clusters", H5P_DEFAULT) <= 0) {

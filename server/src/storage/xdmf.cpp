@@ -15,21 +15,6 @@ namespace {
 
 using hdf5::Id;
 
-// A dataset's extent; nullopt when the group has no dataset of that name.
-std::optional<std::vector<hsize_t>> extent(hid_t group, const char* name) {
-  if (H5Lexists(group, name, H5P_DEFAULT) <= 0) return std::nullopt;
-  Id set(H5Dopen2(group, name, H5P_DEFAULT), H5Dclose);
-  if (!set.ok()) return std::nullopt;
-  Id space(H5Dget_space(set.get()), H5Sclose);
-  const int rank = H5Sget_simple_extent_ndims(space.get());
-  if (rank < 0) return std::nullopt;
-  std::vector<hsize_t> dims(static_cast<std::size_t>(rank));
-  if (rank > 0 && H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr) < 0) {
-    return std::nullopt;
-  }
-  return dims;
-}
-
 // What one snapshot group holds, as far as the description needs it.
 struct SnapshotLayout {
   std::string path;  ///< "/snapshots/000123"
@@ -45,7 +30,7 @@ struct SnapshotLayout {
 };
 
 bool has_rows(hid_t group, const char* name, hsize_t rows, hsize_t columns) {
-  const auto dims = extent(group, name);
+  const auto dims = hdf5::dataset_extent(group, name);
   if (!dims || dims->empty() || (*dims)[0] != rows) return false;
   return columns == 0 ? dims->size() == 1 : dims->size() == 2 && (*dims)[1] == columns;
 }
@@ -56,8 +41,8 @@ Result<SnapshotLayout> read_layout(hid_t parent, const std::string& group_name,
   SnapshotLayout layout;
   layout.path = "/" + group_name + "/" + name;
   double step = 0.0;
-  const auto position = one.ok() ? extent(one.get(), "grain_position") : std::nullopt;
-  const auto pairs = one.ok() ? extent(one.get(), "contact_grains") : std::nullopt;
+  const auto position = one.ok() ? hdf5::dataset_extent(one.get(), "grain_position") : std::nullopt;
+  const auto pairs = one.ok() ? hdf5::dataset_extent(one.get(), "contact_grains") : std::nullopt;
   if (!one.ok() || !hdf5::read_attribute(one.get(), "theta", layout.theta_degrees) ||
       !hdf5::read_attribute(one.get(), "step", step) || !position || position->size() != 2 ||
       (*position)[1] != 2 || !pairs || pairs->empty()) {
@@ -85,8 +70,7 @@ Result<SnapshotLayout> read_layout(hid_t parent, const std::string& group_name,
 }
 
 Result<std::vector<SnapshotLayout>> read_layouts(const std::filesystem::path& run_file) {
-  std::lock_guard lock(hdf5::hdf5_mutex());
-  hdf5::silence_errors();
+  const hdf5::LibraryLock library;
   Result<Id> file = hdf5::open_file(run_file);
   if (!file.ok()) return file.status();
   std::vector<SnapshotLayout> layouts;
