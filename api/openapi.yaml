@@ -622,7 +622,11 @@ components:
         tilt_rate: {type: number, exclusiveMinimum: 0, maximum: 0.05, default: 0.001,
                     description: Degrees per step.}
         time_step: {type: number, exclusiveMinimum: 0, maximum: 0.1, default: 0.0031}
-        tolerance: {type: number, minimum: 1.0e-8, maximum: 0.1, default: 0.0001}
+        tolerance: {type: number, minimum: 1.0e-8, maximum: 0.1, default: 0.0003,
+                    description: Gauss-Seidel tolerance of the relaxation and the tilt.}
+        snapshot_tolerance: {type: number, minimum: 1.0e-8, maximum: 0.1, default: 0.0001,
+                             description: "Tolerance of the steps whose contacts are kept (the
+                               snapshots the texture is measured on). Not below tolerance: off."}
         episode_tolerance: {type: number, minimum: 1.0e-8, maximum: 0.1, default: 0.001,
                             description: "Tolerance while the energy is above onset_energy; an
                               episode that dies is rerun at tolerance. Not above tolerance: off."}

@@ -79,7 +79,7 @@ struct Field {
 constexpr double kMaxSeedAsDouble = 9007199254740992.0;  // 2^53
 
 // clang-format off
-const std::array<Field, 30> kFields{{
+const std::array<Field, 31> kFields{{
   {"name", &RunParams::name, 0, 0, false, false, "",
    "Free label, at most 200 characters, no control characters."},
   {"seed", &RunParams::seed, 0, kMaxSeedAsDouble, false, false, "",
@@ -103,7 +103,10 @@ const std::array<Field, 30> kFields{{
   {"time_step", &RunParams::time_step, 0, 0.1, true, false, "sqrt(D/g)",
    "Time step h of the Moreau-Jean scheme."},
   {"tolerance", &RunParams::tolerance, 1e-8, 1e-1, false, false, "",
-   "Relative tolerance of the Gauss-Seidel solver."},
+   "Relative tolerance of the Gauss-Seidel solver in the relaxation and the tilt."},
+  {"snapshot_tolerance", &RunParams::snapshot_tolerance, 1e-8, 1e-1, false, false, "",
+   "Relative tolerance of the steps whose contacts are kept (the snapshots the texture is "
+   "measured on). Not below tolerance: off."},
   {"episode_tolerance", &RunParams::episode_tolerance, 1e-8, 1e-1, false, false, "",
    "Relative tolerance during an episode of motion (energy above onset_energy); an episode "
    "that dies is rerun at tolerance, so only the avalanche past theta_c uses it. Not above "
@@ -530,6 +533,7 @@ TiltSettings to_tilt_settings(const RunParams& params) {
   settings.world.periodic_width = params.width;
   settings.world.solver.tolerance = params.tolerance;
   settings.episode_tolerance = params.episode_tolerance;
+  settings.snapshot_tolerance = params.snapshot_tolerance;
   settings.world.solver.max_sweeps = params.max_iterations;
   settings.world.solver.check_every = params.check_every;
   settings.world.solver.order = params.sweep_order;

@@ -47,6 +47,7 @@ RunParams changed_params() {
   p.time_step = 0.0125;
   p.tolerance = 3e-6;
   p.episode_tolerance = 5e-4;
+  p.snapshot_tolerance = 1e-6;
   p.max_iterations = 777;
   p.check_every = 7;
   p.theta_start = 12.5;
@@ -80,8 +81,9 @@ TEST(RunParams, DefaultsAreThePapersValues) {
   EXPECT_EQ(p.preparation_tolerance, 1e-3);
   EXPECT_EQ(p.tilt_rate, 1e-3);
   EXPECT_EQ(p.time_step, 0.0031);
-  EXPECT_EQ(p.tolerance, 1e-4);
+  EXPECT_EQ(p.tolerance, 3e-4);
   EXPECT_EQ(p.episode_tolerance, 1e-3);
+  EXPECT_EQ(p.snapshot_tolerance, 1e-4);
   EXPECT_EQ(p.max_iterations, 2000);
   EXPECT_EQ(p.check_every, 5);
   EXPECT_EQ(p.theta_start, 0.0);
@@ -141,13 +143,14 @@ TEST(RunParams, DefaultParamsJsonHasEveryFieldWithItsDefault) {
                          {"settle_time", 1.0},
                          {"size_ratio", 1.5},
                          {"snapshot_every", 0.1},
+                         {"snapshot_tolerance", 1e-4},
                          {"survey_every", 0.5},
                          {"sweep_order", "ordered"},
                          {"theta_max", 40.0},
                          {"theta_start", 0.0},
                          {"tilt_rate", 1e-3},
                          {"time_step", 0.0031},
-                         {"tolerance", 1e-4},
+                         {"tolerance", 3e-4},
                          {"width", 200.0},
                          {"window", 3.0}};
   EXPECT_EQ(default_params_json(), expected);
@@ -183,6 +186,7 @@ TEST(RunParams, ToJsonShowsEveryField) {
                                        "time_step",
                                        "tolerance",
                                        "episode_tolerance",
+                                       "snapshot_tolerance",
                                        "max_iterations",
                                        "check_every",
                                        "theta_start",
@@ -337,6 +341,8 @@ TEST(RunParams, OutOfRangeValuesAreNamedForEveryField) {
       {"tolerance", 0.11},
       {"episode_tolerance", 0},
       {"episode_tolerance", 0.2},
+      {"snapshot_tolerance", 0},
+      {"snapshot_tolerance", 0.2},
       {"preparation_tolerance", 9e-9},
       {"preparation_tolerance", 0.11},
       {"max_iterations", 0},
@@ -559,6 +565,7 @@ TEST(RunParams, ToTiltSettingsMapsEveryField) {
   EXPECT_EQ(s.world.periodic_width, p.width);
   EXPECT_EQ(s.world.solver.tolerance, p.tolerance);
   EXPECT_EQ(s.episode_tolerance, p.episode_tolerance);
+  EXPECT_EQ(s.snapshot_tolerance, p.snapshot_tolerance);
   EXPECT_EQ(s.world.solver.max_sweeps, p.max_iterations);
   EXPECT_EQ(s.world.solver.check_every, p.check_every);
   EXPECT_EQ(s.world.solver.order, SweepOrder::shuffled);
@@ -588,6 +595,7 @@ TEST(RunParams, ToTiltSettingsMapsEveryField) {
   EXPECT_EQ(d.window, core.window);
   EXPECT_EQ(d.preparation_tolerance, core.preparation_tolerance);
   EXPECT_EQ(d.episode_tolerance, core.episode_tolerance);
+  EXPECT_EQ(d.snapshot_tolerance, core.snapshot_tolerance);
   EXPECT_EQ(d.world.solver.max_sweeps, core.world.solver.max_sweeps);
   EXPECT_EQ(d.world.periodic_width, 200.0);
 }
@@ -604,6 +612,7 @@ TEST(RunParams, EveryAcceptedCornerPassesTheCoresValidation) {
   low.time_step = 1e-6;
   low.tolerance = 1e-8;
   low.episode_tolerance = 1e-8;
+  low.snapshot_tolerance = 1e-8;
   low.preparation_tolerance = 1e-8;
   low.max_iterations = 1;
   low.check_every = 1;
@@ -629,6 +638,7 @@ TEST(RunParams, EveryAcceptedCornerPassesTheCoresValidation) {
   high.time_step = 0.1;
   high.tolerance = 0.1;
   high.episode_tolerance = 0.1;
+  high.snapshot_tolerance = 0.1;
   high.preparation_tolerance = 0.1;
   high.max_iterations = 100000;
   high.check_every = 100000;
@@ -660,7 +670,7 @@ TEST(RunParams, BedCacheKeyIgnoresTheTilt) {
   EXPECT_EQ(key.find_first_not_of("0123456789abcdef"), std::string::npos);
   EXPECT_EQ(bed_cache_key(base), key);  // deterministic
 
-  std::vector<RunParams> same(11, base);
+  std::vector<RunParams> same(12, base);
   same[0].friction = 0.2;
   same[1].tilt_rate = 2e-3;
   same[2].theta_max = 30;
@@ -672,6 +682,7 @@ TEST(RunParams, BedCacheKeyIgnoresTheTilt) {
   same[8].series_every = 10;
   same[9].tolerance = 1e-5;  // the rain has its own, preparation_tolerance
   same[10].episode_tolerance = 1e-2;
+  same[11].snapshot_tolerance = 1e-6;
   for (const RunParams& p : same) EXPECT_EQ(bed_cache_key(p), key) << to_json(p).dump();
 }
 

@@ -174,6 +174,53 @@ TEST(TiltExperiment, LooseEpisodesLeaveEverythingBeforeThetaCExact) {
   EXPECT_LT(sweeps_after(fast), sweeps_after(reference));
 }
 
+// The snapshots' steps at their own tolerance: each step that keeps a snapshot (one every
+// snapshot_every) is solved at snapshot_tolerance, and the steps between go back to the
+// tolerance.
+TEST(TiltExperiment, SnapshotStepsAreSolvedAtTheSnapshotTolerance) {
+  TiltSettings plain = small_tilt();
+  plain.world.solver.tolerance = 1e-3;
+  plain.episode_tolerance = 1e-3;   // off: one tolerance before and after theta_c
+  plain.snapshot_tolerance = 1e-3;  // off
+  TiltSettings tight = plain;
+  tight.snapshot_tolerance = 1e-6;
+  const TiltResult reference = run_tilt(plain, small_bed()).value();
+  const TiltResult result = run_tilt(tight, small_bed()).value();
+  ASSERT_TRUE(result.avalanched);
+  const std::int64_t snapshot_interval = std::llround(tight.snapshot_every / tight.tilt_rate);
+
+  int snapshot_steps = 0;
+  int other_steps = 0;
+  int others_at_the_snapshot_tolerance = 0;
+  for (const SeriesPoint& point : result.series) {
+    if (point.step % snapshot_interval == 0) {
+      ++snapshot_steps;
+      if (point.converged) {
+        EXPECT_LE(point.residual, 1e-6) << point.step;
+      }
+    } else {
+      ++other_steps;
+      if (point.residual <= 1e-6) ++others_at_the_snapshot_tolerance;
+    }
+  }
+  ASSERT_GT(snapshot_steps, 20);
+  EXPECT_LT(others_at_the_snapshot_tolerance, other_steps / 10);
+  int loose_snapshot_steps = 0;
+  for (const SeriesPoint& point : reference.series) {
+    if (point.step % snapshot_interval == 0 && point.residual > 1e-6) ++loose_snapshot_steps;
+  }
+  EXPECT_GT(loose_snapshot_steps, snapshot_steps / 2);
+
+  // The same run up to the first snapshot's step; from there the snapshots' forces differ.
+  for (std::size_t k = 0; k + 1 < static_cast<std::size_t>(snapshot_interval); ++k) {
+    EXPECT_EQ(result.series[k].kinetic_energy, reference.series[k].kinetic_energy) << k;
+  }
+  ASSERT_FALSE(result.snapshots.empty());
+  ASSERT_FALSE(reference.snapshots.empty());
+  EXPECT_NE(result.snapshots.front().contacts.front().normal_force,
+            reference.snapshots.front().contacts.front().normal_force);
+}
+
 TEST(TiltExperiment, NoAvalancheBeforeThetaMaxIsReported) {
   TiltSettings settings = small_tilt();
   settings.theta_max = 4.0;

@@ -742,8 +742,11 @@ class Suite:
             shutil.rmtree(self.work, ignore_errors=True)
 
 
-# The run the checkpoint kind interrupts: about 6 s of tilt in a release build (16,700 steps).
-CHECKPOINT_RUN = {"grains": 200, "width": 10, "seed": 7, "tilt_rate": 0.0015}
+# The run the checkpoint kind interrupts: about 5 s of tilt in a release build (16,200 steps),
+# long enough for three kills a second apart and their resumes. Its tolerance is pinned: at the
+# default (3e-4 between the snapshots' steps) the same run's tilt takes 3 s and can end before
+# its later kills.
+CHECKPOINT_RUN = {"grains": 200, "width": 10, "seed": 7, "tilt_rate": 0.0015, "tolerance": 1e-4}
 CHECKPOINT_INTERVAL = 1  # s, --checkpoint-interval
 KILLS_PER_RUN = 3
 

@@ -202,6 +202,8 @@ Status validate(const TiltSettings& settings) {
               {.low = 0.0, .high = 100.0, .unit = "sqrt(D/g)"});
   check_range(status, "episode_tolerance", settings.episode_tolerance,
               {.low = 0.0, .high = 0.1, .low_open = true});
+  check_range(status, "snapshot_tolerance", settings.snapshot_tolerance,
+              {.low = 0.0, .high = 0.1, .low_open = true});
   return status;
 }
 
@@ -359,6 +361,7 @@ Result<TiltResult> tilt(const TiltSettings& settings, World world, int free_grai
     return step % survey_interval == 0;
   };
   const bool loosen_episodes = settings.episode_tolerance > settings.world.solver.tolerance;
+  const bool tighten_snapshots = settings.snapshot_tolerance < settings.world.solver.tolerance;
   bool rerunning = start.rerunning;  // the episode after a return runs at the tolerance
   bool was_in_episode = start.was_in_episode;
 
@@ -398,7 +401,12 @@ Result<TiltResult> tilt(const TiltSettings& settings, World world, int free_grai
   for (std::int64_t step = start.step + 1; step <= total_steps; ++step) {
     theta = theta_at(settings, step);
     world.set_gravity(tilted_gravity(theta));
+    const bool snapshot_step = step % snapshot_interval == 0;
+    // In range: validate() bounds both tolerances as the world bounds its own.
+    const bool tighten = tighten_snapshots && snapshot_step && !episode_start;
+    if (tighten) (void)world.set_solver_tolerance(settings.snapshot_tolerance);
     const StepReport report = world.step();
+    if (tighten) (void)world.set_solver_tolerance(settings.world.solver.tolerance);
     const double energy = world.kinetic_energy() / free_grains;
     onset.observe(theta, step, energy);
     if (onset.in_episode() && !was_in_episode) episode_clock = Clock::now();
@@ -430,7 +438,7 @@ Result<TiltResult> tilt(const TiltSettings& settings, World world, int free_grai
                                report.sweeps, report.residual, report.converged,
                                report.max_penetration});
     }
-    if (step % snapshot_interval == 0) {
+    if (snapshot_step) {
       recent.push_back(std::make_shared<const Snapshot>(world.snapshot(theta)));
     }
     const double oldest = onset.earliest_theta_c(theta) - settings.window - 1e-9;

@@ -216,7 +216,6 @@ SolveReport GaussSeidelSolver::solve_in_groups(std::span<ContactConstraint> cont
       contacts.size() >= static_cast<std::size_t>(settings_.min_contacts_per_thread) *
                              static_cast<std::size_t>(team_->size());
   const bool vector = settings_.vector_sweep && vector_sweep_available();
-  bool batches_packed = false;
 
   // Sweeps from mine.sweeps on, up to `last`, as member `member` of `members`; returns true
   // when the solve is over (converged, or at max_sweeps).
@@ -235,7 +234,7 @@ SolveReport GaussSeidelSolver::solve_in_groups(std::span<ContactConstraint> cont
         sums[g] = CheckSums{};
         CheckSums* group_sums = check ? &sums[g] : nullptr;
         const auto all = contacts.subspan(group_start[g], group_start[g + 1] - group_start[g]);
-        if (!batches_packed) {
+        if (!vector) {
           sweep_range(all, states, backward, friction, group_sums);
           return;
         }
@@ -281,24 +280,18 @@ SolveReport GaussSeidelSolver::solve_in_groups(std::span<ContactConstraint> cont
     return mine.sweeps >= settings_.max_sweeps;
   };
 
-  // The first sweeps scalar, up to the first check of the default check_every: packing and
-  // unpacking the batches costs about one sweep (BM_PackBatches), which the vector update
-  // repays within four, and a quiet step converges at that check. On the calling thread alone
-  // for longer: waking the team costs more than it saves in a short solve. The paths give the
-  // same bits, so the switches do not show in the result.
-  constexpr int kSweepsBeforeTheVector = 5;
+  // The batches packed from the first sweep: packing and unpacking them costs about half a
+  // scalar sweep (BM_PackBatches), which the vector update repays within the first two, and
+  // even a quiet step takes five (measured on the quiet tilt of the paper-size bed: 12 % less
+  // time than with five scalar sweeps first). On the calling thread alone for the first
+  // sweeps: waking the team costs more than it saves in a short solve. The paths give the same
+  // bits, so the switches do not show in the result.
   constexpr int kSweepsBeforeTheTeam = 16;
+  if (vector) pack_groups(contacts, layout);
   SolveReport report;
-  const int scalar_part =
-      vector ? std::min(kSweepsBeforeTheVector, settings_.max_sweeps) : settings_.max_sweeps;
   const int single_part =
       shared ? std::min(kSweepsBeforeTheTeam, settings_.max_sweeps) : settings_.max_sweeps;
-  bool over = sweep_as(0, 1, report, std::min(scalar_part, single_part));
-  if (!over && vector) {
-    pack_groups(contacts, layout);
-    batches_packed = true;
-    over = sweep_as(0, 1, report, single_part);
-  }
+  const bool over = sweep_as(0, 1, report, single_part);
   if (!over && shared) {
     const SolveReport so_far = report;
     team_->run([&](int member) {
@@ -307,7 +300,7 @@ SolveReport GaussSeidelSolver::solve_in_groups(std::span<ContactConstraint> cont
       if (member == 0) report = mine;
     });
   }
-  if (batches_packed) unpack_groups(contacts, layout);
+  if (vector) unpack_groups(contacts, layout);
   return report;
 }
 

@@ -54,8 +54,15 @@ struct RunParams {
   /// per step it fixes the tilt rate in physical time (0.32 degree per sqrt(D/g)), and with it
   /// the share of contacts at the Coulomb threshold (docs/solver-sensitivity.md).
   double time_step = 0.0031;
-  /// Relative tolerance of the Gauss–Seidel solver. Range [1e-8, 1e-1]. Default 1e-4.
-  double tolerance = 1e-4;
+  /// Relative tolerance of the Gauss–Seidel solver in the relaxation and the tilt. Range
+  /// [1e-8, 1e-1]. Default 3e-4: the steps between two snapshots carry the bed's motion, and
+  /// the snapshots' own steps are solved at snapshot_tolerance (docs/performance.md).
+  double tolerance = 3e-4;
+  /// Gauss–Seidel tolerance of the steps whose contacts are kept (a snapshot every
+  /// snapshot_every degrees), on which the texture is measured
+  /// (TiltSettings::snapshot_tolerance). Not below `tolerance`: off. Range [1e-8, 1e-1].
+  /// Default 1e-4.
+  double snapshot_tolerance = 1e-4;
   /// Gauss–Seidel tolerance of an episode of motion, where the energy is above onset_energy;
   /// an episode that dies is run again at `tolerance`, so that only the avalanche after
   /// theta_c is solved at this one (TiltSettings::episode_tolerance). Not above `tolerance`:

@@ -53,6 +53,13 @@ struct TiltSettings {
   double window = 3.0;
   /// Degrees between two contact snapshots. Range [tilt_rate, window].
   double snapshot_every = 0.1;
+  /// Gauss–Seidel tolerance of the snapshots' steps (one every snapshot_every, the window's
+  /// and the survey's). The texture is measured on those steps' forces, and the share of
+  /// contacts at the Coulomb threshold depends on how far their solve went; the steps between
+  /// only carry the bed's motion to the next snapshot, at world.solver.tolerance. A value not
+  /// below world.solver.tolerance turns this off. The steps of a loose episode
+  /// (episode_tolerance) keep that one. Range (0, 0.1]. Default 1e-4.
+  double snapshot_tolerance = 1e-4;
   /// Degrees between two snapshots of the survey: the snapshots kept over the whole tilt,
   /// outside the window too, for the critical contacts' clusters against theta
   /// (analysis/clusters.hpp). Rounded to a multiple of snapshot_every (at least one), so that
