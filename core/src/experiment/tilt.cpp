@@ -491,7 +491,11 @@ Result<TiltResult> tilt(const TiltSettings& settings, World world, int free_grai
     result.window_high = theta;
   }
   result.window_low = result.window_high - settings.window;
-  for (const std::shared_ptr<const Snapshot>& snapshot : recent) {
+  // Each snapshot is released as soon as it is copied (the run's last reference, unless a
+  // checkpoint still holds it), so that the kept snapshots are not held twice at the end.
+  while (!recent.empty()) {
+    const std::shared_ptr<const Snapshot> snapshot = std::move(recent.front());
+    recent.pop_front();
     if (snapshot->theta_degrees >= result.window_low - 1e-9 &&
         snapshot->theta_degrees <= result.window_high + 1e-9) {
       result.snapshots.push_back(*snapshot);
