@@ -285,7 +285,7 @@ SolveReport GaussSeidelSolver::solve_in_groups(std::span<ContactConstraint> cont
   // even a quiet step takes five (measured on the quiet tilt of the paper-size bed: 12 % less
   // time than with five scalar sweeps first). On the calling thread alone for the first
   // sweeps: waking the team costs more than it saves in a short solve. The paths give the same
-  // bits, so the switches do not show in the result.
+  // bits, so neither choice shows in the result.
   constexpr int kSweepsBeforeTheTeam = 16;
   if (vector) pack_groups(contacts, layout);
   SolveReport report;
