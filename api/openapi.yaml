@@ -6,8 +6,8 @@ info:
   description: |
     A queue of 2D contact-dynamics tilt experiments and their texture analysis (SPEC
     sections 3 and 4). Runs are queued by `POST /runs`, run by the server's workers, and
-    their results served once they have succeeded. A run tilts the rain of its parameters, or
-    a bed uploaded by `POST /beds` (its parameter `bed`).
+    their results served once they have succeeded. A run tilts the bed its parameters prepare
+    (`preparation`), or a bed uploaded by `POST /beds` (its parameter `bed`).
 
     Errors are RFC 9457 problem details (`application/problem+json`), always with an
     `errors` array (field errors of a validation problem, else empty). Unknown body fields
@@ -440,8 +440,8 @@ paths:
         canonical document, the one GET /beds/{id}/data.json serves), so the same bed always
         gets the same id and a repeated upload answers 200 with it. The grains are checked
         (x in [0, width), no overlap deeper than 0.01 D, radii, at most 20000 free grains) and
-        the bed measured (height, solid fraction). A run names it by its parameter `bed`; its
-        grains and width are then the bed's.
+        the bed measured (height, solid fraction, fabric). A run names it by its parameter
+        `bed`; its grains and width are then the bed's.
       security: [{bearer: []}, {}]
       parameters:
         - {$ref: "#/components/parameters/IdempotencyKey"}
@@ -616,9 +616,37 @@ components:
         size_ratio: {type: number, minimum: 1, maximum: 3, default: 1.5}
         width: {type: number, minimum: 4, maximum: 400, default: 200, description: In D.}
         friction: {type: number, minimum: 0, maximum: 2, default: 0.5}
-        preparation_friction: {type: number, minimum: 0, maximum: 2, default: 0.1}
+        preparation:
+          type: string
+          enum: [lattice_drop, rain, deposit]
+          default: deposit
+          description: "How the bed is prepared: lattice_drop (the grains dropped at once from a
+            loose lattice just above the base), rain (grains entering one by one at random x,
+            rain_height above the growing surface, at the flux rain_intensity) or deposit
+            (sequential geometric deposition: each grain at its lowest stable place on the
+            surface, then settled; LMGC90's depositInBox2D)."
+        rain_intensity:
+          type: number
+          minimum: 0.01
+          maximum: 100
+          default: 1
+          description: "Grains per D per sqrt(D/g); rain only: a value with another preparation
+            is refused (422), null takes the default. The flux of entering grains per D of
+            width; the rain, grains / (rain_intensity width), must last at most 5000 sqrt(D/g).
+            A run's params carry it only when its preparation is rain."
+        rain_height:
+          type: number
+          minimum: 1
+          maximum: 100
+          default: 10
+          description: "In D; rain only, as rain_intensity. The height above the growing
+            surface at which a grain enters, at rest. A run's params carry it only when its
+            preparation is rain."
+        preparation_friction: {type: number, minimum: 0, maximum: 2, default: 0.1,
+                               description: "Friction of the preparation, of every protocol (the
+                                 fall and the settling)."}
         preparation_tolerance: {type: number, minimum: 1.0e-8, maximum: 0.1, default: 0.001,
-                                description: Gauss-Seidel tolerance of the rain.}
+                                description: Gauss-Seidel tolerance of the preparation.}
         tilt_rate: {type: number, exclusiveMinimum: 0, maximum: 0.05, default: 0.001,
                     description: Degrees per step.}
         time_step: {type: number, exclusiveMinimum: 0, maximum: 0.1, default: 0.0031}
@@ -660,8 +688,9 @@ components:
         convergence_norm: {type: string, description: "The Gauss-Seidel stopping test (the
             values in GET /params)."}
         bed: {type: string, pattern: "^([0-9a-f]{16})?$", default: "",
-              description: "Id of an uploaded bed (POST /beds) to tilt instead of a rain; its
-                grains and width replace grains, size_ratio, width and seed's rain."}
+              description: "Id of an uploaded bed (POST /beds) to tilt instead of a prepared
+                one; its grains and width replace grains, size_ratio, width and seed's
+                preparation."}
     Run:
       type: object
       required: [id, name, status, params, created_at, started_at, finished_at, progress,
@@ -721,6 +750,14 @@ components:
             height: {type: number}
             solid_fraction: {type: number}
             settled: {type: boolean}
+            settle_steps: {type: integer, description: Every step of the preparation, the
+                rain's included (0 for an uploaded bed).}
+            fabric:
+              description: The bed's own state before the tilt, at the run's friction; null
+                when it could not be measured, absent from the runs made before it was.
+              oneOf:
+                - type: "null"
+                - $ref: "#/components/schemas/BedFabric"
         precursors:
           type: array
           description: Episodes of motion (kinetic energy per grain above onset_energy) that
@@ -811,6 +848,44 @@ components:
         weak_fraction_c005: {type: [number, "null"]}
         very_weak_fraction_c005: {type: [number, "null"]}
         strong_fraction: {type: [number, "null"]}
+    BedFabric:
+      type: object
+      description: "The contacts and forces found by one solver step of the bed from rest under
+        gravity at theta = 0. Directions in degrees in (-90, 90], anticlockwise from +x (x along
+        the bed, y up: 90 is vertical)."
+      required: [friction, contacts, coordination, rattler_fraction, fabric_all, fabric_strong,
+                 layer_thickness, solid_fraction_profile, sweeps, converged]
+      properties:
+        friction: {type: number, description: The friction of the step (a run's `friction`; 0.5
+            for an uploaded bed).}
+        contacts: {type: integer, description: Active contacts.}
+        coordination: {type: number, description: Mean active contacts per free grain.}
+        rattler_fraction: {type: number, minimum: 0, maximum: 1, description: Share of the free
+            grains with fewer than 2 contacts.}
+        fabric_all: {$ref: "#/components/schemas/ContactFabric"}
+        fabric_strong:
+          description: The contacts with F/F_h > 1 (a force above the mean of their depth
+            layer).
+          allOf:
+            - $ref: "#/components/schemas/ContactFabric"
+        layer_thickness: {type: number, description: In D.}
+        solid_fraction_profile:
+          type: array
+          description: "The solid fraction of each layer, from the base (y = 0) up to the bed's
+            height: layer k spans [k, k + 1] layer_thickness."
+          items: {type: number}
+        sweeps: {type: integer, description: Gauss-Seidel sweeps of the step.}
+        converged: {type: boolean}
+    ContactFabric:
+      type: object
+      description: The fabric tensor of a set of contacts; its values are null without contacts.
+      properties:
+        contacts: {type: integer}
+        lambda1: {type: [number, "null"]}
+        lambda2: {type: [number, "null"]}
+        anisotropy: {type: [number, "null"], description: 2 (lambda1 - lambda2).}
+        direction: {type: [number, "null"], description: The major principal direction, in
+            degrees.}
     Principal:
       type: object
       properties:
@@ -1101,6 +1176,12 @@ components:
         height: {type: number, description: Mean height of the free surface above y = 0, in D.}
         solid_fraction: {type: number, description: "In the band [2 D, height - 2 D] (0 when the
             bed is thinner)."}
+        fabric:
+          description: The bed's fabric at rest, measured at friction 0.5 when it was uploaded;
+            absent from the beds uploaded before it was.
+          oneOf:
+            - type: "null"
+            - $ref: "#/components/schemas/BedFabric"
     Health:
       type: object
       properties:

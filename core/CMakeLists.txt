@@ -9,6 +9,10 @@ add_library(nscd_core
   src/solver/gauss_seidel.cpp
   src/solver/worker_team.cpp
   src/experiment/bed.cpp
+  src/experiment/bed_fabric.cpp
+  src/experiment/deposit.cpp
+  src/experiment/lattice_drop.cpp
+  src/experiment/rain.cpp
   src/experiment/onset.cpp
   src/experiment/tilt.cpp
   src/analysis/texture.cpp
@@ -16,6 +20,7 @@ add_library(nscd_core
   src/analysis/depth_normalisation.cpp
   src/analysis/texture_statistics.cpp
   src/analysis/clusters.cpp
+  src/analysis/bed_fabric.cpp
 )
 add_library(nscd::core ALIAS nscd_core)
 target_include_directories(nscd_core

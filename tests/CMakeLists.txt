@@ -22,6 +22,7 @@ if(GRANULAR_BUILD_TESTS)
     core/onset_test.cpp
     core/checkpoint_test.cpp
     core/vector_update_test.cpp
+    core/preparation_test.cpp
   )
   # White-box tests reach the engine's private headers (cell list, solver) too.
   target_include_directories(core_tests PRIVATE ${PROJECT_SOURCE_DIR}/core/src)

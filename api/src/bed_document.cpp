@@ -9,13 +9,16 @@
 #include <utility>
 #include <vector>
 
+#include "json_number.hpp"
 #include "nscd/api/hash.hpp"
+#include "nscd/api/texture_json.hpp"
 #include "number_text.hpp"
 
 namespace nscd::api {
 namespace {
 
 using detail::format_number;
+using detail::number;
 
 using nlohmann::json;
 
@@ -212,13 +215,36 @@ std::string bed_id(const BedState& bed, double width) {
   return fnv1a_hex(bed_to_json(bed, width).dump());
 }
 
-json bed_summary_json(const ImportedBed& bed) {
-  return {{"id", bed.id},
-          {"width", bed.width},
-          {"free_grains", bed.bed.report.free_grains},
-          {"base_grains", bed.bed.report.base_grains},
-          {"height", bed.bed.report.height},
-          {"solid_fraction", bed.bed.report.solid_fraction}};
+json bed_summary_json(const ImportedBed& bed, const BedFabric* fabric) {
+  json summary = {{"id", bed.id},
+                  {"width", bed.width},
+                  {"free_grains", bed.bed.report.free_grains},
+                  {"base_grains", bed.bed.report.base_grains},
+                  {"height", bed.bed.report.height},
+                  {"solid_fraction", bed.bed.report.solid_fraction}};
+  if (fabric != nullptr) summary["fabric"] = bed_fabric_to_json(*fabric);
+  return summary;
+}
+
+json bed_fabric_to_json(const BedFabric& fabric) {
+  const auto contact_fabric = [](const ContactFabric& part) {
+    json out = principal_to_json(part.fabric);
+    out["contacts"] = part.contacts;
+    return out;
+  };
+  const BedContacts& contacts = fabric.contacts;
+  json profile = json::array();
+  for (const double value : fabric.solid_fraction_profile) profile.push_back(number(value));
+  return {{"friction", number(fabric.friction)},
+          {"contacts", contacts.contacts},
+          {"coordination", number(contacts.coordination)},
+          {"rattler_fraction", number(contacts.rattler_fraction)},
+          {"fabric_all", contact_fabric(contacts.all)},
+          {"fabric_strong", contact_fabric(contacts.strong)},
+          {"layer_thickness", number(fabric.layer_thickness)},
+          {"solid_fraction_profile", std::move(profile)},
+          {"sweeps", fabric.sweeps},
+          {"converged", fabric.converged}};
 }
 
 }  // namespace nscd::api

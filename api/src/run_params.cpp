@@ -22,9 +22,9 @@ using detail::format_number;
 
 using nlohmann::json;
 
-using Member =
-    std::variant<std::string RunParams::*, std::uint64_t RunParams::*, int RunParams::*,
-                 double RunParams::*, SweepOrder RunParams::*, ConvergenceNorm RunParams::*>;
+using Member = std::variant<std::string RunParams::*, std::uint64_t RunParams::*, int RunParams::*,
+                            double RunParams::*, SweepOrder RunParams::*,
+                            ConvergenceNorm RunParams::*, Preparation RunParams::*>;
 
 /// The JSON names of an enumerated field's values.
 template <class E>
@@ -38,6 +38,14 @@ template <>
 struct EnumNames<ConvergenceNorm> {
   static constexpr std::array<std::pair<const char*, ConvergenceNorm>, 2> kValues{
       {{"quad", ConvergenceNorm::quad}, {"qm16", ConvergenceNorm::quad_and_maximum}}};
+};
+
+template <>
+struct EnumNames<Preparation> {
+  static constexpr std::array<std::pair<const char*, Preparation>, 3> kValues{
+      {{"lattice_drop", Preparation::lattice_drop},
+       {"rain", Preparation::rain},
+       {"deposit", Preparation::deposit}}};
 };
 
 template <class E>
@@ -78,8 +86,14 @@ struct Field {
 
 constexpr double kMaxSeedAsDouble = 9007199254740992.0;  // 2^53
 
+constexpr const char* kNotRain = "applies only to preparation \"rain\"";
+
+bool is_rain_field(std::string_view name) {
+  return std::find(kRainFields.begin(), kRainFields.end(), name) != kRainFields.end();
+}
+
 // clang-format off
-const std::array<Field, 31> kFields{{
+const std::array<Field, 34> kFields{{
   {"name", &RunParams::name, 0, 0, false, false, "",
    "Free label, at most 200 characters, no control characters."},
   {"seed", &RunParams::seed, 0, kMaxSeedAsDouble, false, false, "",
@@ -92,10 +106,22 @@ const std::array<Field, 31> kFields{{
    "Periodic width of the bed. Paper: 200 D."},
   {"friction", &RunParams::friction, 0, 2, false, false, "",
    "Coulomb friction coefficient mu during the tilt. Paper: 0.5."},
+  {"preparation", &RunParams::preparation, 0, 0, false, false, "",
+   "How the bed is prepared: \"lattice_drop\" (the grains dropped at once from a loose lattice "
+   "just above the base), \"rain\" (grains entering one by one at random x, rain_height above "
+   "the growing surface, at the flux rain_intensity) or \"deposit\" (each grain at its lowest "
+   "stable place on the surface, then settled)."},
+  {"rain_intensity", &RunParams::rain_intensity, 0.01, 100, false, false,
+   "grains per D per sqrt(D/g)",
+   "rain only: the flux of entering grains per D of width; the rain, grains / (rain_intensity "
+   "width), lasts at most 5000 sqrt(D/g)."},
+  {"rain_height", &RunParams::rain_height, 1, 100, false, false, "D",
+   "rain only: height above the growing surface at which a grain enters, at rest."},
   {"preparation_friction", &RunParams::preparation_friction, 0, 2, false, false, "",
-   "Friction of the rain that prepares the bed (runs differing only in mu share a bed)."},
+   "Friction of the preparation (the fall and the settling of every protocol; runs differing "
+   "only in mu share a bed)."},
   {"preparation_tolerance", &RunParams::preparation_tolerance, 1e-8, 1e-1, false, false, "",
-   "Relative tolerance of the Gauss-Seidel solver during the rain (the relaxation and the "
+   "Relative tolerance of the Gauss-Seidel solver during the preparation (the relaxation and the "
    "tilt use tolerance)."},
   {"tilt_rate", &RunParams::tilt_rate, 0, 0.05, true, false, "degrees per step",
    "Tilt per step. (theta_max - theta_start) / tilt_rate must not exceed 2e6 steps. "
@@ -133,7 +159,7 @@ const std::array<Field, 31> kFields{{
   {"settle_energy", &RunParams::settle_energy, 0, 1e-3, true, false, "m g D",
    "Rest: the bed is at rest when the mean kinetic energy per free grain stays below this."},
   {"settle_time", &RunParams::settle_time, 0, 100, true, false, "sqrt(D/g)",
-   "Rest: how long the energy must stay below settle_energy (rain and relaxation)."},
+   "Rest: how long the energy must stay below settle_energy (preparation and relaxation)."},
   {"onset_energy", &RunParams::onset_energy, 0, 1, true, false, "m g D",
    "Onset: mean kinetic energy per free grain whose crossings start and end an episode of "
    "motion; theta_c is where the avalanche's episode began."},
@@ -150,8 +176,8 @@ const std::array<Field, 31> kFields{{
    "Stopping test of the Gauss-Seidel loop: \"quad\" (LMGC90's Quad) or \"qm16\" (QM/16: Quad "
    "and a bound of 16.666 tolerances on the largest change)."},
   {"bed", &RunParams::bed, 0, 0, false, false, "",
-   "Id of an uploaded bed (POST /beds) to tilt instead of a rain; empty: the rain of seed, "
-   "grains, size_ratio and width."},
+   "Id of an uploaded bed (POST /beds) to tilt instead of a prepared one; empty: the bed that "
+   "the preparation of seed, grains, size_ratio and width makes."},
 }};
 // clang-format on
 
@@ -390,6 +416,24 @@ Status validate_except(const RunParams& params, const std::set<std::string>& ski
     status.add("onset_flow_energy", "must be a number in (onset_energy, 10] = (" +
                                         format_number(params.onset_energy) + ", 10] m g D");
   }
+  const RunParams defaults;
+  if (good("preparation") && params.preparation != Preparation::rain) {
+    if (good("rain_intensity") && params.rain_intensity != defaults.rain_intensity) {
+      status.add("rain_intensity", kNotRain);
+    }
+    if (good("rain_height") && params.rain_height != defaults.rain_height) {
+      status.add("rain_height", kNotRain);
+    }
+  }
+  if (good("preparation") && good("rain_intensity") && good("grains") && good("width") &&
+      params.preparation == Preparation::rain) {
+    const double rain_time = params.grains / (params.rain_intensity * params.width);
+    if (rain_time > kMaxRainTime) {
+      status.add("rain_intensity", "gives a rain of grains / (rain_intensity width) = " +
+                                       format_number(std::ceil(rain_time)) +
+                                       " sqrt(D/g), longer than the 5000 allowed");
+    }
+  }
   if (good("tilt_rate") && good("theta_start") && good("theta_max")) {
     const double steps = (params.theta_max - params.theta_start) / params.tilt_rate;
     if (steps > kMaxTiltSteps) {
@@ -456,6 +500,15 @@ Result<RunParams> parse_run_params(const json& body) {
       rejected.insert(key);
     }
   }
+  if (rejected.count("preparation") == 0 && params.preparation != Preparation::rain) {
+    for (const char* name : kRainFields) {
+      const auto found = body.find(name);
+      if (found != body.end() && !found->is_null() && rejected.count(name) == 0) {
+        status.add(name, kNotRain);
+        rejected.insert(name);
+      }
+    }
+  }
   status.merge(validate_except(params, rejected));
   if (!status.ok()) return status;
   return params;
@@ -467,7 +520,11 @@ Status validate(const RunParams& params) {
 
 json to_json(const RunParams& params) {
   json out = json::object();
-  for (const Field& field : kFields) out[field.name] = field_json(field, params);
+  for (const Field& field : kFields) {
+    // Another protocol refuses the rain's parameters: they are not part of its runs.
+    if (params.preparation != Preparation::rain && is_rain_field(field.name)) continue;
+    out[field.name] = field_json(field, params);
+  }
   return out;
 }
 
@@ -527,6 +584,9 @@ TiltSettings to_tilt_settings(const RunParams& params) {
   settings.bed.size_ratio = params.size_ratio;
   settings.bed.width = params.width;
   settings.bed.seed = params.seed;
+  settings.bed.preparation = params.preparation;
+  settings.bed.rain_intensity = params.rain_intensity;
+  settings.bed.rain_height = params.rain_height;
 
   settings.world.friction = params.friction;
   settings.world.time_step = params.time_step;
@@ -565,20 +625,27 @@ ClusterSettings to_cluster_settings(const RunParams& params) {
 }
 
 std::string bed_cache_key(const RunParams& params) {
-  const json canonical = {{"version", kBedProtocolVersion},
-                          {"grains", params.grains},
-                          {"size_ratio", params.size_ratio},
-                          {"width", params.width},
-                          {"seed", params.seed},
-                          {"preparation_friction", params.preparation_friction},
-                          {"preparation_tolerance", params.preparation_tolerance},
-                          {"time_step", params.time_step},
-                          {"max_iterations", params.max_iterations},
-                          {"check_every", params.check_every},
-                          {"sweep_order", std::string(to_string(params.sweep_order))},
-                          {"convergence_norm", enum_name(params.convergence_norm)},
-                          {"settle_energy", params.settle_energy},
-                          {"settle_time", params.settle_time}};
+  json canonical = {{"version", kBedProtocolVersion},
+                    {"grains", params.grains},
+                    {"size_ratio", params.size_ratio},
+                    {"width", params.width},
+                    {"seed", params.seed},
+                    {"preparation_friction", params.preparation_friction},
+                    {"preparation_tolerance", params.preparation_tolerance},
+                    {"time_step", params.time_step},
+                    {"max_iterations", params.max_iterations},
+                    {"check_every", params.check_every},
+                    {"sweep_order", std::string(to_string(params.sweep_order))},
+                    {"convergence_norm", enum_name(params.convergence_norm)},
+                    {"settle_energy", params.settle_energy},
+                    {"settle_time", params.settle_time}};
+  if (params.preparation != Preparation::lattice_drop) {
+    canonical["preparation"] = enum_name(params.preparation);
+  }
+  if (params.preparation == Preparation::rain) {
+    canonical["rain_intensity"] = params.rain_intensity;
+    canonical["rain_height"] = params.rain_height;
+  }
   // nlohmann::json keeps object keys sorted and prints doubles in a fixed shortest form.
   return fnv1a_hex(canonical.dump());
 }

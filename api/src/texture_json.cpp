@@ -35,19 +35,6 @@ json column(const std::vector<T>& values, std::size_t size) {
   return out;
 }
 
-json principal(const std::optional<PrincipalValues>& values) {
-  if (!values) {
-    return {{"lambda1", nullptr},
-            {"lambda2", nullptr},
-            {"anisotropy", nullptr},
-            {"direction", nullptr}};
-  }
-  return {{"lambda1", number(values->lambda1)},
-          {"lambda2", number(values->lambda2)},
-          {"anisotropy", number(values->anisotropy)},
-          {"direction", number(values->direction_degrees)}};
-}
-
 json principal_columns(const std::vector<std::optional<PrincipalValues>>& fabric,
                        std::size_t size) {
   json lambda1 = json::array();
@@ -77,6 +64,19 @@ json principal_columns(const std::vector<std::optional<PrincipalValues>>& fabric
 
 }  // namespace
 
+json principal_to_json(const std::optional<PrincipalValues>& values) {
+  if (!values) {
+    return {{"lambda1", nullptr},
+            {"lambda2", nullptr},
+            {"anisotropy", nullptr},
+            {"direction", nullptr}};
+  }
+  return {{"lambda1", number(values->lambda1)},
+          {"lambda2", number(values->lambda2)},
+          {"anisotropy", number(values->anisotropy)},
+          {"direction", number(values->direction_degrees)}};
+}
+
 json texture_to_json(const TextureReport& report) {
   const std::size_t n = report.xi.size();
   const PolarMap& polar = report.eta_polar;
@@ -100,7 +100,7 @@ json texture_to_json(const TextureReport& report) {
   out["p_xi"] = column(report.p_xi, n);
   out["mean_force"] = column(report.mean_force, n);
   out["fabric"] = principal_columns(report.fabric, n);
-  out["fabric_all"] = principal(report.fabric_all);
+  out["fabric_all"] = principal_to_json(report.fabric_all);
   out["stress_direction"] =
       report.stress ? number(report.stress->direction_degrees) : json(nullptr);
   out["gravity_direction"] = number(report.gravity_direction_degrees);
@@ -115,7 +115,7 @@ json texture_to_json(const TextureReport& report) {
   out["strong_fraction"] = number(report.strong_fraction);
 
   out["includes_base_contacts"] = report.includes_base_contacts;
-  out["stress"] = principal(report.stress);
+  out["stress"] = principal_to_json(report.stress);
   out["groups"] = {{"high_mobilisation", number(report.high_mobilisation_fraction)},
                    {"intermediate", number(report.intermediate_fraction)},
                    {"low_mobilisation", number(report.low_mobilisation_fraction)}};

@@ -41,6 +41,9 @@ RunParams changed_params() {
   p.size_ratio = 1.25;
   p.width = 64.5;
   p.friction = 0.3;
+  p.preparation = Preparation::rain;
+  p.rain_intensity = 0.5;
+  p.rain_height = 7.5;
   p.preparation_friction = 0.7;
   p.preparation_tolerance = 2e-3;
   p.tilt_rate = 2.5e-3;
@@ -97,6 +100,7 @@ TEST(RunParams, DefaultsAreThePapersValues) {
   EXPECT_EQ(p.onset_flow_energy, 1e-2);
   EXPECT_EQ(p.onset_persistence_time, 1.0);
   EXPECT_EQ(p.onset_run_past_time, 0.5);
+  EXPECT_EQ(p.preparation, Preparation::deposit);  // docs/preparation.md
   EXPECT_EQ(p.sweep_order, SweepOrder::ordered);
   EXPECT_EQ(p.convergence_norm, ConvergenceNorm::quad_and_maximum);
   EXPECT_EQ(p.bed, "");
@@ -135,6 +139,7 @@ TEST(RunParams, DefaultParamsJsonHasEveryFieldWithItsDefault) {
                          {"onset_flow_energy", 1e-2},
                          {"onset_persistence_time", 1.0},
                          {"onset_run_past_time", 0.5},
+                         {"preparation", "deposit"},
                          {"preparation_friction", 0.1},
                          {"preparation_tolerance", 1e-3},
                          {"seed", 1},
@@ -180,6 +185,9 @@ TEST(RunParams, ToJsonShowsEveryField) {
                                        "size_ratio",
                                        "width",
                                        "friction",
+                                       "preparation",
+                                       "rain_intensity",
+                                       "rain_height",
                                        "preparation_friction",
                                        "preparation_tolerance",
                                        "tilt_rate",
@@ -383,6 +391,9 @@ TEST(RunParams, OutOfRangeValuesAreNamedForEveryField) {
       {"settle_energy", 1.1e-3},
       {"settle_time", 0},
       {"settle_time", 100.1},
+      {"preparation", ""},
+      {"preparation", "lattice"},
+      {"preparation", 1},
       {"sweep_order", ""},
       {"sweep_order", "Ordered"},
       {"convergence_norm", ""},
@@ -689,7 +700,7 @@ TEST(RunParams, BedCacheKeyIgnoresTheTilt) {
 TEST(RunParams, BedCacheKeyFollowsThePreparation) {
   const RunParams base;
   const std::string key = bed_cache_key(base);
-  std::vector<RunParams> other(13, base);
+  std::vector<RunParams> other(17, base);
   other[0].grains = 8001;
   other[1].seed = 2;
   other[2].width = 100;
@@ -703,19 +714,79 @@ TEST(RunParams, BedCacheKeyFollowsThePreparation) {
   other[10].convergence_norm = ConvergenceNorm::quad;
   other[11].settle_energy = 1e-8;
   other[12].settle_time = 2;
+  other[13].preparation = Preparation::lattice_drop;
+  other[14].preparation = Preparation::rain;
+  other[15].preparation = Preparation::rain;
+  other[15].rain_intensity = 0.1;
+  other[16].preparation = Preparation::rain;
+  other[16].rain_height = 20;
   std::set<std::string> keys{key};
   for (const RunParams& p : other) keys.insert(bed_cache_key(p));
   EXPECT_EQ(keys.size(), other.size() + 1);  // all distinct
 }
 
+// Each protocol takes its own parameters: the rain's are refused, by name, with another one
+// (null still means the default), and checked in range and in duration with the rain.
+TEST(RunParams, RainParametersBelongToTheRain) {
+  const std::string not_rain = "applies only to preparation \"rain\"";
+  for (const json& body :
+       {json{{"rain_intensity", 1}}, json{{"preparation", "deposit"}, {"rain_intensity", 0.5}},
+        json{{"preparation", "lattice_drop"}, {"rain_intensity", 2}}}) {
+    const Status status = errors_of(body);
+    ASSERT_EQ(fields_in_order(status), std::vector<std::string>{"rain_intensity"}) << body.dump();
+    EXPECT_EQ(status.errors()[0].message, not_rain);
+  }
+  EXPECT_EQ(fields_in_order(errors_of({{"preparation", "deposit"}, {"rain_height", 10}})),
+            std::vector<std::string>{"rain_height"});
+  EXPECT_TRUE(errors_of({{"preparation", "deposit"}, {"rain_intensity", nullptr}}).ok());
+  EXPECT_TRUE(errors_of({{"preparation", "rain"},
+                         {"rain_intensity", 0.01},
+                         {"grains", 2000},
+                         {"width", 50},
+                         {"rain_height", 1}})
+                  .ok());
+  EXPECT_TRUE(
+      errors_of({{"preparation", "rain"}, {"rain_intensity", 100}, {"rain_height", 100}}).ok());
+  for (const json& body : {json{{"preparation", "rain"}, {"rain_intensity", 0.009}},
+                           json{{"preparation", "rain"}, {"rain_intensity", 100.5}},
+                           json{{"preparation", "rain"}, {"rain_height", 0.5}},
+                           json{{"preparation", "rain"}, {"rain_height", 101}},
+                           json{{"preparation", "rain"}, {"rain_height", "high"}}}) {
+    const Status status = errors_of(body);
+    ASSERT_EQ(status.errors().size(), 1u) << body.dump();
+    EXPECT_NE(status.errors()[0].message.find("must"), std::string::npos) << body.dump();
+  }
+  // 20000 grains on the default 200 D at 0.01 per D per sqrt(D/g) would rain for 10000.
+  const Status long_rain =
+      errors_of({{"preparation", "rain"}, {"rain_intensity", 0.01}, {"grains", 20000}});
+  ASSERT_EQ(fields_in_order(long_rain), std::vector<std::string>{"rain_intensity"});
+  EXPECT_NE(long_rain.errors()[0].message.find("10000 sqrt(D/g)"), std::string::npos)
+      << long_rain.to_string();
+  // A struct built in C++ is held to the same rule.
+  RunParams p;
+  p.rain_height = 5;
+  EXPECT_EQ(fields_in_order(validate(p)), std::vector<std::string>{"rain_height"});
+  p.preparation = Preparation::rain;
+  EXPECT_TRUE(validate(p).ok());
+  // And its protocol goes to the core's bed.
+  EXPECT_EQ(to_tilt_settings(p).bed.preparation, Preparation::rain);
+  EXPECT_EQ(to_tilt_settings(p).bed.rain_height, 5.0);
+}
+
 TEST(RunParams, BedCacheKeyIsStableAcrossBuilds) {
   // Pinned: a change of this value invalidates every cached bed, so it must be deliberate
-  // (bump the protocol version in run_params.cpp and update it here). It is the FNV-1a 64 of
+  // (bump the protocol version in run_params.cpp and update it here). The default's is the
+  // FNV-1a 64 of
   // {"check_every":5,"convergence_norm":"qm16","grains":8000,"max_iterations":2000,
-  //  "preparation_friction":0.1,"preparation_tolerance":0.001,"seed":1,"settle_energy":1e-07,
-  //  "settle_time":1.0,"size_ratio":1.5,"sweep_order":"ordered","time_step":0.0031,
-  //  "version":5,"width":200.0} (no spaces), which any language can recompute.
-  EXPECT_EQ(bed_cache_key(RunParams{}), "2825bde9d1d41d83");
+  //  "preparation":"deposit","preparation_friction":0.1,"preparation_tolerance":0.001,"seed":1,
+  //  "settle_energy":1e-07,"settle_time":1.0,"size_ratio":1.5,"sweep_order":"ordered",
+  //  "time_step":0.0031,"version":5,"width":200.0} (no spaces), which any language can
+  // recompute; the lattice drop's is that of the same text without "preparation", the key of
+  // the beds cached before there were protocols.
+  EXPECT_EQ(bed_cache_key(RunParams{}), "c1ca7cd06ea9af96");
+  RunParams lattice;
+  lattice.preparation = Preparation::lattice_drop;
+  EXPECT_EQ(bed_cache_key(lattice), "2825bde9d1d41d83");
 }
 
 TEST(RunParams, SchemaListsEveryFieldWithItsBounds) {
@@ -724,7 +795,13 @@ TEST(RunParams, SchemaListsEveryFieldWithItsBounds) {
   EXPECT_EQ(schema["additionalProperties"], false);
   const json& properties = schema["properties"];
   const json defaults = default_params_json();
-  EXPECT_EQ(properties.size(), defaults.size());
+  // Every field, the rain's too, which a protocol other than the default's rain leaves out of
+  // the defaults.
+  EXPECT_EQ(properties.size(), defaults.size() + kRainFields.size());
+  for (const char* rain : kRainFields) EXPECT_TRUE(properties.contains(rain)) << rain;
+  EXPECT_EQ(properties["preparation"]["enum"], json::array({"lattice_drop", "rain", "deposit"}));
+  EXPECT_EQ(properties["rain_intensity"]["minimum"], 0.01);
+  EXPECT_EQ(properties["rain_height"]["maximum"], 100.0);
   for (const auto& [key, value] : defaults.items()) {
     ASSERT_TRUE(properties.contains(key)) << key;
     EXPECT_EQ(properties[key]["default"], value) << key;

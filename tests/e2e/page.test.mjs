@@ -10,11 +10,13 @@
 //
 // It starts the server on a free port with a fresh data folder, makes two small finished runs
 // through the API, then checks in the browser: no console errors, the runs table, the six
-// figures of a run drawn from that run's own texture/series/network JSON, its critical contacts
+// figures of a run drawn from that run's own texture/series/network JSON, its bed before the
+// tilt (solid fraction, fabric, the profile's figure) from its own resource, its critical contacts
 // drawn from its /clusters JSON and the network coloured by their clusters at any snapshot
 // (survey or window), a failed /clusters told in its section, and so a missing fit or theta_c;
-// the overlay of the second run, launching from the form, the server's 422 message next to its
-// field, cancel and delete from the table; a study of four tiny runs (2 frictions x 2 seeds)
+// the overlay of the second run, launching from the form, the rain's fields shown and sent only
+// with the preparation "rain", the server's 422 message next to its field, cancel and delete
+// from the table; a study of four tiny runs (2 frictions x 2 seeds)
 // made through the API, its view at /?study=<id> drawn from its own summary JSON (means, 95 %
 // intervals as error bars, the mean curves of each point, the exponent and the peak of the
 // susceptibility when it has them) with links to its runs, launching a study from the form, and
@@ -365,6 +367,27 @@ test('opening a run from the table pushes /?run=<id> and draws the six figures f
   if (result.unconverged_steps > 0) {
     assert.match(await warning.textContent(), new RegExp(`${result.unconverged_steps} of ${result.tilt_steps} tilt steps`));
   }
+  // The bed before the tilt, from the run's own result.bed.
+  const { bed } = result;
+  assert.equal(typeof bed.fabric, 'object', 'the bed\'s fabric measured');
+  const bedValue = async (name) => Number(await page.locator(`[data-testid="bed-${name}"]`).getAttribute('data-value'));
+  assert.equal(await page.locator('#bed-section').isVisible(), true);
+  // The runs of the test leave the preparation to the server's default.
+  assert.match(await page.locator('#bed-preparation').textContent(), /^Prepared by deposit .*, friction 0\.1\.$/);
+  assert.equal(await bedValue('solid_fraction'), bed.solid_fraction);
+  assert.equal(await bedValue('height'), bed.height);
+  assert.equal(await bedValue('coordination'), bed.fabric.coordination);
+  assert.equal(await bedValue('rattler_fraction'), bed.fabric.rattler_fraction);
+  assert.equal(await bedValue('anisotropy_all'), bed.fabric.fabric_all.anisotropy);
+  assert.equal(await bedValue('anisotropy_strong'), bed.fabric.fabric_strong.anisotropy);
+  assert.match(await page.locator('[data-testid="bed-anisotropy_strong"]').textContent(),
+    new RegExp(`\\(${bed.fabric.fabric_strong.contacts} contacts\\)$`));
+  const profile = trace(await figureData('fig-bed-profile'), 'bed-profile');
+  assertClose(profile.x, bed.fabric.solid_fraction_profile, 'bed profile solid fraction');
+  assertClose(profile.y, bed.fabric.solid_fraction_profile.map((_, k) => (k + 0.5) * bed.fabric.layer_thickness),
+    'bed profile heights');
+  if (shotDir) await page.locator('#bed-section').screenshot({ path: join(shotDir, 'bed.png') });
+
   const h5 = await page.locator('#download-h5').getAttribute('href');
   const json = await page.locator('#download-texture').getAttribute('href');
   assert.equal(h5, `/runs/${runs.main.id}/data.h5`);
@@ -595,6 +618,74 @@ test('launching from the form adds the run to the table with its progress', asyn
   }, id, { timeout: 240_000, polling: 500 });
   assert.deepEqual(pageErrors, []);
   assert.deepEqual(consoleErrors, []);
+});
+
+test('the rain\'s fields are shown and sent only with the preparation "rain"', async () => {
+  phase = 'preparation';
+  await page.goto(`${baseUrl}/`, { waitUntil: 'load' });
+  const { body: served } = await apiJson('GET', '/params');
+  const { properties } = served.schema;
+  const preparation = page.locator('#param-preparation');
+  assert.deepEqual(await preparation.locator('option').evaluateAll((options) => options.map((o) => o.value)),
+    properties.preparation.enum);
+  assert.equal(await preparation.inputValue(), served.defaults.preparation);
+  const rainFields = ['rain_intensity', 'rain_height'];
+  const shown = () => Promise.all(rainFields.map((name) => page.locator(`.field[data-field-wrap="${name}"]`).isVisible()));
+  assert.deepEqual(await shown(), [false, false], 'no rain fields without the rain');
+  await preparation.selectOption('rain');
+  assert.deepEqual(await shown(), [true, true], 'the rain fields with the rain');
+  for (const name of rainFields) {
+    assert.equal(Number(await page.locator(`#param-${name}`).inputValue()), properties[name].default, `default of ${name}`);
+  }
+
+  /** Launches the form as it is: the body it sent and the server's status. */
+  const launch = async (name) => {
+    await page.locator('#param-name').fill(name);
+    for (const [field, value] of Object.entries(small)) await page.locator(`#param-${field}`).fill(String(value));
+    const answered = page.waitForResponse((r) => new URL(r.url()).pathname === '/runs' && r.request().method() === 'POST');
+    await page.locator('#launch-submit').click();
+    const response = await answered;
+    return { sent: response.request().postDataJSON(), status: response.status(), run: await response.json() };
+  };
+  await page.locator('#param-rain_intensity').fill('4');
+  await page.locator('#param-rain_height').fill('5');
+  const rain = await launch('e2e rain preparation');
+  assert.equal(rain.status, 202, JSON.stringify(rain.run));
+  assert.equal(rain.sent.preparation, 'rain');
+  assert.equal(rain.sent.rain_intensity, 4);
+  assert.equal(rain.sent.rain_height, 5);
+  // The typed rain values stay in their hidden fields, but a deposit does not send them.
+  await preparation.selectOption('deposit');
+  assert.deepEqual(await shown(), [false, false], 'the rain fields hidden again');
+  const deposit = await launch('e2e deposit preparation');
+  assert.equal(deposit.status, 202, JSON.stringify(deposit.run));
+  assert.equal(deposit.sent.preparation, 'deposit');
+  for (const name of rainFields) assert.equal(deposit.sent[name], null, `${name} not sent with a deposit`);
+
+  const rainRun = await waitFinished(rain.run.id, 240_000);
+  const depositRun = await waitFinished(deposit.run.id, 240_000);
+  assert.equal(rainRun.status, 'succeeded', JSON.stringify(rainRun.error));
+  assert.equal(depositRun.status, 'succeeded', JSON.stringify(depositRun.error));
+  assert.equal(rainRun.params.rain_intensity, 4);
+  assert.equal(rainRun.params.rain_height, 5);
+  assert.equal(depositRun.params.preparation, 'deposit');
+  for (const name of rainFields) assert.ok(!(name in depositRun.params), `no ${name} in a deposit's params`);
+  // Each run's bed section tells its own preparation and numbers.
+  const rainTold = /^Prepared by rain .*, 4 grains per D per √\(D\/g\) from 5 D above the surface, friction 0\.1\.$/;
+  for (const [run, told] of [[rainRun, rainTold], [depositRun, /^Prepared by deposit /]]) {
+    await page.goto(`${baseUrl}/?run=${run.id}`, { waitUntil: 'load' });
+    await page.waitForFunction((runId) => {
+      const view = document.getElementById('run-view');
+      return view.dataset.state === 'ready' && view.dataset.runId === runId;
+    }, run.id, { timeout: 30_000 });
+    assert.match(await page.locator('#bed-preparation').textContent(), told);
+    assert.equal(Number(await page.locator('[data-testid="bed-solid_fraction"]').getAttribute('data-value')),
+      run.result.bed.solid_fraction, `${run.params.preparation}: solid fraction`);
+    assert.equal(Number(await page.locator('[data-testid="bed-coordination"]').getAttribute('data-value')),
+      run.result.bed.fabric.coordination, `${run.params.preparation}: coordination`);
+  }
+  assert.deepEqual(pageErrors, []);
+  assert.deepEqual(unexpectedErrors(), []);
 });
 
 test('a bad value shows the server message next to its field', async () => {

@@ -743,10 +743,13 @@ class Suite:
 
 
 # The run the checkpoint kind interrupts: about 5 s of tilt in a release build (16,200 steps),
-# long enough for three kills a second apart and their resumes. Its tolerance is pinned: at the
-# default (3e-4 between the snapshots' steps) the same run's tilt takes 3 s and can end before
-# its later kills.
-CHECKPOINT_RUN = {"grains": 200, "width": 10, "seed": 7, "tilt_rate": 0.0015, "tolerance": 1e-4}
+# long enough for three kills a second apart and their resumes. Its tolerance and its bed are
+# pinned: at the default tolerance (3e-4 between the snapshots' steps) the same run's tilt
+# takes 3 s and can end before its later kills, and so does its tilt on the default deposit
+# (two checkpoints in all): a quieter bed, whose steps converge sooner (2.5 s of tilt against
+# this lattice drop's 7.6 s, measured side by side on a loaded machine).
+CHECKPOINT_RUN = {"grains": 200, "width": 10, "seed": 7, "tilt_rate": 0.0015, "tolerance": 1e-4,
+                  "preparation": "lattice_drop"}
 CHECKPOINT_INTERVAL = 1  # s, --checkpoint-interval
 KILLS_PER_RUN = 3
 

@@ -511,6 +511,17 @@ TEST(Server, BadBodiesAreRefusedWithProblems) {
   const Reply not_object = server.post("/runs", "[]");
   EXPECT_TRUE(is_problem(not_object, 422));
 
+  // The preparation: an unknown protocol, a parameter of another protocol, one out of range.
+  const Reply protocol = server.post("/runs", R"({"preparation": "sandpile"})");
+  EXPECT_TRUE(is_problem(protocol, 422));
+  EXPECT_EQ(problem_fields(protocol), std::set<std::string>{"preparation"});
+  const Reply other = server.post("/runs", R"({"preparation": "deposit", "rain_height": 5})");
+  EXPECT_TRUE(is_problem(other, 422));
+  EXPECT_EQ(problem_fields(other), std::set<std::string>{"rain_height"});
+  const Reply weak = server.post("/runs", R"({"preparation": "rain", "rain_intensity": 0})");
+  EXPECT_TRUE(is_problem(weak, 422));
+  EXPECT_EQ(problem_fields(weak), std::set<std::string>{"rain_intensity"});
+
   // curl -d labels JSON as a form: accepted, but the body must be JSON.
   EXPECT_TRUE(
       is_problem(server.post("/runs", "grains=5", "application/x-www-form-urlencoded"), 400));
@@ -908,6 +919,22 @@ TEST(Server, BedUploadIsIdempotentAndServedBack) {
   EXPECT_GT(bed["height"].get<double>(), 1.0);
   EXPECT_TRUE(bed.contains("solid_fraction"));
   EXPECT_TRUE(std::filesystem::exists(server.dir() / "data" / "beds" / "uploaded" / (id + ".h5")));
+  // Its fabric at rest, by hand: each free grain sits in the cradle of two base grains, held
+  // by them alone (normals at 60 and 120 degrees, the same force): 2 contacts per free grain,
+  // Phi = diag(cos^2 60, sin^2 60) = diag(0.25, 0.75), a = 2 (0.75 - 0.25) = 1, vertical.
+  // (How a cradle's weight is shared between its two contacts is the solver's choice: a grain
+  // on two frictional contacts is statically indeterminate. The strong ones are some of them.)
+  const json& fabric = bed["fabric"];
+  EXPECT_EQ(fabric["friction"], 0.5);
+  EXPECT_EQ(fabric["contacts"], 8);
+  EXPECT_NEAR(fabric["coordination"].get<double>(), 2.0, 1e-12);
+  EXPECT_EQ(fabric["rattler_fraction"], 0.0);
+  EXPECT_NEAR(fabric["fabric_all"]["anisotropy"].get<double>(), 1.0, 1e-9);
+  EXPECT_NEAR(fabric["fabric_all"]["direction"].get<double>(), 90.0, 1e-6);
+  EXPECT_LT(fabric["fabric_strong"]["contacts"].get<int>(), 8);
+  EXPECT_EQ(fabric["layer_thickness"], 1.0);
+  ASSERT_EQ(fabric["solid_fraction_profile"].size(), 1u);  // the bed is 1.37 D high
+  EXPECT_TRUE(fabric["converged"].get<bool>());
 
   // The same grains spelled otherwise: the same bed, 200.
   json again = json::parse(little_bed().dump(2));
@@ -1034,6 +1061,12 @@ TEST(Server, ARunOnAnUploadedBedTiltsThatBed) {
   EXPECT_EQ(run["params"]["bed"], bed);
   EXPECT_EQ(run["result"]["bed"]["free_grains"], 60);
   EXPECT_EQ(run["result"]["bed"]["base_grains"], uploaded.document()["base_grains"]);
+  // The bed's fabric before the tilt, at the run's friction (the upload's is at 0.5).
+  const json& fabric = run["result"]["bed"]["fabric"];
+  EXPECT_EQ(fabric["friction"], 0.5);
+  EXPECT_GT(fabric["contacts"].get<int>(), 60);
+  EXPECT_GT(fabric["coordination"].get<double>(), 2.0);
+  EXPECT_FALSE(fabric["fabric_all"]["anisotropy"].is_null());
   EXPECT_FALSE(run["result"]["bed_from_cache"].get<bool>());
   const json network = server.get("/runs/" + id + "/network").document();
   EXPECT_EQ(network["grains"]["x"].size(), grains["grain_radius"].size());
@@ -1060,8 +1093,12 @@ json wait_study_finished(TestServer& server, const std::string& id) {
 
 TEST(Server, AStudyRunsEveryPointAndSummarisesItsSeeds) {
   TestServer server(2);
+  // Every run must avalanche for theta_c's statistics: seed 2's deposit at mu = 0.6 creeps
+  // from 30 degrees and flows only past 40, the tiny run's theta_max.
+  json base = kTinyRun;
+  base["theta_max"] = 60;
   const json body = {
-      {"name", "mu"}, {"base", kTinyRun}, {"vary", {{"friction", {0.3, 0.6}}, {"seed", {1, 2}}}}};
+      {"name", "mu"}, {"base", base}, {"vary", {{"friction", {0.3, 0.6}}, {"seed", {1, 2}}}}};
   const Reply created = server.post("/studies", body.dump());
   ASSERT_EQ(created.status, 202) << created.body;
   const json study = created.document();

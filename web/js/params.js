@@ -9,7 +9,9 @@
 
 /** @typedef {{name: string, type: 'string'|'integer'|'number'|'enum', default: any,
  *   range?: string, unit?: string, label: string, help: string, options?: string[],
- *   group: string}} ParamSpec */
+ *   group: string, onlyWith?: Object<string, string>}} ParamSpec
+ * onlyWith: the field applies only when these other fields have these values (the server
+ * refuses it otherwise), e.g. {preparation: 'rain'}. */
 
 /** @type {ParamSpec[]} */
 export const PARAMS = [
@@ -24,15 +26,24 @@ export const PARAMS = [
     range: '[1, 3]', help: 'd_max / d_min. Paper: 1.5.' },
   { name: 'width', type: 'number', default: 200, group: 'Bed', label: 'Width', unit: 'D',
     range: '[4, 400]', help: 'Periodic width of the bed. Paper: 200 D.' },
+  { name: 'preparation', type: 'enum', default: 'deposit', group: 'Bed', label: 'Preparation',
+    options: ['lattice_drop', 'rain', 'deposit'],
+    help: 'How the bed is made: lattice_drop (the grains dropped at once from a loose lattice just above the base), rain (grains entering one by one at random x, above the growing surface) or deposit (each grain at its lowest stable place on the surface, then settled).' },
+  { name: 'rain_intensity', type: 'number', default: 1, group: 'Bed', label: 'Rain intensity',
+    unit: 'grains / D / √(D/g)', range: '[0.01, 100]', onlyWith: { preparation: 'rain' },
+    help: 'Rain only: grains entering per D of width per √(D/g); the rain, grains / (intensity × width), lasts at most 5000 √(D/g).' },
+  { name: 'rain_height', type: 'number', default: 10, group: 'Bed', label: 'Rain height', unit: 'D',
+    range: '[1, 100]', onlyWith: { preparation: 'rain' },
+    help: 'Rain only: height above the growing surface at which a grain enters, at rest.' },
   { name: 'preparation_friction', type: 'number', default: 0.1, group: 'Bed',
     label: 'Preparation friction', range: '[0, 2]',
-    help: 'Friction of the rain that prepares the bed (0.1 gives solid fraction 0.82).' },
+    help: 'Friction of the preparation, of every protocol: the fall and the settling (0.1 gives the lattice drop solid fraction 0.82).' },
   { name: 'preparation_tolerance', type: 'number', default: 1e-3, group: 'Bed',
-    label: 'Rain tolerance', range: '[1e-8, 1e-1]',
-    help: 'Gauss–Seidel tolerance of the rain (1e-3 gives the packing of 1e-4 at a fifth of the cost).' },
+    label: 'Preparation tolerance', range: '[1e-8, 1e-1]',
+    help: 'Gauss–Seidel tolerance of the preparation (for the lattice drop, 1e-3 gives the packing of 1e-4 at a fifth of the cost).' },
   { name: 'bed', type: 'string', default: '', group: 'Bed', label: 'Uploaded bed',
     range: 'empty or 16 hex digits',
-    help: 'Id of a bed uploaded with POST /beds, tilted instead of a rain (seed, grains, size ratio, width and preparation friction are then not used).' },
+    help: 'Id of a bed uploaded with POST /beds, tilted instead of a prepared one (seed, grains, size ratio, width and the preparation fields are then not used).' },
   { name: 'settle_energy', type: 'number', default: 1e-7, group: 'Bed', label: 'Rest energy',
     unit: 'm g D', range: '(0, 1e-3]',
     help: 'The bed is at rest when the mean kinetic energy per grain stays below this.' },
@@ -157,4 +168,9 @@ export function changedParams(params) {
     if (!same) out.push([spec.name, value]);
   }
   return out;
+}
+
+/** Whether the field of `spec` applies when the fields have `values` (by name): its onlyWith. */
+export function applies(spec, values) {
+  return Object.entries(spec.onlyWith || {}).every(([name, wanted]) => values[name] === wanted);
 }

@@ -1,8 +1,10 @@
 // The launch form: one field a run parameter (params.js), set to the paper's value; a launched
-// run joins the runs table at once, and the server's 422 messages go next to their fields.
+// run joins the runs table at once, and the server's 422 messages go next to their fields. A
+// field that applies only with some values of others (the rain's, with preparation "rain") is
+// shown only then, and sent otherwise as null: the default, which the server takes with any.
 
 import { api, ApiError } from './api.js';
-import { PARAMS } from './params.js';
+import { PARAMS, applies } from './params.js';
 import { refreshRuns, renderRuns, schedulePoll } from './runs-table.js';
 import { state } from './state.js';
 import { showTokenField } from './token-field.js';
@@ -40,6 +42,7 @@ export function initRunForm() {
     groups.get(spec.group).append(field);
   }
   resetForm();
+  form.addEventListener('input', showApplicableFields);
   form.addEventListener('submit', onSubmit);
   $('#launch-reset').addEventListener('click', () => { resetForm(); clearErrors(); });
 }
@@ -48,6 +51,20 @@ function resetForm() {
   for (const spec of PARAMS) {
     const input = document.getElementById(`param-${spec.name}`);
     input.value = spec.default === '' ? '' : String(spec.default);
+  }
+  showApplicableFields();
+}
+
+/** The raw values of the form's fields, by name. */
+function formValues() {
+  return Object.fromEntries(PARAMS.map((spec) => [spec.name, document.getElementById(`param-${spec.name}`).value]));
+}
+
+function showApplicableFields() {
+  const values = formValues();
+  for (const spec of PARAMS) {
+    if (!spec.onlyWith) continue;
+    document.querySelector(`#launch-form .field[data-field-wrap="${CSS.escape(spec.name)}"]`).hidden = !applies(spec, values);
   }
 }
 
@@ -59,9 +76,11 @@ function clearErrors() {
 }
 
 function formBody() {
+  const values = formValues();
   const body = {};
   for (const spec of PARAMS) {
-    const raw = document.getElementById(`param-${spec.name}`).value;
+    const raw = values[spec.name];
+    if (!applies(spec, values)) { body[spec.name] = null; continue; }
     if (spec.type === 'string' || spec.type === 'enum') {
       body[spec.name] = raw;
       continue;

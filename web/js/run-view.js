@@ -1,12 +1,14 @@
 // The run view: a run's header and downloads, its six figures (figures.js) with an optional
-// second run overlaid, its key numbers, the network's snapshot and colour tools, and the section
-// "Critical contacts" (clusters.js). A run still active is drawn once the polling sees it finish.
+// second run overlaid, its key numbers, the network's snapshot and colour tools, the section
+// "The bed before the tilt" (bed.js) and the section "Critical contacts" (clusters.js). A run
+// still active is drawn once the polling sees it finish.
 
 import { api, ACTIVE } from './api.js';
 import { changedParams } from './params.js';
 import { drawSeries, drawPxi, drawPolar, drawFabric, drawForce, drawNetwork, purge } from './figures.js';
 import { renderKeyNumbers } from './keynumbers.js';
 import { renderClusters, purgeClusters } from './clusters.js';
+import { renderBed, purgeBed } from './bed.js';
 import { state } from './state.js';
 import { $, el, finite, formatTime, formatValue } from './util.js';
 
@@ -94,6 +96,7 @@ export async function renderView() {
     section.hidden = true;
     setViewState('empty');
     FIGURES.forEach((fig) => purge(document.getElementById(fig)));
+    purgeBed();
     purgeClusters();
     $('#clusters-section').dataset.state = 'empty';
     state.view.clustersId = null;
@@ -155,6 +158,7 @@ export async function renderView() {
       drawPolar($('#fig-polar'), main),
       drawFabric($('#fig-fabric'), main, other),
       drawForce($('#fig-force'), main, other),
+      renderBed(main.run),
     ]);
     if (state.view.drawnId !== id) await showNetwork(main);
   } catch (error) {

@@ -5,6 +5,7 @@
 #include <limits>
 #include <vector>
 
+#include "experiment/preparation.hpp"
 #include "free_surface.hpp"
 #include "nscd/random.hpp"
 #include "range_check.hpp"
@@ -19,18 +20,13 @@ double disk_area_below(double y, double r, double line) {
   return r * r * std::acos(-d / r) + d * std::sqrt(r * r - d * d);
 }
 
-double draw_diameter(Random& random, double size_ratio) {
-  const double smallest = 2.0 / (1.0 + size_ratio);  // so that the mean diameter is 1
-  return random.uniform(smallest, size_ratio * smallest);
-}
-
 // Fixed grains of the same size distribution glued along y = 0, spread evenly over the period:
 // gaps between them stay far below the smallest grain, so nothing falls through.
 Status add_rough_base(World& world, const BedSettings& settings, Random& random) {
   std::vector<double> diameters;
   double length = 0.0;
   while (true) {
-    const double d = draw_diameter(random, settings.size_ratio);
+    const double d = detail::draw_diameter(random, settings.size_ratio);
     if (length + d > settings.width) break;
     diameters.push_back(d);
     length += d;
@@ -49,36 +45,26 @@ Status add_rough_base(World& world, const BedSettings& settings, Random& random)
   return {};
 }
 
-// The rain: a loose lattice of sites a little wider than the largest grain, starting just
-// above the base, filled in a random order and jittered so that no two grains touch.
-Status add_rain(World& world, const BedSettings& settings, Random& random) {
-  const double smallest = 2.0 / (1.0 + settings.size_ratio);
-  const double largest = settings.size_ratio * smallest;
-  const double spacing = 1.1 * largest;
-  const int per_row = std::max(1, static_cast<int>(settings.width / spacing));
-  const double pitch = settings.width / per_row;
-  const double first_row = largest + spacing;  // above the base grains, whose tops are < d/2
-  for (int i = 0; i < settings.grains; ++i) {
-    const int row = i / per_row;
-    const int column = i % per_row;
-    const double d = draw_diameter(random, settings.size_ratio);
-    const double room = 0.5 * (pitch - d);
-    DiskDef def;
-    def.radius = 0.5 * d;
-    def.position =
-        Vec2((column + 0.5) * pitch + random.uniform(-room, room) * 0.9, first_row + row * spacing);
-    def.velocity = Vec2(random.uniform(-0.1, 0.1), random.uniform(-0.1, 0.1));
-    Result<BodyId> added = world.add_disk(def);
-    if (!added.ok()) return added.status();
-  }
-  return {};
-}
-
 }  // namespace
+
+std::string_view to_string(Preparation preparation) {
+  switch (preparation) {
+    case Preparation::lattice_drop:
+      return "lattice_drop";
+    case Preparation::rain:
+      return "rain";
+    case Preparation::deposit:
+      return "deposit";
+  }
+  return "unknown";
+}
 
 Status validate(const BedSettings& settings) {
   using detail::check_range;
   Status status;
+  if (to_string(settings.preparation) == "unknown") {
+    status.add("preparation", "must be lattice_drop, rain or deposit");
+  }
   check_range(status, "grains", settings.grains, 1, 100000);
   check_range(status, "size_ratio", settings.size_ratio, {.low = 1.0, .high = 3.0});
   check_range(status, "width", settings.width, {.low = 4.0, .high = 10000.0, .unit = "D"});
@@ -88,6 +74,16 @@ Status validate(const BedSettings& settings) {
               {.low = 0.0, .high = 1000.0, .low_open = true, .unit = "sqrt(D/g)"});
   check_range(status, "max_settle_time", settings.max_settle_time,
               {.low = 0.0, .high = 1e5, .low_open = true, .unit = "sqrt(D/g)"});
+  check_range(status, "rain_intensity", settings.rain_intensity,
+              {.low = 0.01, .high = 100.0, .unit = "grains per D per sqrt(D/g)"});
+  check_range(status, "rain_height", settings.rain_height,
+              {.low = 1.0, .high = 100.0, .unit = "D"});
+  const double rain_time = settings.grains / (settings.rain_intensity * settings.width);
+  if (status.ok() && settings.preparation == Preparation::rain && rain_time > kMaxRainTime) {
+    status.add("rain_intensity", "gives a rain of " + detail::bound_text(std::ceil(rain_time)) +
+                                     " sqrt(D/g), longer than the " +
+                                     detail::bound_text(kMaxRainTime) + " allowed");
+  }
   return status;
 }
 
@@ -105,13 +101,28 @@ Result<BedReport> prepare_bed(World& world, const BedSettings& settings,
   if (!status.ok()) return status;
   BedReport report;
   report.base_grains = world.body_count();
-  status.merge(add_rain(world, settings, random));
+  std::int64_t rain_steps = 0;
+  switch (settings.preparation) {
+    case Preparation::lattice_drop:
+      status.merge(detail::add_lattice_drop(world, settings, random));
+      break;
+    case Preparation::deposit:
+      status.merge(detail::add_deposit(world, settings, random));
+      break;
+    case Preparation::rain: {
+      const detail::RainOutcome rain = detail::rain_grains(world, settings, random, progress);
+      if (rain.stopped) return Status::failure("run", "cancelled");
+      status.merge(rain.status);
+      rain_steps = rain.steps;
+      break;
+    }
+  }
   if (!status.ok()) return status;
   report.free_grains = world.body_count() - report.base_grains;
 
   const SettleOutcome settled = settle(world, report.free_grains, settings, progress);
   if (settled.stopped) return Status::failure("run", "cancelled");
-  report.settle_steps = settled.steps;
+  report.settle_steps = rain_steps + settled.steps;
   report.settled = settled.settled;
   report.final_energy = settled.final_energy;
   report.height = surface_height(world);

@@ -218,8 +218,12 @@ Result<BedState> prepare_tilt_bed(const TiltSettings& settings, const TiltObserv
 
   TiltProgress progress;
   progress.phase = TiltPhase::bed;
-  // Settling takes a few fall times; the cap is far longer. Call the bed a tenth of the run.
-  const double expected_time = 0.05 * settings.bed.max_settle_time;
+  // Settling takes a few fall times; the cap is far longer. A rain lasts as long as its
+  // grains take to enter. Call the bed a tenth of the run.
+  double expected_time = 0.05 * settings.bed.max_settle_time;
+  if (settings.bed.preparation == Preparation::rain) {
+    expected_time += settings.bed.grains / (settings.bed.rain_intensity * settings.bed.width);
+  }
   const SettleProgress settle = settle_progress(observer, progress, [&](const StepReport& step) {
     const double elapsed = static_cast<double>(step.step) * settings.world.time_step;
     return 0.1 * std::min(1.0, elapsed / expected_time);
@@ -227,8 +231,8 @@ Result<BedState> prepare_tilt_bed(const TiltSettings& settings, const TiltObserv
   Result<BedReport> report = prepare_bed(world, settings.bed, settle);
   if (!report.ok()) return report.status();
   if (!report.value().settled) {
-    return Status::failure("bed.max_settle_time", unsettled_message(report.value().final_energy,
-                                                                    settings.bed, "the rain"));
+    return Status::failure("bed.max_settle_time",
+                           unsettled_message(report.value().final_energy, settings.bed, "the bed"));
   }
 
   BedState bed;

@@ -46,18 +46,20 @@ Response handle_create_bed(const ApiContext& context, const Request& request) {
   Result<std::optional<json>> known =
       jobs::read_uploaded_bed_summary(context.uploaded_beds_dir, bed.id);
   int status = 200;
+  json summary = known.ok() && known.value() ? *known.value() : api::bed_summary_json(bed);
   if (!known.ok() || !known.value()) {
-    const Status stored = jobs::store_uploaded_bed(context.uploaded_beds_dir, bed);
+    Result<json> stored = jobs::store_uploaded_bed(context.uploaded_beds_dir, bed);
     if (!stored.ok()) {
       Response response =
           problem(503, "the bed could not be stored (is the data directory's disk full?): " +
-                           stored.to_string());
+                           stored.status().to_string());
       response.headers.emplace_back("Retry-After", std::to_string(context.retry_after_seconds));
       return response;
     }
+    summary = std::move(stored).value();
     status = 201;
   }
-  Response response = json_ok(api::bed_summary_json(bed), status);
+  Response response = json_ok(summary, status);
   response.headers.emplace_back("Location", "/beds/" + bed.id);
   return response;
 }

@@ -46,12 +46,13 @@ constexpr const char* kUsage =
     "       granular analyse FILE.h5 [--texture OUT.json] [options: granular analyse --help]\n"
     "       granular --help\n"
     "\n"
-    "run: one tilt experiment of Staron & Radjai (2005): rains a bed (or takes --bed), tilts it\n"
+    "run: one tilt experiment of Staron & Radjai (2005): prepares a bed (or takes --bed), tilts "
+    "it\n"
     "by rotating gravity until it avalanches, analyses the contacts of the window below\n"
     "theta_c, and writes the run's HDF5 file.\n"
-    "bed: rains and settles the bed of the parameters (as run would) and writes it as a bed\n"
+    "bed: prepares the bed of the parameters (as run would) and writes it as a bed\n"
     "document, for --bed, POST /beds or another code; its summary (id, grains, height, solid\n"
-    "fraction) goes to standard output.\n"
+    "fraction, and its fabric at rest at the parameters' friction) goes to standard output.\n"
     "analyse: the onset criterion and the texture analysis applied to any HDF5 file in the\n"
     "layout of SPEC section 5 (a run file, or another code's tilt written in that layout).\n"
     "params.json holds any of the parameters of POST /runs (every one optional, the paper's\n"
@@ -60,11 +61,12 @@ constexpr const char* kUsage =
     "  --out FILE        run: the run's HDF5 file; bed: the bed document, JSON, or HDF5 if FILE\n"
     "                    ends in .h5 (required)\n"
     "  --texture FILE    run: write the texture JSON there instead of standard output\n"
-    "  --bed FILE        run: tilt this bed document (.json, or .h5) instead of a rain; its id\n"
+    "  --bed FILE        run: tilt this bed document (.json, or .h5) instead of preparing one; its "
+    "id\n"
     "                    becomes the parameter bed (grains and width are the bed's). A params\n"
     "                    bed without --bed is looked for in DIR/uploaded (the server's uploads)\n"
     "  --bed-cache DIR   cache of prepared beds (default: data/beds, shared with the server)\n"
-    "  --no-bed-cache    always rain a new bed\n"
+    "  --no-bed-cache    always prepare a new bed\n"
     "  --threads N       threads that step the run together, 1 to 64 (default: the machine's\n"
     "                    cores); the result is the same bits on any number\n"
     "  --result FILE     run: write the run's result (the `result` of GET /runs/{id}) there\n"
@@ -197,7 +199,8 @@ class ProgressPrinter {
   std::optional<nscd::TiltPhase> phase_;
 };
 
-// granular bed: the rain of `params`, written as a bed document; its summary to stdout.
+// granular bed: the bed `params` prepares, written as a bed document; its summary (with its
+// fabric at rest at the parameters' friction) to stdout.
 int write_bed(const nscd::api::RunParams& params, const Options& options, bool use_cache) {
   if (!params.bed.empty()) {
     return fail("parameter bed: granular bed rains the bed of the parameters; leave bed empty", 2);
@@ -228,10 +231,14 @@ int write_bed(const nscd::api::RunParams& params, const Options& options, bool u
     if (!file) return fail("cannot write " + options.out, 1);
   }
   std::fprintf(stderr, "granular: bed %s (%s, %d free and %d base grains) written to %s\n",
-               imported.value().id.c_str(), rained.value().from_cache ? "from cache" : "rained",
+               imported.value().id.c_str(), rained.value().from_cache ? "from cache" : "prepared",
                imported.value().bed.report.free_grains, imported.value().bed.report.base_grains,
                options.out.c_str());
-  std::printf("%s\n", nscd::api::bed_summary_json(imported.value()).dump().c_str());
+  nscd::Result<nscd::BedFabric> fabric = nscd::jobs::bed_fabric_at_rest(imported.value(), params);
+  std::printf("%s\n",
+              nscd::api::bed_summary_json(imported.value(), fabric.ok() ? &fabric.value() : nullptr)
+                  .dump()
+                  .c_str());
   return 0;
 }
 
@@ -418,7 +425,7 @@ int run_command(int argc, char** argv) {
   const nscd::TiltResult& r = o.result;
   const std::string origin = bed                ? "imported " + bed->id
                              : o.bed_from_cache ? "from cache"
-                                                : "rained";
+                                                : "prepared";
   std::fprintf(stderr,
                "granular: %s; theta_c %s; bed %s (%d grains, height %.2f D, solid fraction "
                "%.3f); %zu snapshots in [%.3f, %.3f]\n",

@@ -13,6 +13,7 @@
 
 #include "nscd/api/cluster_json.hpp"
 #include "nscd/api/hash.hpp"
+#include "nscd/api/stored_json.hpp"
 #include "nscd/api/texture_json.hpp"
 #include "storage/bed_file.hpp"
 #include "storage/checkpoint_file.hpp"
@@ -114,8 +115,18 @@ class CheckpointWriter {
 
 // What a resumed attempt needs of the first one besides the tilt's state.
 std::string outcome_json(const ExperimentOutcome& outcome, double bed_seconds) {
-  return nlohmann::json{{"bed_from_cache", outcome.bed_from_cache}, {"bed_seconds", bed_seconds}}
+  return nlohmann::json{{"bed_from_cache", outcome.bed_from_cache},
+                        {"bed_seconds", bed_seconds},
+                        {"bed_fabric", api::parse_or_null(outcome.bed_fabric_json)}}
       .dump();
+}
+
+// The bed's fabric at the run's friction before its tilt (a failure leaves it null: the run
+// does not depend on it).
+std::string measured_bed_fabric(const TiltSettings& settings, const BedState& bed) {
+  Result<BedFabric> fabric = measure_bed_fabric(bed, settings.bed.width, settings.world);
+  if (!fabric.ok()) return "null";
+  return api::bed_fabric_to_json(fabric.value()).dump();
 }
 
 // Every snapshot of a tilt, the window's and the survey's.
@@ -181,6 +192,7 @@ Result<ExperimentOutcome> tilt_and_record(const api::RunParams& params,
                                           const TiltObserver& observer) {
   TiltSettings threaded = settings;
   threaded.world.threads = setup.threads;
+  outcome.bed_fabric_json = measured_bed_fabric(threaded, bed);
   CheckpointWriter checkpoints(setup, api::to_json(params).dump(),
                                outcome_json(outcome, bed_seconds));
   Result<TiltResult> tilted = run_tilt(threaded, bed, checkpoints.observe(observer));
@@ -221,6 +233,7 @@ Result<ExperimentOutcome> resume_and_record(const api::RunParams& params,
   const nlohmann::json first = nlohmann::json::parse(checkpoint.outcome_json);
   ExperimentOutcome outcome;
   outcome.bed_from_cache = first.value("bed_from_cache", false);
+  outcome.bed_fabric_json = first.value("bed_fabric", nlohmann::json()).dump();
   const double bed_seconds = first.value("bed_seconds", 0.0);
   outcome.resumed_from_step = checkpoint.tilt.step;
   TiltSettings threaded = settings;
@@ -310,7 +323,9 @@ nlohmann::json run_result_json(const ExperimentOutcome& outcome, double wall_sec
         {"base_grains", r.bed.base_grains},
         {"height", r.bed.height},
         {"solid_fraction", r.bed.solid_fraction},
-        {"settled", r.bed.settled}}},
+        {"settled", r.bed.settled},
+        {"settle_steps", r.bed.settle_steps},
+        {"fabric", api::parse_or_null(outcome.bed_fabric_json)}}},
       {"precursors", precursors_json(r.precursors)},
       {"precursor_bursts", api::precursor_bursts_to_json(outcome.clusters.precursors)},
       {"survey_snapshots", r.survey.size()},
@@ -458,7 +473,8 @@ std::filesystem::path uploaded_beds_dir(const std::filesystem::path& bed_cache) 
   return bed_cache / "uploaded";
 }
 
-Status store_uploaded_bed(const std::filesystem::path& dir, const api::ImportedBed& bed) {
+Result<nlohmann::json> store_uploaded_bed(const std::filesystem::path& dir,
+                                          const api::ImportedBed& bed) {
   std::error_code error;
   std::filesystem::create_directories(dir, error);
   if (error) {
@@ -467,7 +483,17 @@ Status store_uploaded_bed(const std::filesystem::path& dir, const api::ImportedB
   }
   Status status = storage::write_bed_file(dir / (bed.id + ".h5"), bed.bed, bed.id);
   if (!status.ok()) return status;
-  return write_text_atomically(summary_path(dir, bed.id), api::bed_summary_json(bed).dump() + "\n");
+  api::RunParams defaults;
+  defaults.friction = api::kBedSummaryFriction;
+  Result<BedFabric> fabric = bed_fabric_at_rest(bed, defaults);
+  nlohmann::json summary = api::bed_summary_json(bed, fabric.ok() ? &fabric.value() : nullptr);
+  status = write_text_atomically(summary_path(dir, bed.id), summary.dump() + "\n");
+  if (!status.ok()) return status;
+  return summary;
+}
+
+Result<BedFabric> bed_fabric_at_rest(const api::ImportedBed& bed, const api::RunParams& params) {
+  return measure_bed_fabric(bed.bed, bed.width, api::to_tilt_settings(params).world);
 }
 
 Result<std::optional<nlohmann::json>> read_uploaded_bed_summary(const std::filesystem::path& dir,

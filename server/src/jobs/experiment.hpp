@@ -69,6 +69,9 @@ struct ExperimentOutcome {
   ClusterReport clusters;
   std::string clusters_json;
   bool bed_from_cache = false;
+  /// The bed's own state before the tilt at the run's friction, as the JSON text of
+  /// api::bed_fabric_to_json; "null" when it could not be measured.
+  std::string bed_fabric_json = "null";
   double tilt_rate_per_time = 0.0;  ///< degrees per sqrt(D/g): tilt_rate / time_step
   double analysis_seconds = 0.0;
   double write_seconds = 0.0;
@@ -125,8 +128,14 @@ TiltSettings tilt_settings_for(const api::RunParams& params, const api::Imported
 /// The folder of uploaded beds beside a bed cache: <bed_cache>/uploaded.
 std::filesystem::path uploaded_beds_dir(const std::filesystem::path& bed_cache);
 
-/// Stores an uploaded bed (creating the folder); its summary last.
-Status store_uploaded_bed(const std::filesystem::path& dir, const api::ImportedBed& bed);
+/// The fabric of a bed that no run has tilted yet (POST /beds, granular bed), at the friction
+/// and with the solver of `params` (measure_bed_fabric).
+Result<BedFabric> bed_fabric_at_rest(const api::ImportedBed& bed, const api::RunParams& params);
+
+/// Stores an uploaded bed (creating the folder); its summary last, with its fabric at the
+/// default parameters (api::kBedSummaryFriction). Returns the summary.
+Result<nlohmann::json> store_uploaded_bed(const std::filesystem::path& dir,
+                                          const api::ImportedBed& bed);
 
 /// The summary of the uploaded bed `id`; std::nullopt when there is none (or `id` is not a
 /// bed id); a failure when its files cannot be read.

@@ -26,6 +26,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "nscd/experiment/bed_fabric.hpp"
 #include "nscd/experiment/tilt.hpp"
 #include "nscd/status.hpp"
 
@@ -57,7 +58,18 @@ nlohmann::json bed_to_json(const BedState& bed, double width);
 /// The id of a bed: fnv1a_hex(bed_to_json(bed, width).dump()).
 std::string bed_id(const BedState& bed, double width);
 
-/// What the API says of a bed: {id, width, free_grains, base_grains, height, solid_fraction}.
-nlohmann::json bed_summary_json(const ImportedBed& bed);
+/// What the API says of a bed: {id, width, free_grains, base_grains, height, solid_fraction},
+/// and its fabric (bed_fabric_to_json) when it is given.
+nlohmann::json bed_summary_json(const ImportedBed& bed, const BedFabric* fabric = nullptr);
+
+/// The bed's own state before any tilt (experiment/bed_fabric.hpp):
+///   {friction, contacts, coordination, rattler_fraction,
+///    fabric_all {contacts, lambda1, lambda2, anisotropy, direction}, fabric_strong {...},
+///    layer_thickness, solid_fraction_profile [per layer from the base up], sweeps, converged}
+nlohmann::json bed_fabric_to_json(const BedFabric& fabric);
+
+/// The friction at which a bed uploaded without a run is measured: the paper's mu = 0.5, the
+/// default of the run parameter `friction`.
+inline constexpr double kBedSummaryFriction = 0.5;
 
 }  // namespace nscd::api

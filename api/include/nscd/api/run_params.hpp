@@ -15,6 +15,7 @@
 // Units (SPEC section 1): lengths in D, time in sqrt(D/g), energies in m g D, angles in degrees.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -41,6 +42,19 @@ struct RunParams {
   double width = 200.0;
   /// Coulomb friction mu during the tilt. Range [0, 2]. Paper: 0.5.
   double friction = 0.5;
+  /// How the bed is prepared: JSON "deposit" (default: each grain at its lowest stable place on
+  /// the surface, then settled at preparation_friction), "lattice_drop" (the grains dropped at
+  /// once from a loose lattice, the default before docs/preparation.md) or "rain" (grains
+  /// entering one by one at a set flux); BedSettings::preparation. The deposit gives the
+  /// paper's fabric at paper size (docs/preparation.md): a_0 0.76 against the lattice drop's
+  /// 0.61, the direction of C_0 +37 against +32, theta_c 20.7 against 19.2.
+  Preparation preparation = Preparation::deposit;
+  /// rain only: grains per D of width per sqrt(D/g). Range [0.01, 100], and the rain,
+  /// grains / (rain_intensity width), at most 5000 sqrt(D/g). Default 1.
+  double rain_intensity = 1.0;
+  /// rain only: height above the growing surface at which a grain enters, at rest, in D.
+  /// Range [1, 100]. Default 10.
+  double rain_height = 10.0;
   /// Friction of the rain that prepares the bed. Range [0, 2]. Default 0.1 (gives the
   /// paper's solid fraction 0.82; see TiltSettings::preparation_friction).
   double preparation_friction = 0.1;
@@ -152,6 +166,9 @@ nlohmann::json params_schema_json();
 /// "ordered" / "shuffled".
 std::string_view to_string(SweepOrder order);
 
+/// The fields that only the protocol `rain` takes; another protocol refuses them.
+inline constexpr std::array<const char*, 2> kRainFields{"rain_intensity", "rain_height"};
+
 /// An empty id or 16 lower-case hex digits.
 bool bed_id_is_valid(std::string_view id);
 
@@ -165,7 +182,9 @@ ClusterSettings to_cluster_settings(const RunParams& params);
 /// Key of the prepared bed: 16 lower-case hex digits of the 64-bit FNV-1a of the canonical
 /// JSON (sorted keys, shortest round-trip numbers) of exactly the fields that determine it:
 /// grains, size_ratio, width, seed, preparation_friction, preparation_tolerance, time_step,
-/// max_iterations, check_every, sweep_order, plus a protocol version. Runs that differ only
+/// max_iterations, check_every, sweep_order, plus a protocol version, and for a protocol other
+/// than lattice_drop (whose keys are those of the beds cached before there were protocols)
+/// the preparation and its own parameters. Runs that differ only
 /// in friction, the tilt, the window, the onset or the name share it. Stable across runs and
 /// platforms.
 std::string bed_cache_key(const RunParams& params);

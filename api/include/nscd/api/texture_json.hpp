@@ -13,6 +13,7 @@
 #pragma once
 
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <span>
 
 #include "nscd/analysis/texture.hpp"
@@ -30,6 +31,9 @@ namespace nscd::api {
 ///   includes_base_contacts, stress {lambda1, lambda2, anisotropy, direction},
 ///   groups {high_mobilisation, intermediate, low_mobilisation}, anisotropy_min {xi, value}.
 nlohmann::json texture_to_json(const TextureReport& report);
+
+/// Principal values as {lambda1, lambda2, anisotropy, direction}, each null when absent.
+nlohmann::json principal_to_json(const std::optional<PrincipalValues>& values);
 
 /// The series as column arrays: {every, step, theta, mean_eta, kinetic_energy, contacts,
 /// iterations, residual, converged, penetration}, keeping the points 0, every, 2 every, ... and
