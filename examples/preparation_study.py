@@ -114,13 +114,16 @@ def quantities(stem):
     values["xi_min"] = texture["anisotropy_min"]["xi"]
     directions = texture["fabric"]["direction"]
     values["dir0"] = directions[0]
-    # The rotation from xi = 0 to xi = 1, axial: the smaller turn, in [0, 90].
-    turn = abs(directions[-1] - directions[0]) % 180.0
-    values["rotation"] = min(turn, 180.0 - turn)
+    # The rotation from xi = 0 to xi = 1, axial: the smaller turn, in [0, 90] (none where a
+    # subset is empty, as C_0 of a small bed may be).
+    values["rotation"] = None
+    if directions[0] is not None and directions[-1] is not None:
+        turn = abs(directions[-1] - directions[0]) % 180.0
+        values["rotation"] = min(turn, 180.0 - turn)
     values["stress"] = texture["stress_direction"]
     polar = texture["eta_polar"]
-    best = max((e, phi) for e, phi in zip(polar["eta"], polar["phi"]) if e is not None)
-    values["peak"] = best[1]
+    sectors = [(e, phi) for e, phi in zip(polar["eta"], polar["phi"]) if e is not None]
+    values["peak"] = max(sectors)[1] if sectors else None
     values["weak005"] = texture["weak_fraction_c005"]
     values["low_eta"] = texture["groups"]["low_mobilisation"]
     values["wall"] = result["wall_seconds"]

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# The Python examples (examples/run_service.py, examples/read_run.py) against the real
+# The Python examples (examples/run_service.py, examples/read_run.py, and
+# examples/preparation_study.py on two tiny points) against the real
 # granular-server, as a researcher would use them: launch a small run with a bearer token,
 # download it, redraw Figs. 2 and 4 from its snapshots and check them against the served
 # texture; then that the check fails on tampered numbers (in the JSON and in the snapshots),
@@ -129,6 +130,26 @@ wait "$launcher" || code=$?
 [ "$code" = 1 ] || fail "a cancelled run exited $code, expected 1: $(cat "$work/cancel.err")"
 grep -q "run $id cancelled" "$work/cancel.err" || fail "no 'cancelled': $(cat "$work/cancel.err")"
 tail -1 "$work/cancel.err" | sed 's/^/   /'
+
+step "preparation_study.py: two tiny points, two seeds each, made and tabulated"
+granular_bin="$(dirname "$server_bin")/granular"
+printf '%s\n' 'ld {"preparation": "lattice_drop"}' 'dep {"preparation": "deposit"}' \
+  >"$work/points.txt"
+tiny='{"grains": 60, "width": 8, "tilt_rate": 0.05, "time_step": 0.02, "theta_max": 60}'
+study=("$python" "$examples/preparation_study.py")
+"${study[@]}" run "$work/points.txt" --dir "$work/study" --seeds 1 2 --jobs 2 \
+  --granular "$granular_bin" --base "$tiny" >"$work/study.out" || fail "the study's runs failed"
+[ "$(grep -c ': made$' "$work/study.out")" = 4 ] || fail "not 4 runs made: $(cat "$work/study.out")"
+"${study[@]}" run "$work/points.txt" --dir "$work/study" --seeds 1 2 --granular "$granular_bin" \
+  --base "$tiny" >"$work/again.out" || fail "the study's second pass failed"
+[ "$(grep -c ': kept$' "$work/again.out")" = 4 ] || fail "a second pass made runs again"
+"${study[@]}" table "$work/points.txt" --dir "$work/study" --seeds 1 2 >"$work/table.md" ||
+  fail "the study's table failed"
+grep -q '^| dep | `{"preparation": "deposit"}` | 2 | ' "$work/table.md" ||
+  fail "no bed row of the deposit: $(cat "$work/table.md")"
+grep -Eq '^\| dep \|.*\| [0-9]+ / 13 \| [0-9]+ / 13 \| [0-9]+ \|$' "$work/table.md" ||
+  fail "no scored row of the deposit: $(cat "$work/table.md")"
+sed 's/^/   /' "$work/table.md" | cut -c1-120
 
 step "stop the server"
 kill -TERM "$pid"
