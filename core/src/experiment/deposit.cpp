@@ -6,8 +6,10 @@
 // - is on the surface: a drop from above reaches it, no grain's centre above it lies within
 //   r + r_m of its vertical.
 // Only the grains near the surface can hold it: the candidates are the pairs whose first
-// grain's top is at most two largest diameters below the lowest column top, which the grain
-// necessarily settles above.
+// grain's top is at most two largest diameters below the lowest column top. A place deeper
+// than that lies two diameters under the top of its own column, in a cavity that a drop from
+// above would reach only through a gap wider than a grain: a bound of the search, assumed,
+// not proved (the small beds' tests check the deposit's contacts and overlaps).
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
