@@ -431,7 +431,8 @@ Status validate_except(const RunParams& params, const std::set<std::string>& ski
     if (rain_time > kMaxRainTime) {
       status.add("rain_intensity", "gives a rain of grains / (rain_intensity width) = " +
                                        format_number(std::ceil(rain_time)) +
-                                       " sqrt(D/g), longer than the 5000 allowed");
+                                       " sqrt(D/g), longer than the " +
+                                       format_number(kMaxRainTime) + " allowed");
     }
   }
   if (good("tilt_rate") && good("theta_start") && good("theta_max")) {

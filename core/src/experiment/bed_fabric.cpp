@@ -1,7 +1,5 @@
 #include "nscd/experiment/bed_fabric.hpp"
 
-#include <cmath>
-
 #include "nscd/world.hpp"
 
 namespace nscd {
@@ -11,15 +9,14 @@ Result<BedFabric> measure_bed_fabric(const BedState& bed, double width,
   WorldSettings settings = world_settings;
   settings.periodic_width = width;
   settings.gravity = Vec2(0.0, -1.0);
-  Result<World> created = World::create(settings);
+  BedState at_rest = bed;  // as a bed document holds it
+  for (DiskDef& disk : at_rest.disks) {
+    disk.velocity = Vec2::Zero();
+    disk.angular_velocity = 0.0;
+  }
+  Result<World> created = world_from_bed(settings, at_rest);
   if (!created.ok()) return created.status();
   World& world = created.value();
-  for (DiskDef disk : bed.disks) {
-    disk.velocity = Vec2::Zero();  // at rest, as a bed document holds it
-    disk.angular_velocity = 0.0;
-    Result<BodyId> added = world.add_disk(disk);
-    if (!added.ok()) return added.status();
-  }
   const StepReport step = world.step();
 
   BedFabric fabric;

@@ -37,17 +37,6 @@ WorldSettings experiment_world(const TiltSettings& settings, double friction, do
   return world;
 }
 
-Result<World> world_from_bed(const WorldSettings& world_settings, const BedState& bed) {
-  Result<World> created = World::create(world_settings);
-  if (!created.ok()) return created.status();
-  World& world = created.value();
-  for (const DiskDef& disk : bed.disks) {
-    Result<BodyId> added = world.add_disk(disk);
-    if (!added.ok()) return added.status();
-  }
-  return created;
-}
-
 std::string unsettled_message(double final_energy, const BedSettings& bed, const char* what) {
   char text[200];
   std::snprintf(text, sizeof text,
@@ -146,6 +135,17 @@ int count_free(const std::vector<DiskDef>& disks) {
 }
 
 }  // namespace
+
+Result<World> world_from_bed(const WorldSettings& world_settings, const BedState& bed) {
+  Result<World> created = World::create(world_settings);
+  if (!created.ok()) return created.status();
+  World& world = created.value();
+  for (const DiskDef& disk : bed.disks) {
+    Result<BodyId> added = world.add_disk(disk);
+    if (!added.ok()) return added.status();
+  }
+  return created;
+}
 
 std::string_view to_string(TiltPhase phase) {
   switch (phase) {

@@ -46,8 +46,10 @@ Response handle_create_bed(const ApiContext& context, const Request& request) {
   Result<std::optional<json>> known =
       jobs::read_uploaded_bed_summary(context.uploaded_beds_dir, bed.id);
   int status = 200;
-  json summary = known.ok() && known.value() ? *known.value() : api::bed_summary_json(bed);
-  if (!known.ok() || !known.value()) {
+  json summary;
+  if (known.ok() && known.value()) {
+    summary = *known.value();
+  } else {
     Result<json> stored = jobs::store_uploaded_bed(context.uploaded_beds_dir, bed);
     if (!stored.ok()) {
       Response response =

@@ -483,9 +483,7 @@ Result<nlohmann::json> store_uploaded_bed(const std::filesystem::path& dir,
   }
   Status status = storage::write_bed_file(dir / (bed.id + ".h5"), bed.bed, bed.id);
   if (!status.ok()) return status;
-  api::RunParams defaults;
-  defaults.friction = api::kBedSummaryFriction;
-  Result<BedFabric> fabric = bed_fabric_at_rest(bed, defaults);
+  Result<BedFabric> fabric = bed_fabric_at_rest(bed, api::RunParams{});
   nlohmann::json summary = api::bed_summary_json(bed, fabric.ok() ? &fabric.value() : nullptr);
   status = write_text_atomically(summary_path(dir, bed.id), summary.dump() + "\n");
   if (!status.ok()) return status;

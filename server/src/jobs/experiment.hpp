@@ -133,7 +133,7 @@ std::filesystem::path uploaded_beds_dir(const std::filesystem::path& bed_cache);
 Result<BedFabric> bed_fabric_at_rest(const api::ImportedBed& bed, const api::RunParams& params);
 
 /// Stores an uploaded bed (creating the folder); its summary last, with its fabric at the
-/// default parameters (api::kBedSummaryFriction). Returns the summary.
+/// default run parameters (the paper's mu = 0.5). Returns the summary.
 Result<nlohmann::json> store_uploaded_bed(const std::filesystem::path& dir,
                                           const api::ImportedBed& bed);
 

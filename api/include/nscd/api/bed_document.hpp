@@ -68,8 +68,4 @@ nlohmann::json bed_summary_json(const ImportedBed& bed, const BedFabric* fabric 
 ///    layer_thickness, solid_fraction_profile [per layer from the base up], sweeps, converged}
 nlohmann::json bed_fabric_to_json(const BedFabric& fabric);
 
-/// The friction at which a bed uploaded without a run is measured: the paper's mu = 0.5, the
-/// default of the run parameter `friction`.
-inline constexpr double kBedSummaryFriction = 0.5;
-
 }  // namespace nscd::api

@@ -102,6 +102,9 @@ struct BedState {
   std::vector<DiskDef> disks;  ///< base grains (fixed) first, then the free grains
 };
 
+/// A world of `world_settings` holding the bed's disks, in their order.
+Result<World> world_from_bed(const WorldSettings& world_settings, const BedState& bed);
+
 enum class TiltPhase : std::uint8_t { bed, relax, tilt, done };
 std::string_view to_string(TiltPhase phase);
 
