@@ -22,6 +22,7 @@ if(GRANULAR_BUILD_TESTS)
     core/onset_test.cpp
     core/checkpoint_test.cpp
     core/vector_update_test.cpp
+    core/residual_test.cpp
     core/preparation_test.cpp
   )
   # White-box tests reach the engine's private headers (cell list, solver) too.
@@ -63,6 +64,8 @@ if(GRANULAR_BUILD_BENCHMARKS)
   add_executable(solver_bench bench/solver_bench.cpp)
   target_include_directories(solver_bench PRIVATE ${PROJECT_SOURCE_DIR}/core/src)
   target_link_libraries(solver_bench PRIVATE nscd::core benchmark::benchmark granular_warnings)
+  add_executable(solver_states bench/solver_states.cpp)
+  target_link_libraries(solver_states PRIVATE nscd::core granular_warnings)
 endif()
 
 # granular-server (issue 4): in-process API tests on an ephemeral port, the run store, and the

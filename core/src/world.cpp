@@ -415,6 +415,22 @@ Status World::set_friction(double friction) {
   return status;
 }
 
+World::ContactResidual World::contact_residual() const {
+  std::span<const BodyState> states = impl_->bodies.states;
+  std::vector<BodyState> laid_out;
+  if (!impl_->state_slot.empty()) {
+    laid_out.resize(states.size());
+    for (std::size_t i = 0; i < states.size(); ++i) laid_out[impl_->state_slot[i]] = states[i];
+    states = laid_out;
+  }
+  const detail::CheckSums sums = detail::GaussSeidelSolver::natural_residual(
+      impl_->contacts.constraints(), states, impl_->settings.friction);
+  if (sums.loaded == 0 || sums.impulse_squared <= 0.0) return {};
+  const double mean_impulse = std::sqrt(sums.impulse_squared / sums.loaded);
+  return {std::sqrt(sums.change_squared / sums.loaded) / mean_impulse,
+          std::sqrt(sums.max_change_squared) / mean_impulse};
+}
+
 Status World::set_solver_tolerance(double tolerance) {
   WorldSettings changed = impl_->settings;
   changed.solver.tolerance = tolerance;

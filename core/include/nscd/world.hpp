@@ -149,6 +149,15 @@ class World {
   /// The contacts of the last step with a positive normal force.
   std::vector<ContactView> active_contacts() const;
   ContactSummary summarise_contacts() const;
+  /// The last step's contact problem at its answer: the change of local velocity that each
+  /// contact's exact local solve would still make, all at once, in the Quad norm (`quad`) and
+  /// the largest contact's (`maximum`), relative to the quadratic mean of W r. A residual, not
+  /// the change of one sweep: it does not shrink because a sweep moved little.
+  struct ContactResidual {
+    double quad = 0.0;
+    double maximum = 0.0;
+  };
+  ContactResidual contact_residual() const;
   /// Translational plus rotational kinetic energy of the free bodies, in m g D.
   double kinetic_energy() const;
   /// Grains and active contacts in the SPEC's frame, for the analysis (no walls in it).

@@ -3,6 +3,7 @@
 #include "solver/batch_sweep.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 namespace nscd::detail {
@@ -156,6 +157,20 @@ void GaussSeidelSolver::apply_impulses(std::span<const ContactConstraint> contac
     states[c.a] = a;
     states[c.b] = b;
   }
+}
+
+CheckSums GaussSeidelSolver::natural_residual(std::span<const ContactConstraint> contacts,
+                                              std::span<const BodyState> states, double friction) {
+  CheckSums sums;
+  for (const ContactConstraint& c : contacts) {
+    // The local solve on copies: the contact's two states as states 0 and 1.
+    ContactConstraint local = c;
+    local.a = 0;
+    local.b = 1;
+    std::array<BodyState, 2> pair{states[c.a], states[c.b]};
+    solve_one<true>(local, pair, friction, sums);
+  }
+  return sums;
 }
 
 void GaussSeidelSolver::sweep_once(std::span<ContactConstraint> contacts,

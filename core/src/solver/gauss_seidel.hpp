@@ -126,6 +126,12 @@ class GaussSeidelSolver {
   SolveReport solve(std::span<ContactConstraint> contacts, ContactLayout layout,
                     std::span<BodyState> states, double friction);
 
+  /// The sums of a convergence check of every contact's exact local solve at the current
+  /// impulses and states, all at once and changing nothing: the natural residual of the
+  /// contact problem (World::contact_residual).
+  static CheckSums natural_residual(std::span<const ContactConstraint> contacts,
+                                    std::span<const BodyState> states, double friction);
+
   /// One plain sweep in list order on the calling thread: the benchmark's scalar reference.
   static void sweep_once(std::span<ContactConstraint> contacts, std::span<BodyState> states,
                          double friction);

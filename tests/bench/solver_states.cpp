@@ -1,0 +1,129 @@
+// How close a step solved at a given tolerance comes to the converged step, on saved states of
+// a tilted bed, printed for beds of any depth: the measure of whether the convergence test's
+// accuracy depends on the bed's size (issue 30).
+//
+//   solver_states GRAINS WIDTH ANGLE STATES TOLERANCE...
+//
+// A deposit of GRAINS grains (the run default) in a period of WIDTH D is tilted at once to
+// ANGLE degrees and stepped for 400 steps at the run's defaults (h = 0.0031, tolerance 3e-4,
+// QM/16), then STATES states are kept, 50 steps apart. From each, one step is solved to the
+// converged floor (tolerance 1e-9, at most 200,000 sweeps: the reference) and
+// one at each TOLERANCE. For each it prints the sweeps, the natural
+// residual of the answer (World::contact_residual), and the velocity error against the
+// reference: the RMS over the grains within 5 D of the surface and over the whole bed, both
+// over the RMS velocity of those grains in the reference, and the RMS over the whole bed in
+// units of g h, the velocity gravity gives in one step.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <vector>
+
+#include "nscd/experiment/bed.hpp"
+#include "nscd/world.hpp"
+
+namespace {
+
+constexpr double kTimeStep = 0.0031;
+constexpr double kSurfaceLayer = 5.0;  // D
+
+nscd::Vec2 gravity_at(double degrees) {
+  const double theta = degrees * M_PI / 180.0;
+  return {std::sin(theta), -std::cos(theta)};
+}
+
+struct Answer {
+  nscd::StepReport report;
+  nscd::World::ContactResidual residual;
+  std::vector<nscd::Vec2> velocities;
+};
+
+Answer solve_once(const nscd::World& state, double tolerance) {
+  nscd::World world = state.clone();
+  (void)world.set_solver_tolerance(tolerance);
+  Answer answer;
+  answer.report = world.step();
+  answer.residual = world.contact_residual();
+  for (int i = 0; i < world.body_count(); ++i) {
+    answer.velocities.push_back(world.velocity(nscd::BodyId{i}));
+  }
+  return answer;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 6) {
+    std::fprintf(stderr, "usage: solver_states GRAINS WIDTH ANGLE STATES TOLERANCE...\n");
+    return 2;
+  }
+  const int grains = std::atoi(argv[1]);
+  const double width = std::atof(argv[2]);
+  const double angle = std::atof(argv[3]);
+  const int states = std::atoi(argv[4]);
+
+  nscd::WorldSettings settings;
+  settings.periodic_width = width;
+  nscd::World made = nscd::World::create(settings).value();
+  nscd::BedSettings bed;
+  bed.grains = grains;
+  bed.width = width;
+  bed.preparation = nscd::Preparation::deposit;
+  const nscd::BedReport report = nscd::prepare_bed(made, bed).value();
+  std::printf("bed: %d grains, W %.0f, height %.1f D, tilted to %.1f degrees\n", report.free_grains,
+              width, report.height, angle);
+
+  settings.time_step = kTimeStep;
+  settings.solver.tolerance = 3e-4;
+  settings.solver.max_sweeps = 200000;
+  nscd::World world = nscd::World::create(settings).value();
+  for (int i = 0; i < made.body_count(); ++i) {
+    const nscd::BodyId id{i};
+    (void)world
+        .add_disk({made.position(id), made.radius(id), made.velocity(id), made.angular_velocity(id),
+                   made.is_fixed(id)})
+        .value();
+  }
+  world.set_gravity(gravity_at(angle));
+  for (int step = 0; step < 400; ++step) world.step();
+
+  std::printf("%5s %9s | %8s %9s %9s | %10s %10s %10s\n", "state", "tolerance", "sweeps",
+              "residual", "res_max", "top_error", "bed_error", "bed_gh");
+  for (int kept = 0; kept < states; ++kept) {
+    for (int step = 0; step < 50; ++step) world.step();
+    const Answer reference = solve_once(world, 1e-9);
+    double surface = 0.0;
+    for (int i = 0; i < world.body_count(); ++i) {
+      surface = std::max(surface, world.position(nscd::BodyId{i}).y());
+    }
+    auto print = [&](const Answer& answer, double tolerance) {
+      double top_error = 0.0, top_speed = 0.0, bed_error = 0.0, bed_speed = 0.0;
+      int top = 0, moving = 0;
+      for (int i = 0; i < world.body_count(); ++i) {
+        const nscd::BodyId id{i};
+        if (world.is_fixed(id)) continue;
+        const double error = (answer.velocities[i] - reference.velocities[i]).squaredNorm();
+        const double speed = reference.velocities[i].squaredNorm();
+        bed_error += error;
+        bed_speed += speed;
+        ++moving;
+        if (world.position(id).y() > surface - kSurfaceLayer) {
+          top_error += error;
+          top_speed += speed;
+          ++top;
+        }
+      }
+      std::printf("%5d %9.1e | %8d %9.2e %9.2e | %10.3e %10.3e %10.3e\n", kept, tolerance,
+                  answer.report.sweeps, answer.residual.quad, answer.residual.maximum,
+                  std::sqrt(top_error / top_speed), std::sqrt(bed_error / bed_speed),
+                  std::sqrt(bed_error / moving) / kTimeStep);
+    };
+    print(reference, 1e-9);
+    for (int t = 5; t < argc; ++t) {
+      const double tolerance = std::atof(argv[t]);
+      print(solve_once(world, tolerance), tolerance);
+    }
+    std::fflush(stdout);
+  }
+  return 0;
+}
