@@ -687,6 +687,10 @@ components:
         sweep_order: {type: string, enum: [ordered, shuffled], default: ordered}
         convergence_norm: {type: string, description: "The Gauss-Seidel stopping test (the
             values in GET /params)."}
+        solver: {type: string, enum: [nlgs, nncg], default: nlgs, description: "The tilt's
+            solver: nonlinear Gauss-Seidel, or the same sweeps each followed by a nonsmooth
+            nonlinear conjugate gradient step (with sweep_order ordered only). The bed is
+            prepared by nlgs either way."}
         bed: {type: string, pattern: "^([0-9a-f]{16})?$", default: "",
               description: "Id of an uploaded bed (POST /beds) to tilt instead of a prepared
                 one; its grains and width replace grains, size_ratio, width and seed's

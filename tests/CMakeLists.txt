@@ -23,6 +23,7 @@ if(GRANULAR_BUILD_TESTS)
     core/checkpoint_test.cpp
     core/vector_update_test.cpp
     core/residual_test.cpp
+    core/accelerated_solver_test.cpp
     core/preparation_test.cpp
   )
   # White-box tests reach the engine's private headers (cell list, solver) too.

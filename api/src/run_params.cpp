@@ -22,9 +22,10 @@ using detail::format_number;
 
 using nlohmann::json;
 
-using Member = std::variant<std::string RunParams::*, std::uint64_t RunParams::*, int RunParams::*,
-                            double RunParams::*, SweepOrder RunParams::*,
-                            ConvergenceNorm RunParams::*, Preparation RunParams::*>;
+using Member =
+    std::variant<std::string RunParams::*, std::uint64_t RunParams::*, int RunParams::*,
+                 double RunParams::*, SweepOrder RunParams::*, ConvergenceNorm RunParams::*,
+                 Preparation RunParams::*, SolverMethod RunParams::*>;
 
 /// The JSON names of an enumerated field's values.
 template <class E>
@@ -38,6 +39,12 @@ template <>
 struct EnumNames<ConvergenceNorm> {
   static constexpr std::array<std::pair<const char*, ConvergenceNorm>, 2> kValues{
       {{"quad", ConvergenceNorm::quad}, {"qm16", ConvergenceNorm::quad_and_maximum}}};
+};
+
+template <>
+struct EnumNames<SolverMethod> {
+  static constexpr std::array<std::pair<const char*, SolverMethod>, 2> kValues{
+      {{"nlgs", SolverMethod::gauss_seidel}, {"nncg", SolverMethod::nonsmooth_cg}}};
 };
 
 template <>
@@ -93,7 +100,7 @@ bool is_rain_field(std::string_view name) {
 }
 
 // clang-format off
-const std::array<Field, 34> kFields{{
+const std::array<Field, 35> kFields{{
   {"name", &RunParams::name, 0, 0, false, false, "",
    "Free label, at most 200 characters, no control characters."},
   {"seed", &RunParams::seed, 0, kMaxSeedAsDouble, false, false, "",
@@ -175,6 +182,10 @@ const std::array<Field, 34> kFields{{
   {"convergence_norm", &RunParams::convergence_norm, 0, 0, false, false, "",
    "Stopping test of the Gauss-Seidel loop: \"quad\" (LMGC90's Quad) or \"qm16\" (QM/16: Quad "
    "and a bound of 16.666 tolerances on the largest change)."},
+  {"solver", &RunParams::solver, 0, 0, false, false, "",
+   "The tilt's solver: \"nlgs\" (nonlinear Gauss-Seidel) or \"nncg\" (the same sweeps, each "
+   "followed by a nonsmooth nonlinear conjugate gradient step; with sweep_order \"ordered\" "
+   "only). The bed is prepared by nlgs either way."},
   {"bed", &RunParams::bed, 0, 0, false, false, "",
    "Id of an uploaded bed (POST /beds) to tilt instead of a prepared one; empty: the bed that "
    "the preparation of seed, grains, size_ratio and width makes."},
@@ -416,6 +427,10 @@ Status validate_except(const RunParams& params, const std::set<std::string>& ski
     status.add("onset_flow_energy", "must be a number in (onset_energy, 10] = (" +
                                         format_number(params.onset_energy) + ", 10] m g D");
   }
+  if (good("solver") && good("sweep_order") && params.solver == SolverMethod::nonsmooth_cg &&
+      params.sweep_order == SweepOrder::shuffled) {
+    status.add("solver", "\"nncg\" accelerates the ordered sweep only (sweep_order \"ordered\")");
+  }
   const RunParams defaults;
   if (good("preparation") && params.preparation != Preparation::rain) {
     if (good("rain_intensity") && params.rain_intensity != defaults.rain_intensity) {
@@ -599,6 +614,7 @@ TiltSettings to_tilt_settings(const RunParams& params) {
   settings.world.solver.check_every = params.check_every;
   settings.world.solver.order = params.sweep_order;
   settings.world.solver.norm = params.convergence_norm;
+  settings.world.solver.method = params.solver;
   settings.bed.settle_energy = params.settle_energy;
   settings.bed.settle_time = params.settle_time;
   settings.world.solver.order_seed = params.seed;

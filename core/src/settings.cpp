@@ -31,6 +31,9 @@ Status validate(const WorldSettings& settings) {
   check_range(status, "solver.strip_width", solver.strip_width, 1.0, 1e6, false);
   check_range(status, "solver.min_contacts_per_thread", solver.min_contacts_per_thread, 0,
               1000000000);
+  if (solver.method == SolverMethod::nonsmooth_cg && solver.order == SweepOrder::shuffled) {
+    status.add("solver.method", "nonsmooth_cg accelerates the ordered sweep only");
+  }
   check_range(status, "threads", settings.threads, 1, 64);
   return status;
 }

@@ -149,6 +149,7 @@ TEST(RunParams, DefaultParamsJsonHasEveryFieldWithItsDefault) {
                          {"size_ratio", 1.5},
                          {"snapshot_every", 0.1},
                          {"snapshot_tolerance", 1e-4},
+                         {"solver", "nlgs"},
                          {"survey_every", 0.5},
                          {"sweep_order", "ordered"},
                          {"theta_max", 40.0},
@@ -212,6 +213,7 @@ TEST(RunParams, ToJsonShowsEveryField) {
                                        "onset_run_past_time",
                                        "sweep_order",
                                        "convergence_norm",
+                                       "solver",
                                        "bed"};
   EXPECT_EQ(keys, expected);
   EXPECT_EQ(out["seed"], 123456789012345ull);
@@ -265,6 +267,8 @@ TEST(RunParams, WrongTypesAreNamed) {
       {"sweep_order", "random", "must be \"ordered\" or \"shuffled\""},
       {"convergence_norm", "QM/16", "must be \"quad\" or \"qm16\""},
       {"convergence_norm", 16, "must be \"quad\" or \"qm16\""},
+      {"solver", "gauss_seidel", "must be \"nlgs\" or \"nncg\""},
+      {"solver", 2, "must be \"nlgs\" or \"nncg\""},
       {"bed", 12, "must be a string"},
   };
   for (const TypeCase& c : cases) {
@@ -397,6 +401,7 @@ TEST(RunParams, OutOfRangeValuesAreNamedForEveryField) {
       {"sweep_order", ""},
       {"sweep_order", "Ordered"},
       {"convergence_norm", ""},
+      {"solver", "NNCG"},
       {"bed", "0123456789ABCDEF"},
       {"bed", "abc"},
   };
@@ -867,6 +872,19 @@ TEST(RunParams, JsonTextIsOneValueOrABodyError) {
     EXPECT_EQ(parsed.status().errors().front().field, "body");
     EXPECT_EQ(parsed.status().errors().front().message.rfind("is not valid JSON", 0), 0u);
   }
+}
+
+// nncg accelerates the ordered sweep; with the shuffled one the body is refused, naming the
+// solver, and each of the two alone is accepted.
+TEST(RunParams, TheAcceleratedSolverNeedsTheOrderedSweep) {
+  const Status status = errors_of({{"solver", "nncg"}, {"sweep_order", "shuffled"}});
+  ASSERT_EQ(fields_in_order(status), std::vector<std::string>{"solver"});
+  EXPECT_NE(status.errors()[0].message.find("ordered"), std::string::npos);
+  EXPECT_TRUE(errors_of({{"solver", "nncg"}}).ok());
+  EXPECT_TRUE(errors_of({{"solver", "nlgs"}, {"sweep_order", "shuffled"}}).ok());
+  Result<RunParams> parsed = parse_run_params({{"solver", "nncg"}});
+  ASSERT_TRUE(parsed.ok());
+  EXPECT_EQ(to_tilt_settings(parsed.value()).world.solver.method, SolverMethod::nonsmooth_cg);
 }
 
 }  // namespace

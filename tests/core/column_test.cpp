@@ -13,8 +13,9 @@ namespace {
 constexpr int kDisks = 10;
 
 // Disk i starts `gap` above disk i - 1 (the lowest `gap` above the wall).
-World make_column(double gap) {
+World make_column(double gap, SolverMethod method = SolverMethod::gauss_seidel) {
   WorldSettings settings;
+  settings.solver.method = method;
   World world = World::create(settings).value();
   EXPECT_TRUE(world.add_wall(WallDef{Vec2(0.0, 0.0), Vec2(0.0, 1.0)}).ok());
   for (int i = 0; i < kDisks; ++i) {
@@ -27,8 +28,7 @@ World make_column(double gap) {
 
 // Dropped from gaps of 0.05 D: the disks fall together until the lowest meets the wall, then
 // stop one on the other with no rebound (zero restitution), and rest.
-TEST(RestingColumn, NormalForcesEqualWeightAbove) {
-  World world = make_column(0.05);
+void expect_rest_under_the_weight_above(World& world) {
   double fastest = 0.0;  // the column's kinetic energy, in m g D (a disk's mass is 1)
   for (int k = 0; k < 300; ++k) {
     world.step();
@@ -47,6 +47,18 @@ TEST(RestingColumn, NormalForcesEqualWeightAbove) {
     EXPECT_NEAR(contact.normal_force, weight_above, 2e-3 * weight_above)
         << "contact under disk " << upper;
   }
+}
+
+TEST(RestingColumn, NormalForcesEqualWeightAbove) {
+  World world = make_column(0.05);
+  expect_rest_under_the_weight_above(world);
+}
+
+// The column's load crosses ten contacts: the accelerated solver's steps along its directions
+// must end on the same static solution.
+TEST(RestingColumn, TheAcceleratedSolverFindsTheSameForces) {
+  World world = make_column(0.05, SolverMethod::nonsmooth_cg);
+  expect_rest_under_the_weight_above(world);
 }
 
 TEST(RestingColumn, PenetrationStaysBelowAThousandthOverTenThousandSteps) {

@@ -28,8 +28,10 @@ std::uint64_t rain_hash(std::uint64_t seed, SweepOrder order) {
 using test_support::dropping_pile;
 
 // The pile after 150 steps, while grains still move.
-std::uint64_t drop_hash(int threads, double strip_width, bool symmetric, bool vector = true) {
+std::uint64_t drop_hash(int threads, double strip_width, bool symmetric, bool vector = true,
+                        SolverMethod method = SolverMethod::gauss_seidel) {
   WorldSettings settings;
+  settings.solver.method = method;
   settings.solver.strip_width = strip_width;
   settings.solver.symmetric = symmetric;
   settings.solver.min_contacts_per_thread = 0;  // so small a bed is shared all the same
@@ -74,6 +76,19 @@ TEST(Determinism, VectorAndScalarUpdatesGiveTheSameBits) {
     const std::uint64_t scalar = drop_hash(1, 4.0, symmetric, false);
     EXPECT_EQ(drop_hash(1, 4.0, symmetric, true), scalar) << "symmetric " << symmetric;
     EXPECT_EQ(drop_hash(2, 4.0, symmetric, true), scalar) << "symmetric " << symmetric;
+  }
+}
+
+// The accelerated solver's step after each sweep is shared among the team by groups and by
+// slices of the states, its beta added in group order: two threads and the scalar update give
+// the bits of one thread and the vector update, and not those of Gauss–Seidel alone.
+TEST(Determinism, TheAcceleratedSolverKeepsTheBitsOnAnyThreadCount) {
+  const SolverMethod accelerated = SolverMethod::nonsmooth_cg;
+  const std::uint64_t one_thread = drop_hash(1, 4.0, false, true, accelerated);
+  EXPECT_NE(one_thread, drop_hash(1, 4.0, false));
+  EXPECT_EQ(drop_hash(2, 4.0, false, true, accelerated), one_thread);
+  if (detail::vector_sweep_available()) {
+    EXPECT_EQ(drop_hash(1, 4.0, false, false, accelerated), one_thread);
   }
 }
 

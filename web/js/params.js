@@ -94,6 +94,9 @@ export const PARAMS = [
   { name: 'convergence_norm', type: 'enum', default: 'qm16', group: 'Solver',
     label: 'Convergence norm', options: ['quad', 'qm16'],
     help: 'LMGC90\'s Quad, or QM/16 (Quad and a bound on the largest change).' },
+  { name: 'solver', type: 'enum', default: 'nlgs', group: 'Solver',
+    label: 'Solver', options: ['nlgs', 'nncg'],
+    help: 'The tilt\'s solver: nonlinear Gauss–Seidel, or the same sweeps each followed by a nonsmooth nonlinear conjugate gradient step (ordered sweeps only). The bed is prepared by nlgs.' },
 
   { name: 'onset_energy', type: 'number', default: 1e-3, group: 'Onset',
     label: 'Motion energy', unit: 'm g D', range: '(0, 1]',

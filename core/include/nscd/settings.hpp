@@ -21,7 +21,17 @@ enum class ConvergenceNorm : std::uint8_t {
   quad_and_maximum  ///< "QM/16": also bounds the largest change by `maximum_factor` * tolerance
 };
 
+/// How a step's contact problem is solved.
+enum class SolverMethod : std::uint8_t {
+  gauss_seidel,  ///< nonlinear Gauss–Seidel, one contact at a time: the reference
+  /// the same sweeps, each followed by a nonlinear conjugate gradient step on the impulses and
+  /// the velocities (Silcowitz, Niebe & Erleben 2010), which carries a whole-bed correction
+  /// from sweep to sweep; ordered sweeps only
+  nonsmooth_cg
+};
+
 struct SolverSettings {
+  SolverMethod method = SolverMethod::gauss_seidel;
   /// Relative tolerance on the quadratic mean of the change of local velocities W dr over the
   /// quadratic mean of W r (LMGC90's "Quad" norm). Range (0, 0.1]. Default 1e-4.
   double tolerance = 1e-4;

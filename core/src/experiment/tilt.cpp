@@ -212,6 +212,8 @@ Result<BedState> prepare_tilt_bed(const TiltSettings& settings, const TiltObserv
   if (!status.ok()) return status;
   WorldSettings rain_world = experiment_world(settings, settings.preparation_friction, 0.0);
   rain_world.solver.tolerance = settings.preparation_tolerance;
+  // One bed whatever solver tilts it: the bed's id holds no solver.
+  rain_world.solver.method = SolverMethod::gauss_seidel;
   Result<World> created = World::create(rain_world);
   if (!created.ok()) return created.status();
   World& world = created.value();

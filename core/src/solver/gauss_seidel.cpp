@@ -231,10 +231,11 @@ SolveReport GaussSeidelSolver::solve_in_groups(std::span<ContactConstraint> cont
       contacts.size() >= static_cast<std::size_t>(settings_.min_contacts_per_thread) *
                              static_cast<std::size_t>(team_->size());
   const bool vector = settings_.vector_sweep && vector_sweep_available();
+  const bool accelerated = settings_.method == SolverMethod::nonsmooth_cg;
 
   // Sweeps from mine.sweeps on, up to `last`, as member `member` of `members`; returns true
   // when the solve is over (converged, or at max_sweeps).
-  auto sweep_as = [&](int member, int members, SolveReport& mine, int last) {
+  auto sweep_as = [&](int member, int members, SolveReport& mine, double& previous_step, int last) {
     auto sync = [&] {
       if (members > 1) team_->barrier();
     };
@@ -291,6 +292,17 @@ SolveReport GaussSeidelSolver::solve_in_groups(std::span<ContactConstraint> cont
           return true;
         }
       }
+      // A conjugate gradient step after each check that did not stop the solve, on the change
+      // of the last check_every sweeps: a quiet step ends at its first check without the cost,
+      // and the step's passes, which cost most of a sweep, come once per check.
+      if (accelerated && check && mine.sweeps < settings_.max_sweeps) {
+        if (mine.sweeps == settings_.check_every) {
+          if (member == 0) start_acceleration(contacts, layout, states, vector);
+          sync();
+        }
+        accelerate(contacts, layout, states, vector, member, members, previous_step, sync);
+        sync();
+      }
     }
     return mine.sweeps >= settings_.max_sweeps;
   };
@@ -304,19 +316,134 @@ SolveReport GaussSeidelSolver::solve_in_groups(std::span<ContactConstraint> cont
   constexpr int kSweepsBeforeTheTeam = 16;
   if (vector) pack_groups(contacts, layout);
   SolveReport report;
+  double previous_step = 0.0;
   const int single_part =
       shared ? std::min(kSweepsBeforeTheTeam, settings_.max_sweeps) : settings_.max_sweeps;
-  const bool over = sweep_as(0, 1, report, single_part);
+  const bool over = sweep_as(0, 1, report, previous_step, single_part);
   if (!over && shared) {
     const SolveReport so_far = report;
+    const double step_so_far = previous_step;
     team_->run([&](int member) {
       SolveReport mine = so_far;
-      sweep_as(member, team_->size(), mine, settings_.max_sweeps);
+      double my_previous_step = step_so_far;
+      sweep_as(member, team_->size(), mine, my_previous_step, settings_.max_sweeps);
       if (member == 0) report = mine;
     });
   }
   if (vector) unpack_groups(contacts, layout);
   return report;
+}
+
+template <typename Visit>
+void GaussSeidelSolver::visit_impulses(std::span<ContactConstraint> contacts, ContactLayout layout,
+                                       int group, bool vector, Visit visit) {
+  const std::int32_t begin = layout.group_start[group];
+  std::int32_t k = begin;
+  if (vector) {
+    for (; k < layout.batched_end[group]; ++k) {
+      const auto offset = static_cast<std::size_t>(k - begin);
+      ConstraintBatch& batch = batches_[batch_start_[group] + offset / kBatchLanes];
+      const std::size_t lane = offset % kBatchLanes;
+      visit(batch.rn[lane], batch.rt[lane], batch.normal_mass[lane], batch.tangent_mass[lane],
+            static_cast<std::size_t>(k));
+    }
+  }
+  for (; k < layout.group_start[group + 1]; ++k) {
+    ContactConstraint& c = contacts[k];
+    visit(c.rn, c.rt, c.normal_mass, c.tangent_mass, static_cast<std::size_t>(k));
+  }
+}
+
+void GaussSeidelSolver::start_acceleration(std::span<ContactConstraint> contacts,
+                                           ContactLayout layout, std::span<const BodyState> states,
+                                           bool vector) {
+  const auto group_count = layout.group_start.size() - 1;
+  previous_impulses_.resize(2 * contacts.size());
+  direction_impulses_.assign(2 * contacts.size(), 0.0);
+  for (std::size_t g = 0; g < group_count; ++g) {
+    visit_impulses(contacts, layout, static_cast<int>(g), vector,
+                   [&](double rn, double rt, double, double, std::size_t k) {
+                     previous_impulses_[2 * k] = rn;
+                     previous_impulses_[2 * k + 1] = rt;
+                   });
+  }
+  previous_states_.assign(states.begin(), states.end());
+  direction_states_.assign(states.size(), BodyState{0.0, 0.0, 0.0, 0.0});
+  group_step_squared_.assign(group_count, 0.0);
+}
+
+template <typename Sync>
+void GaussSeidelSolver::accelerate(std::span<ContactConstraint> contacts, ContactLayout layout,
+                                   std::span<BodyState> states, bool vector, int member,
+                                   int members, double& previous_step, Sync sync) {
+  const int strip_count = static_cast<int>(layout.group_start.size()) - 2;
+  auto for_my_groups = [&](auto&& work) {
+    for (int g = member; g < strip_count; g += members) work(g);
+    if (member == 0) work(strip_count);
+  };
+  // The sweep's step |W (r - r_previous)|^2, group by group, added in group order below so
+  // that every member, and every thread count, finds the same beta. (The check's sums hold
+  // it too, but summing on every sweep costs the vector update more than this pass.)
+  for_my_groups([&](int g) {
+    double squared = 0.0;
+    visit_impulses(
+        contacts, layout, g, vector,
+        [&](double rn, double rt, double normal_mass, double tangent_mass, std::size_t k) {
+          const double change_n = (rn - previous_impulses_[2 * k]) / normal_mass;
+          const double change_t = (rt - previous_impulses_[2 * k + 1]) / tangent_mass;
+          squared += change_n * change_n + change_t * change_t;
+        });
+    group_step_squared_[static_cast<std::size_t>(g)] = squared;
+  });
+  sync();
+  double step = 0.0;
+  for (const double part : group_step_squared_) step += part;
+  // Fletcher–Reeves; a step longer than the last restarts the direction (the sweeps changed
+  // stick, slip or contact somewhere, and the old direction no longer points down).
+  const double beta = previous_step > 0.0 ? step / previous_step : 0.0;
+  previous_step = step;
+  const bool restart = beta > 1.0;
+  for_my_groups([&](int g) {
+    visit_impulses(contacts, layout, g, vector,
+                   [&](double& rn, double& rt, double, double, std::size_t k) {
+                     double* previous = &previous_impulses_[2 * k];
+                     double* direction = &direction_impulses_[2 * k];
+                     const double step_n = rn - previous[0];
+                     const double step_t = rt - previous[1];
+                     if (restart) {
+                       direction[0] = direction[1] = 0.0;
+                     } else {
+                       rn += beta * direction[0];
+                       rt += beta * direction[1];
+                       direction[0] = beta * direction[0] + step_n;
+                       direction[1] = beta * direction[1] + step_t;
+                     }
+                     previous[0] = rn;
+                     previous[1] = rt;
+                   });
+  });
+  // The bodies' velocities follow the impulses (v is linear in r): the same update on them,
+  // each member on its share of the states.
+  const std::size_t count = states.size();
+  const std::size_t first = count * static_cast<std::size_t>(member) / members;
+  const std::size_t last = count * static_cast<std::size_t>(member + 1) / members;
+  for (std::size_t i = first; i < last; ++i) {
+    BodyState& v = states[i];
+    BodyState& previous = previous_states_[i];
+    BodyState& direction = direction_states_[i];
+    const BodyState step_v{v.vx - previous.vx, v.vy - previous.vy, v.w - previous.w, 0.0};
+    if (restart) {
+      direction = BodyState{0.0, 0.0, 0.0, 0.0};
+    } else {
+      v.vx += beta * direction.vx;
+      v.vy += beta * direction.vy;
+      v.w += beta * direction.w;
+      direction.vx = beta * direction.vx + step_v.vx;
+      direction.vy = beta * direction.vy + step_v.vy;
+      direction.w = beta * direction.w + step_v.w;
+    }
+    previous = v;
+  }
 }
 
 void GaussSeidelSolver::pack_groups(std::span<const ContactConstraint> contacts,

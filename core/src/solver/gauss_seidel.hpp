@@ -29,6 +29,13 @@
 // check (per group, added in group order) and so every bit of the result are those of the
 // same sweep on one thread.
 //
+// With SolverMethod::nonsmooth_cg, each check that does not stop the solve is followed by a
+// nonsmooth nonlinear conjugate gradient step (Silcowitz, Niebe & Erleben 2010) on the change of
+// the last check_every sweeps: the impulses move by beta p, p becomes beta p + s (s the change,
+// beta = |W s|^2 / |W s_previous|^2, a beta above 1 restarts p), and the velocities, linear in
+// the impulses, follow. The step is shared among the team by groups and by slices of the
+// states, and beta is summed in group order: the same bits on any thread count.
+//
 // Within a group the contacts come in batches of four that share no body (ContactSet), so
 // that the four local solves of a batch may run at once: the AVX2 update does so
 // (solver/batch_sweep.hpp), with the bits of the scalar one, which is the portable path.
@@ -141,6 +148,21 @@ class GaussSeidelSolver {
                              double friction);
   SolveReport solve_in_groups(std::span<ContactConstraint> contacts, ContactLayout layout,
                               std::span<BodyState> states, double friction);
+  // Nonsmooth nonlinear conjugate gradients (SolverMethod::nonsmooth_cg): the state of the
+  // acceleration when it starts (on one member), and its step after a sweep, run by every
+  // member of the team on its groups and its share of the states (the caller meets the team
+  // after it).
+  void start_acceleration(std::span<ContactConstraint> contacts, ContactLayout layout,
+                          std::span<const BodyState> states, bool vector);
+  template <typename Sync>
+  void accelerate(std::span<ContactConstraint> contacts, ContactLayout layout,
+                  std::span<BodyState> states, bool vector, int member, int members,
+                  double& previous_step, Sync sync);
+  // visit(rn, rt, normal_mass, tangent_mass, k) on every contact k of `group`, wherever its
+  // impulses are during the solve (in batches_ while the vector update runs).
+  template <typename Visit>
+  void visit_impulses(std::span<ContactConstraint> contacts, ContactLayout layout, int group,
+                      bool vector, Visit visit);
   // The batched contacts into batches_ for the vector update, and their impulses back.
   void pack_groups(std::span<const ContactConstraint> contacts, ContactLayout layout);
   void unpack_groups(std::span<ContactConstraint> contacts, ContactLayout layout) const;
@@ -152,6 +174,11 @@ class GaussSeidelSolver {
   std::vector<CheckSums> group_sums_[2];  // per group, double-buffered by sweep parity
   std::vector<ConstraintBatch> batches_;  // the batched contacts while the vector update runs
   std::vector<std::size_t> batch_start_;  // group g's first batch
+  // The acceleration's memory within a solve: impulses (2 per contact, in solve order) and
+  // states after the last step, and the directions of both.
+  std::vector<double> previous_impulses_, direction_impulses_;
+  std::vector<BodyState> previous_states_, direction_states_;
+  std::vector<double> group_step_squared_;
 };
 
 }  // namespace nscd::detail

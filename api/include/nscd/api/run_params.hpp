@@ -126,6 +126,10 @@ struct RunParams {
   SweepOrder sweep_order = SweepOrder::ordered;
   /// Gauss–Seidel stopping test: JSON "quad" (LMGC90's Quad) or "qm16" (default, QM/16).
   ConvergenceNorm convergence_norm = ConvergenceNorm::quad_and_maximum;
+  /// The tilt's solver: JSON "nlgs" (default, nonlinear Gauss–Seidel) or "nncg" (the same
+  /// sweeps with a nonsmooth nonlinear conjugate gradient step after each; ordered sweeps
+  /// only). The bed is prepared by "nlgs" either way.
+  SolverMethod solver = SolverMethod::gauss_seidel;
   /// Id of an uploaded bed to tilt instead of a rain (16 lower-case hex digits, the hash of
   /// the bed's content); empty: the rain of seed, grains, size_ratio and width.
   std::string bed;
