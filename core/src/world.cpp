@@ -423,12 +423,11 @@ World::ContactResidual World::contact_residual() const {
     for (std::size_t i = 0; i < states.size(); ++i) laid_out[impl_->state_slot[i]] = states[i];
     states = laid_out;
   }
-  const detail::CheckSums sums = detail::GaussSeidelSolver::natural_residual(
-      impl_->contacts.constraints(), states, impl_->settings.friction);
-  if (sums.loaded == 0 || sums.impulse_squared <= 0.0) return {};
-  const double mean_impulse = std::sqrt(sums.impulse_squared / sums.loaded);
-  return {std::sqrt(sums.change_squared / sums.loaded) / mean_impulse,
-          std::sqrt(sums.max_change_squared) / mean_impulse};
+  const detail::CheckSums::Relative residual =
+      detail::GaussSeidelSolver::natural_residual(impl_->contacts.constraints(), states,
+                                                  impl_->settings.friction)
+          .relative();
+  return {residual.quad, residual.maximum};
 }
 
 Status World::set_solver_tolerance(double tolerance) {

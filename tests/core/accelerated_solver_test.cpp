@@ -5,8 +5,8 @@
 
 #include <cmath>
 
-#include "nscd/experiment/bed.hpp"
 #include "nscd/world.hpp"
+#include "support/small_beds.hpp"
 
 namespace nscd {
 namespace {
@@ -15,15 +15,9 @@ namespace {
 // the run's time step: a creeping bed with sliding contacts.
 World creeping_bed() {
   WorldSettings settings;
-  settings.periodic_width = 15.0;
   settings.time_step = 0.0031;
   settings.solver.max_sweeps = 200000;
-  World world = World::create(settings).value();
-  BedSettings bed;
-  bed.grains = 300;
-  bed.width = 15.0;
-  bed.preparation = Preparation::deposit;
-  EXPECT_TRUE(prepare_bed(world, bed).ok());
+  World world = test_support::deposit(settings, 300, 15.0);
   const double theta = 15.0 * std::acos(-1.0) / 180.0;
   world.set_gravity({std::sin(theta), -std::cos(theta)});
   for (int step = 0; step < 200; ++step) world.step();

@@ -6,9 +6,9 @@
 #include <array>
 #include <cmath>
 
-#include "nscd/experiment/bed.hpp"
 #include "nscd/world.hpp"
 #include "solver/gauss_seidel.hpp"
+#include "support/small_beds.hpp"
 
 namespace nscd::detail {
 namespace {
@@ -57,14 +57,8 @@ TEST(NaturalResidual, FallsWithTheSolversTolerance) {
   // A small deposit at rest: the residual of a step solved to 1e-8 is far below that of the
   // same step solved to 1e-2.
   WorldSettings settings;
-  settings.periodic_width = 20.0;
   settings.solver.max_sweeps = 100000;
-  World loose = World::create(settings).value();
-  BedSettings bed;
-  bed.grains = 200;
-  bed.width = 20.0;
-  bed.preparation = Preparation::deposit;
-  ASSERT_TRUE(prepare_bed(loose, bed).ok());
+  World loose = test_support::deposit(settings, 200, 20.0);
   for (int step = 0; step < 20; ++step) loose.step();
   World tight = loose.clone();
   ASSERT_TRUE(loose.set_solver_tolerance(1e-2).ok());

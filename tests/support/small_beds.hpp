@@ -2,6 +2,7 @@
 // checkpoint tests) and the 300-grain tilt (the tilt and checkpoint tests).
 #pragma once
 
+#include "nscd/experiment/bed.hpp"
 #include "nscd/experiment/tilt.hpp"
 #include "nscd/random.hpp"
 #include "nscd/world.hpp"
@@ -22,6 +23,19 @@ inline World dropping_pile(WorldSettings settings) {
     const Vec2 at(1.25 * column + 0.6, 0.6 + 1.25 * row);
     world.add_disk({at, random.uniform(0.4, 0.6), Vec2(random.uniform(-0.5, 0.5), 0.0)}).value();
   }
+  return world;
+}
+
+/// A deposit (the run default's protocol) of `grains` grains in a period of `width` D, at rest,
+/// in a world of `settings` with that period.
+inline World deposit(WorldSettings settings, int grains, double width) {
+  settings.periodic_width = width;
+  World world = World::create(settings).value();
+  BedSettings bed;
+  bed.grains = grains;
+  bed.width = width;
+  bed.preparation = Preparation::deposit;
+  prepare_bed(world, bed).value();
   return world;
 }
 

@@ -127,13 +127,19 @@ bool converged(const CheckSums& sums, const SolverSettings& settings, SolveRepor
   const double max_bound = settings.norm == ConvergenceNorm::quad_and_maximum
                                ? settings.maximum_factor * settings.tolerance
                                : HUGE_VAL;
-  const double mean_impulse = std::sqrt(sums.impulse_squared / sums.loaded);
-  report.residual = std::sqrt(sums.change_squared / sums.loaded) / mean_impulse;
-  const double max_residual = std::sqrt(sums.max_change_squared) / mean_impulse;
-  return report.residual < settings.tolerance && max_residual < max_bound;
+  const CheckSums::Relative change = sums.relative();
+  report.residual = change.quad;
+  return change.quad < settings.tolerance && change.maximum < max_bound;
 }
 
 }  // namespace
+
+CheckSums::Relative CheckSums::relative() const {
+  if (loaded == 0 || impulse_squared <= 0.0) return {};
+  const double mean_impulse = std::sqrt(impulse_squared / loaded);
+  return {std::sqrt(change_squared / loaded) / mean_impulse,
+          std::sqrt(max_change_squared) / mean_impulse};
+}
 
 GaussSeidelSolver::GaussSeidelSolver(const SolverSettings& settings, int threads)
     : settings_(settings), random_(settings.order_seed) {
@@ -381,9 +387,9 @@ void GaussSeidelSolver::accelerate(std::span<ContactConstraint> contacts, Contac
     for (int g = member; g < strip_count; g += members) work(g);
     if (member == 0) work(strip_count);
   };
-  // The sweep's step |W (r - r_previous)|^2, group by group, added in group order below so
-  // that every member, and every thread count, finds the same beta. (The check's sums hold
-  // it too, but summing on every sweep costs the vector update more than this pass.)
+  // The step |W (r - r_previous)|^2 since the last acceleration step (check_every sweeps; the
+  // check's sums hold only the last sweep's change), group by group, added in group order
+  // below so that every member, and every thread count, finds the same beta.
   for_my_groups([&](int g) {
     double squared = 0.0;
     visit_impulses(

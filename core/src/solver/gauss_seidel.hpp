@@ -104,6 +104,14 @@ struct CheckSums {
   double max_change_squared = 0.0;
   double impulse_squared = 0.0;  // sum |W r|^2
   int loaded = 0;                // contacts with r != 0
+
+  /// The change relative to the quadratic mean of W r: its quadratic mean (`quad`) and its
+  /// largest (`maximum`); both 0 when nothing carries load.
+  struct Relative {
+    double quad = 0.0;
+    double maximum = 0.0;
+  };
+  Relative relative() const;
 };
 
 class GaussSeidelSolver {
