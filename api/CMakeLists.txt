@@ -5,6 +5,7 @@ add_library(nscd_api
   src/texture_json.cpp
   src/csv.cpp
   src/cluster_json.cpp
+  src/avalanche_json.cpp
   src/errors.cpp
   src/bed_document.cpp
   src/study.cpp

@@ -188,6 +188,29 @@ paths:
         "404": {$ref: "#/components/responses/Problem"}
         "409": {$ref: "#/components/responses/NotSucceeded"}
         "422": {$ref: "#/components/responses/ValidationProblem"}
+  /runs/{id}/avalanches:
+    parameters:
+      - {$ref: "#/components/parameters/RunId"}
+    get:
+      summary: The avalanches of a run with cycles, each to its arrest (docs/avalanches.md).
+      parameters:
+        - {$ref: "#/components/parameters/Format"}
+      responses:
+        "200":
+          description: The avalanches, with their velocity profiles; as CSV, one row per
+            avalanche of its single numbers (index, theta_start, theta_stop, hysteresis,
+            start_step, stop_step, duration, peak_energy, theta_peak, peak_time,
+            energy_released, mobilised, flowing_depth, height_before, height_after, rest_theta,
+            arrested as 1 or 0, aftershocks). A run without cycles has none.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Avalanches"}
+            text/csv:
+              schema: {type: string}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/Problem"}
+        "409": {$ref: "#/components/responses/NotSucceeded"}
+        "422": {$ref: "#/components/responses/ValidationProblem"}
   /runs/{id}/network:
     parameters:
       - {$ref: "#/components/parameters/RunId"}
@@ -684,6 +707,19 @@ components:
                                  description: sqrt(D/g).}
         onset_run_past_time: {type: number, minimum: 0, maximum: 100, default: 0.5,
                               description: sqrt(D/g).}
+        cycles: {type: integer, minimum: 0, maximum: 20, default: 0, description: "Avalanches
+            followed to their arrest: after each onset the slope is held for hold_time, tilted
+            back at tilt_rate until the bed is at rest (theta_stop), then tilted up again, for
+            this many avalanches in all (GET /runs/{id}/avalanches). 0: the run ends
+            onset_run_past_time after the onset."}
+        hold_time: {type: number, minimum: 0, maximum: 1000, default: 0,
+                    description: "sqrt(D/g); cycles: the slope held after each onset."}
+        tilt_back_rate: {type: number, minimum: 0, maximum: 0.05, default: 0,
+                         description: "Degrees per step; cycles: the tilt back after each
+                           onset. 0: tilt_rate."}
+        arrest_time_max: {type: number, exclusiveMinimum: 0, maximum: 3000, default: 300,
+                          description: "sqrt(D/g); cycles: an avalanche not at rest this long
+                            after its start ends the run (end arrest_time_max)."}
         sweep_order: {type: string, enum: [ordered, shuffled], default: ordered}
         convergence_norm: {type: string, description: "The Gauss-Seidel stopping test (the
             values in GET /params)."}
@@ -762,6 +798,15 @@ components:
               oneOf:
                 - type: "null"
                 - $ref: "#/components/schemas/BedFabric"
+        end: {type: string, enum: [theta_max, onset, cycles, arrest_time_max], description: "Why
+            the tilt ended: no avalanche by theta_max, onset_run_past_time after the onset (no
+            cycles), the last cycle's avalanche at rest, or an avalanche still moving at
+            arrest_time_max."}
+        avalanches:
+          type: array
+          description: The avalanches of GET /runs/{id}/avalanches without their velocity
+            profiles; empty without cycles, absent from the runs made before them.
+          items: {type: object}
         precursors:
           type: array
           description: Episodes of motion (kinetic energy per grain above onset_energy) that
@@ -904,6 +949,56 @@ components:
         lambda2: {type: array, items: {type: [number, "null"]}}
         anisotropy: {type: array, items: {type: [number, "null"]}}
         direction: {type: array, items: {type: [number, "null"]}}
+    Avalanches:
+      type: object
+      required: [end, avalanches]
+      properties:
+        end: {type: [string, "null"], description: "The result's end; null for a run file
+            written before there were cycles."}
+        avalanches:
+          type: array
+          items:
+            type: object
+            required: [index, theta_start, theta_stop, hysteresis, duration, arrested]
+            properties:
+              index: {type: integer}
+              theta_start: {type: number, description: "Degrees: where the kinetic energy per
+                  grain rose above onset_energy (theta_c for the first)."}
+              theta_stop: {type: number, description: "Degrees: where it fell below it to stay
+                  below for onset_persistence_time."}
+              hysteresis: {type: number, description: theta_start - theta_stop.}
+              start_step: {type: integer}
+              stop_step: {type: integer}
+              duration: {type: number, description: sqrt(D/g).}
+              peak_energy: {type: number, description: m g D per grain.}
+              theta_peak: {type: number}
+              peak_time: {type: number, description: sqrt(D/g) after the start.}
+              energy_released: {type: number, description: "Work of gravity on the grains
+                  from the start to the rest, m g D per grain."}
+              mobilised: {type: integer, description: Grains displaced by more than 1 D.}
+              flowing_depth: {type: number, description: "D: from the surface down to the
+                  lowest 1 D slab moving at 10 % of the fastest, at the peak."}
+              height_before: {type: number}
+              height_after: {type: number}
+              rest_theta: {type: number, description: "Degrees: the slope where the rest was
+                  proven, where the next rise starts."}
+              arrested: {type: boolean, description: False when arrest_time_max ended it.}
+              aftershocks: {type: integer, description: "Bursts above onset_energy after the
+                  stop, before the bed was at rest."}
+              peak_profile: {$ref: "#/components/schemas/VelocityProfile"}
+              profiles:
+                type: array
+                description: At 1, 2, 4, ... sqrt(D/g) after the start, while it moves.
+                items: {$ref: "#/components/schemas/VelocityProfile"}
+    VelocityProfile:
+      type: object
+      properties:
+        time: {type: number, description: sqrt(D/g) after the avalanche's start.}
+        theta: {type: number}
+        energy: {type: number}
+        y: {type: array, items: {type: number}, description: Slab centres above the base, D.}
+        vx: {type: array, items: {type: number}, description: "Mean v_x of the grains of
+            each 1 D slab, sqrt(g D)."}
     Series:
       type: object
       properties:

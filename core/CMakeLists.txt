@@ -14,6 +14,7 @@ add_library(nscd_core
   src/experiment/lattice_drop.cpp
   src/experiment/rain.cpp
   src/experiment/onset.cpp
+  src/experiment/avalanche.cpp
   src/experiment/tilt.cpp
   src/analysis/texture.cpp
   src/analysis/texture_validation.cpp

@@ -19,6 +19,7 @@ if(GRANULAR_BUILD_TESTS)
     core/texture_test.cpp
     core/clusters_test.cpp
     core/tilt_test.cpp
+    core/avalanche_test.cpp
     core/onset_test.cpp
     core/checkpoint_test.cpp
     core/vector_update_test.cpp

@@ -1,6 +1,7 @@
 #include "nscd/api/csv.hpp"
 
 #include <algorithm>
+#include <iterator>
 #include <string_view>
 #include <utility>
 #include <vector>
@@ -72,6 +73,27 @@ std::string texture_to_csv(const json& texture) {
                          {"fabric_lambda2", &member(fabric, "lambda2")},
                          {"fabric_anisotropy", &member(fabric, "anisotropy")},
                          {"fabric_direction", &member(fabric, "direction")}});
+}
+
+std::string avalanches_to_csv(const json& avalanches) {
+  static constexpr const char* kNames[] = {
+      "index",           "theta_start", "theta_stop",    "hysteresis",    "start_step",
+      "stop_step",       "duration",    "peak_energy",   "theta_peak",    "peak_time",
+      "energy_released", "mobilised",   "flowing_depth", "height_before", "height_after",
+      "rest_theta",      "arrested",    "aftershocks"};
+  // The rows of the document turned into the columns columns_to_csv writes.
+  std::vector<json> values(std::size(kNames), json::array());
+  const json& list = member(avalanches, "avalanches");
+  if (list.is_array()) {
+    for (const json& avalanche : list) {
+      for (std::size_t c = 0; c < std::size(kNames); ++c) {
+        values[c].push_back(member(avalanche, kNames[c]));
+      }
+    }
+  }
+  std::vector<Column> columns;
+  for (std::size_t c = 0; c < std::size(kNames); ++c) columns.push_back({kNames[c], &values[c]});
+  return columns_to_csv(columns);
 }
 
 }  // namespace nscd::api

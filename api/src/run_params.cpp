@@ -100,7 +100,7 @@ bool is_rain_field(std::string_view name) {
 }
 
 // clang-format off
-const std::array<Field, 35> kFields{{
+const std::array<Field, 39> kFields{{
   {"name", &RunParams::name, 0, 0, false, false, "",
    "Free label, at most 200 characters, no control characters."},
   {"seed", &RunParams::seed, 0, kMaxSeedAsDouble, false, false, "",
@@ -177,6 +177,18 @@ const std::array<Field, 35> kFields{{
    "sqrt(D/g)", "Onset: how long the energy must stay above onset_flow_energy."},
   {"onset_run_past_time", &RunParams::onset_run_past_time, 0, 100, false, false, "sqrt(D/g)",
    "Time recorded after the onset is confirmed."},
+  {"cycles", &RunParams::cycles, 0, 20, false, false, "",
+   "Avalanches followed to their arrest: after each onset the slope is held for hold_time, "
+   "tilted back at tilt_rate until the bed is at rest (theta_stop), then tilted up again, for "
+   "this many avalanches in all. 0: the run ends onset_run_past_time after the onset."},
+  {"hold_time", &RunParams::hold_time, 0, 1000, false, false, "sqrt(D/g)",
+   "cycles: time the slope is held after each onset before tilting back."},
+  {"tilt_back_rate", &RunParams::tilt_back_rate, 0, 0.05, false, false, "degrees per step",
+   "cycles: tilt per step of the tilt back after each onset; 0: tilt_rate. theta_stop lags "
+   "the flow's arrest by the turn made while the flow decays."},
+  {"arrest_time_max", &RunParams::arrest_time_max, 0, 3000, true, false, "sqrt(D/g)",
+   "cycles: an avalanche not at rest this long after its start ends the run (end "
+   "\"arrest_time_max\")."},
   {"sweep_order", &RunParams::sweep_order, 0, 0, false, false, "",
    "Order in which the Gauss-Seidel loop visits the contacts: \"ordered\" or \"shuffled\"."},
   {"convergence_norm", &RunParams::convergence_norm, 0, 0, false, false, "",
@@ -632,6 +644,10 @@ TiltSettings to_tilt_settings(const RunParams& params) {
   settings.onset.flow_energy = params.onset_flow_energy;
   settings.onset.persistence_time = params.onset_persistence_time;
   settings.onset.run_past_time = params.onset_run_past_time;
+  settings.cycles = params.cycles;
+  settings.hold_time = params.hold_time;
+  settings.tilt_back_rate = params.tilt_back_rate;
+  settings.arrest_time_max = params.arrest_time_max;
   return settings;
 }
 

@@ -8,11 +8,54 @@
 #include <string>
 #include <vector>
 
+#include "nscd/api/avalanche_json.hpp"
 #include "nscd/api/csv.hpp"
 #include "nscd/api/texture_json.hpp"
 
 namespace nscd {
 namespace {
+
+// One avalanche by hand: its document, its summary without profiles, its CSV row.
+TEST(Csv, AvalanchesHaveOneRowEachAndKeepTheirProfilesInTheJson) {
+  Avalanche a;
+  a.theta_start = 20.5;
+  a.theta_stop = 18.25;
+  a.start_step = 100;
+  a.stop_step = 400;
+  a.duration = 3.0;
+  a.peak_energy = 0.125;
+  a.theta_peak = 20.0;
+  a.peak_time = 1.5;
+  a.energy_released = 2.0;
+  a.mobilised = 42;
+  a.flowing_depth = 6.5;
+  a.height_before = 10.0;
+  a.height_after = 9.75;
+  a.rest_theta = 17.0;
+  a.arrested = true;
+  a.aftershocks = 3;
+  a.peak_profile = {1.5, 20.0, 0.125, {0.0, 0.5, 2.0}};
+  a.profiles = {{1.0, 20.2, 0.1, {0.0, 0.25}}};
+  const nlohmann::json doc = api::avalanches_to_json({a}, TiltEnd::cycles);
+  EXPECT_EQ(doc["end"], "cycles");
+  const nlohmann::json& first = doc["avalanches"][0];
+  EXPECT_EQ(first["hysteresis"], 2.25);
+  EXPECT_EQ(first["peak_profile"]["y"], nlohmann::json({0.5, 1.5, 2.5}));
+  EXPECT_EQ(first["profiles"][0]["vx"], nlohmann::json({0.0, 0.25}));
+  const nlohmann::json summary = api::avalanche_summary(doc);
+  EXPECT_FALSE(summary["avalanches"][0].contains("profiles"));
+  EXPECT_FALSE(summary["avalanches"][0].contains("peak_profile"));
+  EXPECT_EQ(summary["avalanches"][0]["mobilised"], 42);
+  EXPECT_EQ(api::avalanches_to_csv(doc),
+            "index,theta_start,theta_stop,hysteresis,start_step,stop_step,duration,peak_energy,"
+            "theta_peak,peak_time,energy_released,mobilised,flowing_depth,height_before,"
+            "height_after,rest_theta,arrested,aftershocks\r\n"
+            "0,20.5,18.25,2.25,100,400,3.0,0.125,20.0,1.5,2.0,42,6.5,10.0,9.75,17.0,1,3\r\n");
+  EXPECT_EQ(api::avalanches_to_csv(api::avalanches_to_json({}, TiltEnd::onset)),
+            "index,theta_start,theta_stop,hysteresis,start_step,stop_step,duration,peak_energy,"
+            "theta_peak,peak_time,energy_released,mobilised,flowing_depth,height_before,"
+            "height_after,rest_theta,arrested,aftershocks\r\n");
+}
 
 TEST(Csv, SeriesHasOneRowPerKeptPoint) {
   std::vector<SeriesPoint> series(3);

@@ -198,13 +198,18 @@ const unexpectedErrors = () => consoleErrors.filter((e) => !(
 
 before(async () => {
   baseUrl = await startServer();
-  // Two small runs that finish in seconds; the second has another friction, for the overlay.
+  // A small run with cycles (the oldest, so that the two below stay the newest), then two small
+  // runs that finish in seconds; the second has another friction, for the overlay.
+  const cycling = await apiJson('POST', '/runs', { name: 'e2e cycles', cycles: 2, ...small });
+  assert.equal(cycling.status, 202, JSON.stringify(cycling.body));
   const first = await apiJson('POST', '/runs', { name: 'e2e mu 0.5', ...small });
   assert.equal(first.status, 202, JSON.stringify(first.body));
   const second = await apiJson('POST', '/runs', { name: 'e2e mu 0.3', friction: 0.3, ...small });
   assert.equal(second.status, 202, JSON.stringify(second.body));
   runs.main = await waitFinished(first.body.id, 240_000);
   runs.other = await waitFinished(second.body.id, 240_000);
+  runs.cycling = await waitFinished(cycling.body.id, 240_000);
+  assert.equal(runs.cycling.status, 'succeeded', JSON.stringify(runs.cycling.error));
   assert.equal(runs.main.status, 'succeeded', JSON.stringify(runs.main.error));
   assert.equal(runs.other.status, 'succeeded', JSON.stringify(runs.other.error));
 
@@ -412,6 +417,53 @@ test('opening a run from the table pushes /?run=<id> and draws the six figures f
   }
   assert.deepEqual(pageErrors, []);
   assert.deepEqual(consoleErrors, []);
+});
+
+test('a run with cycles: the hysteresis loop, the profiles and the table from its /avalanches', async () => {
+  phase = 'avalanches';
+  // The main run has no cycles: no section.
+  await page.goto(`${baseUrl}/?run=${runs.main.id}`, { waitUntil: 'load' });
+  await page.waitForFunction(() => document.getElementById('run-view').dataset.state === 'ready', null, { timeout: 30_000 });
+  assert.equal(await page.locator('#avalanches-section').isVisible(), false);
+
+  await page.goto(`${baseUrl}/?run=${runs.cycling.id}`, { waitUntil: 'load' });
+  await page.waitForFunction(() => document.getElementById('run-view').dataset.state === 'ready', null, { timeout: 30_000 });
+  assert.equal(await page.locator('#avalanches-section').isVisible(), true);
+  const { body: doc } = await apiJson('GET', `/runs/${runs.cycling.id}/avalanches`);
+  assert.ok(doc.avalanches.length >= 1, JSON.stringify(doc).slice(0, 300));
+  const every = await page.locator('#fig-series').getAttribute('data-every');
+  const { body: series } = await apiJson('GET', `/runs/${runs.cycling.id}/series?every=${every}`);
+
+  // The loop: each avalanche's rise after the previous stop, and its flow down to its stop.
+  const loop = await figureData('fig-hysteresis');
+  let from = -Infinity;
+  const profiles = await figureData('fig-profiles');
+  for (const [k, a] of doc.avalanches.entries()) {
+    const up = series.step.map((step, i) => [step, i]).filter(([step]) => step > from && step <= a.start_step).map(([, i]) => i);
+    const down = series.step.map((step, i) => [step, i]).filter(([step]) => step > a.start_step && step <= a.stop_step).map(([, i]) => i);
+    assertClose(trace(loop, `hysteresis-up-${k}`).x, up.map((i) => series.theta[i]), `rise ${k} theta`);
+    assertClose(trace(loop, `hysteresis-down-${k}`).x, down.map((i) => series.theta[i]), `flow ${k} theta`);
+    assertClose(trace(loop, `hysteresis-down-${k}`).y,
+      down.map((i) => (series.kinetic_energy[i] > 0 ? series.kinetic_energy[i] : null)), `flow ${k} energy`);
+    from = a.stop_step;
+    // The profile at the peak, and the table's numbers.
+    const profile = trace(profiles, `profile-peak-${k}`);
+    assertClose(profile.x, a.peak_profile.vx, `profile ${k} vx`);
+    assertClose(profile.y, a.peak_profile.y, `profile ${k} y`);
+  }
+  for (const a of doc.avalanches) {
+    for (const key of ['theta_start', 'theta_stop', 'hysteresis', 'duration', 'mobilised']) {
+      const cell = page.locator(`[data-testid="avalanche-${a.index}-${key}"]`);
+      assert.equal(Number(await cell.getAttribute('data-value')), a[key], `${key} of avalanche ${a.index}`);
+    }
+  }
+  assert.match(await page.locator('#avalanches-summary').textContent(), new RegExp(`^${doc.avalanches.length} of 2 avalanches`));
+  if (shotDir) await page.locator('#avalanches-section').screenshot({ path: join(shotDir, 'avalanches.png') });
+  assert.deepEqual(pageErrors, []);
+  assert.deepEqual(unexpectedErrors(), []);
+  // Back to the main run, which the tests below read.
+  await page.goto(`${baseUrl}/?run=${runs.main.id}`, { waitUntil: 'load' });
+  await page.waitForFunction(() => document.getElementById('run-view').dataset.state === 'ready', null, { timeout: 30_000 });
 });
 
 test('the critical contacts: their section draws the run\'s /clusters JSON', async () => {

@@ -135,6 +135,60 @@ TEST(CheckpointFile, RoundTripsTheStateAndResumesToTheSameResult) {
   }
 }
 
+// The cycles' state (the ended avalanches with their profiles, the one under way with its
+// displacements) through the file: a run resumed from it ends with the bits of the run that was
+// not interrupted.
+TEST(CheckpointFile, RoundTripsTheCyclesAndResumesToTheSameAvalanches) {
+  TiltSettings settings = small_tilt();
+  settings.cycles = 2;
+  const BedState bed = prepare_tilt_bed(settings).value();
+  std::vector<TiltCheckpoint> checkpoints;
+  int polls = 0;
+  TiltObserver observer;
+  observer.checkpoint_due = [&] { return ++polls % 53 == 0; };
+  observer.on_checkpoint = [&](TiltCheckpoint&& c) { checkpoints.push_back(std::move(c)); };
+  const TiltResult reference = run_tilt(settings, bed, observer).value();
+  ASSERT_EQ(reference.avalanches.size(), 2u);
+  // The last checkpoint of the tilt back of the first avalanche and of the second one's flow.
+  std::vector<const TiltCheckpoint*> picks;
+  for (const std::size_t ended : {0u, 1u}) {
+    for (auto c = checkpoints.rbegin(); c != checkpoints.rend(); ++c) {
+      if (c->cycle->avalanches.size() == ended && c->cycle->track &&
+          c->cycle->phase != CyclePhase::first_rise) {
+        picks.push_back(&*c);
+        break;
+      }
+    }
+  }
+  ASSERT_EQ(picks.size(), 2u);
+  for (const TiltCheckpoint* saved : picks) {
+    SCOPED_TRACE("the checkpoint at step " + std::to_string(saved->step));
+    TemporaryFolder folder;
+    const Result<storage::CheckpointContent> read =
+        storage::read_checkpoint_file(write_one(folder.path(), *saved));
+    ASSERT_TRUE(read.ok()) << read.status().to_string();
+    const CycleState& back = *read.value().tilt.cycle;
+    EXPECT_EQ(back.phase, saved->cycle->phase);
+    EXPECT_EQ(back.phase_step, saved->cycle->phase_step);
+    EXPECT_EQ(back.track->displacement, saved->cycle->track->displacement);
+    EXPECT_EQ(back.track->peak_profile.vx, saved->cycle->track->peak_profile.vx);
+    ASSERT_EQ(back.avalanches.size(), saved->cycle->avalanches.size());
+    for (std::size_t a = 0; a < back.avalanches.size(); ++a) {
+      EXPECT_EQ(back.avalanches[a].theta_stop, saved->cycle->avalanches[a].theta_stop);
+      EXPECT_EQ(back.avalanches[a].profiles.size(), saved->cycle->avalanches[a].profiles.size());
+    }
+    const TiltResult resumed = resume_tilt(settings, read.value().tilt).value();
+    ASSERT_EQ(resumed.avalanches.size(), reference.avalanches.size());
+    for (std::size_t a = 0; a < resumed.avalanches.size(); ++a) {
+      EXPECT_EQ(resumed.avalanches[a].stop_step, reference.avalanches[a].stop_step);
+      EXPECT_EQ(resumed.avalanches[a].energy_released, reference.avalanches[a].energy_released);
+      EXPECT_EQ(resumed.avalanches[a].peak_profile.vx, reference.avalanches[a].peak_profile.vx);
+      EXPECT_EQ(resumed.avalanches[a].aftershocks, reference.avalanches[a].aftershocks);
+    }
+    EXPECT_EQ(resumed.series.back().kinetic_energy, reference.series.back().kinetic_energy);
+  }
+}
+
 std::string refusal(const fs::path& file) {
   const Result<storage::CheckpointContent> read = storage::read_checkpoint_file(file);
   EXPECT_FALSE(read.ok());

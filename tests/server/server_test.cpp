@@ -495,6 +495,50 @@ TEST(Server, ClustersServeEverySnapshotAndTheNetworkLabelsThem) {
   EXPECT_TRUE(is_problem(server.get("/runs/" + id + "/network?xi=7"), 422));
 }
 
+// A run with cycles: the avalanche to its arrest in the result, the run file and
+// /runs/{id}/avalanches (JSON with the profiles, CSV without); a run without cycles has none.
+TEST(Server, AvalanchesToTheirArrestAreServed) {
+  TestServer server;
+  json params = kTinyRun;
+  params["cycles"] = 1;
+  const Reply created = server.post("/runs", params.dump());
+  ASSERT_EQ(created.status, 202) << created.body;
+  const std::string id = created.document()["id"];
+  const json run = server.wait_finished(id);
+  ASSERT_EQ(run["status"], "succeeded") << run.dump();
+  const json& result = run["result"];
+  EXPECT_EQ(result["end"], "cycles");
+  ASSERT_EQ(result["avalanches"].size(), 1u);
+  EXPECT_FALSE(result["avalanches"][0].contains("profiles"));
+
+  const Reply avalanches = server.get("/runs/" + id + "/avalanches");
+  ASSERT_EQ(avalanches.status, 200) << avalanches.body;
+  const json doc = avalanches.document();
+  EXPECT_EQ(doc["end"], "cycles");
+  ASSERT_EQ(doc["avalanches"].size(), 1u);
+  const json& first = doc["avalanches"][0];
+  EXPECT_EQ(first["theta_start"], result["theta_c"]);
+  EXPECT_LT(first["theta_stop"].get<double>(), first["theta_start"].get<double>());
+  EXPECT_DOUBLE_EQ(first["hysteresis"].get<double>(),
+                   first["theta_start"].get<double>() - first["theta_stop"].get<double>());
+  EXPECT_TRUE(first["arrested"].get<bool>());
+  EXPECT_EQ(first["peak_profile"]["y"].size(), first["peak_profile"]["vx"].size());
+  EXPECT_FALSE(first["peak_profile"]["vx"].empty());
+
+  const Reply csv = server.get("/runs/" + id + "/avalanches?format=csv");
+  ASSERT_EQ(csv.status, 200);
+  EXPECT_EQ(csv.header("Content-Type"), "text/csv; charset=utf-8");
+  EXPECT_EQ(csv.body.rfind("index,theta_start,theta_stop,hysteresis,", 0), 0u) << csv.body;
+  EXPECT_EQ(std::count(csv.body.begin(), csv.body.end(), '\n'), 2);
+  EXPECT_TRUE(is_problem(server.get("/runs/" + id + "/avalanches?format=xml"), 422));
+
+  const std::string single = server.post("/runs", kTinyRun.dump()).document()["id"];
+  ASSERT_EQ(server.wait_finished(single)["status"], "succeeded");
+  const json none = server.get("/runs/" + single + "/avalanches").document();
+  EXPECT_EQ(none["end"], "onset");
+  EXPECT_TRUE(none["avalanches"].empty());
+}
+
 TEST(Server, BadBodiesAreRefusedWithProblems) {
   TestServer server(0);
   EXPECT_TRUE(is_problem(server.post("/runs", "{\"grains\": "), 400));
@@ -510,6 +554,12 @@ TEST(Server, BadBodiesAreRefusedWithProblems) {
 
   const Reply not_object = server.post("/runs", "[]");
   EXPECT_TRUE(is_problem(not_object, 422));
+
+  const Reply cycles =
+      server.post("/runs", R"({"cycles": 21, "hold_time": -1, "arrest_time_max": 0})");
+  EXPECT_TRUE(is_problem(cycles, 422));
+  EXPECT_EQ(problem_fields(cycles),
+            (std::set<std::string>{"cycles", "hold_time", "arrest_time_max"}));
 
   // The preparation: an unknown protocol, a parameter of another protocol, one out of range.
   const Reply protocol = server.post("/runs", R"({"preparation": "sandpile"})");

@@ -82,6 +82,7 @@ export const api = {
   series: (id, every = 1) => request('GET', `/runs/${enc(id)}/series?every=${enc(every)}`),
   network: (id, theta = null) => request('GET', `/runs/${enc(id)}/network${theta === null ? '' : `?theta=${enc(theta)}`}`),
   clusters: (id) => request('GET', `/runs/${enc(id)}/clusters`),
+  avalanches: (id) => request('GET', `/runs/${enc(id)}/avalanches`),
   textureUrl: (id) => `/runs/${enc(id)}/texture`,
   clustersUrl: (id) => `/runs/${enc(id)}/clusters`,
   dataUrl: (id) => `/runs/${enc(id)}/data.h5`,

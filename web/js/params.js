@@ -110,6 +110,16 @@ export const PARAMS = [
   { name: 'onset_run_past_time', type: 'number', default: 0.5, group: 'Onset',
     label: 'Run past onset', unit: '√(D/g)', range: '[0, 100]',
     help: 'Time recorded after the onset is confirmed.' },
+
+  { name: 'cycles', type: 'integer', default: 0, group: 'Cycles', label: 'Avalanches to arrest',
+    range: '[0, 20]',
+    help: 'After each onset the slope is held, tilted back until the bed is at rest (θ stop), then tilted up again, for this many avalanches. 0: the run ends after the onset.' },
+  { name: 'hold_time', type: 'number', default: 0, group: 'Cycles', label: 'Hold after onset',
+    unit: '√(D/g)', range: '[0, 1000]', help: 'Time the slope is held after each onset before tilting back.' },
+  { name: 'tilt_back_rate', type: 'number', default: 0, group: 'Cycles', label: 'Tilt back rate',
+    unit: '°/step', range: '[0, 0.05]', help: 'Tilt per step of the tilt back after each onset; 0: the tilt rate. θ stop lags the arrest by the turn made while the flow decays.' },
+  { name: 'arrest_time_max', type: 'number', default: 300, group: 'Cycles', label: 'Arrest limit',
+    unit: '√(D/g)', range: '(0, 3000]', help: 'An avalanche not at rest this long after its start ends the run.' },
 ];
 
 /** The defaults, keyed by name (RunParams{} of run_params.hpp; updated from GET /params). */

@@ -1,6 +1,7 @@
 // The run view: a run's header and downloads, its six figures (figures.js) with an optional
 // second run overlaid, its key numbers, the network's snapshot and colour tools, the section
-// "The bed before the tilt" (bed.js) and the section "Critical contacts" (clusters.js). A run
+// "The bed before the tilt" (bed.js), the section "Avalanches to their arrest" of a run with cycles
+// (avalanches.js) and the section "Critical contacts" (clusters.js). A run
 // still active is drawn once the polling sees it finish.
 
 import { api, ACTIVE } from './api.js';
@@ -9,6 +10,7 @@ import { drawSeries, drawPxi, drawPolar, drawFabric, drawForce, drawNetwork, pur
 import { renderKeyNumbers } from './keynumbers.js';
 import { renderClusters, purgeClusters } from './clusters.js';
 import { renderBed, purgeBed } from './bed.js';
+import { renderAvalanches, purgeAvalanches } from './avalanches.js';
 import { state } from './state.js';
 import { $, el, finite, formatTime, formatValue } from './util.js';
 
@@ -16,6 +18,10 @@ const FIGURES = ['fig-series', 'fig-pxi', 'fig-polar', 'fig-fabric', 'fig-force'
 
 function seriesEvery(run) {
   const p = run.params || {};
+  // A run with cycles tilts back and up again: its steps are counted, not inferred from θ.
+  if (finite(run.result && run.result.tilt_steps) && (p.cycles || 0) > 0) {
+    return Math.max(1, Math.ceil(run.result.tilt_steps / (p.series_every || 1) / 4000));
+  }
   // The run goes on onset_run_past_time (sqrt(D/g)) past theta_c, tilt_rate / time_step degrees each.
   const degreesPerTime = (p.tilt_rate || 1e-3) / (p.time_step || 0.02);
   const runPast = (p.onset_persistence_time ?? 1) + (p.onset_run_past_time ?? 0.5);
@@ -97,6 +103,7 @@ export async function renderView() {
     setViewState('empty');
     FIGURES.forEach((fig) => purge(document.getElementById(fig)));
     purgeBed();
+    purgeAvalanches();
     purgeClusters();
     $('#clusters-section').dataset.state = 'empty';
     state.view.clustersId = null;
@@ -159,6 +166,7 @@ export async function renderView() {
       drawFabric($('#fig-fabric'), main, other),
       drawForce($('#fig-force'), main, other),
       renderBed(main.run),
+      renderAvalanches(main.run, main.series, () => api.avalanches(id)),
     ]);
     if (state.view.drawnId !== id) await showNetwork(main);
   } catch (error) {

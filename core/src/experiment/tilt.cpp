@@ -129,6 +129,16 @@ SettleProgress settle_progress(const TiltObserver& observer, TiltProgress& progr
   return settle;
 }
 
+// The free grains of `world` as the avalanche's track reads them, in body order.
+void sample_grains(const World& world, std::vector<GrainSample>& grains) {
+  grains.clear();
+  for (int i = 0; i < world.body_count(); ++i) {
+    const BodyId id{i};
+    if (world.is_fixed(id)) continue;
+    grains.push_back({world.position(id), world.velocity(id), disk_mass(world.radius(id))});
+  }
+}
+
 int count_free(const std::vector<DiskDef>& disks) {
   return static_cast<int>(
       std::count_if(disks.begin(), disks.end(), [](const DiskDef& d) { return !d.fixed; }));
@@ -145,6 +155,20 @@ Result<World> world_from_bed(const WorldSettings& world_settings, const BedState
     if (!added.ok()) return added.status();
   }
   return created;
+}
+
+std::string_view to_string(TiltEnd end) {
+  switch (end) {
+    case TiltEnd::theta_max:
+      return "theta_max";
+    case TiltEnd::onset:
+      return "onset";
+    case TiltEnd::cycles:
+      return "cycles";
+    case TiltEnd::arrest_time_max:
+      return "arrest_time_max";
+  }
+  return "unknown";
 }
 
 std::string_view to_string(TiltPhase phase) {
@@ -204,6 +228,13 @@ Status validate(const TiltSettings& settings) {
               {.low = 0.0, .high = 0.1, .low_open = true});
   check_range(status, "snapshot_tolerance", settings.snapshot_tolerance,
               {.low = 0.0, .high = 0.1, .low_open = true});
+  check_range(status, "cycles", settings.cycles, 0, 20);
+  check_range(status, "hold_time", settings.hold_time,
+              {.low = 0.0, .high = 1e4, .unit = "sqrt(D/g)"});
+  check_range(status, "tilt_back_rate", settings.tilt_back_rate,
+              {.low = 0.0, .high = 0.1, .unit = "degrees per step"});
+  check_range(status, "arrest_time_max", settings.arrest_time_max,
+              {.low = 0.0, .high = 1e5, .low_open = true, .unit = "sqrt(D/g)"});
   return status;
 }
 
@@ -327,6 +358,32 @@ double theta_at(const TiltSettings& settings, std::int64_t step) {
                   settings.theta_start + static_cast<double>(step) * settings.tilt_rate);
 }
 
+// The slope of a step in the cycles: each phase tilts at tilt_rate from where it began, so that
+// its slopes do not carry the rounding of the phases before.
+double cycle_theta(const TiltSettings& settings, const CycleState& cycle, std::int64_t step) {
+  const double turned = static_cast<double>(step - cycle.phase_step) * settings.tilt_rate;
+  switch (cycle.phase) {
+    case CyclePhase::first_rise:
+      return theta_at(settings, step);
+    case CyclePhase::hold:
+      return cycle.phase_theta;
+    case CyclePhase::back: {
+      const double rate =
+          settings.tilt_back_rate > 0.0 ? settings.tilt_back_rate : settings.tilt_rate;
+      return std::max(0.0, cycle.phase_theta - static_cast<double>(step - cycle.phase_step) * rate);
+    }
+    case CyclePhase::rise:
+      return std::min(settings.theta_max, cycle.phase_theta + turned);
+  }
+  return cycle.phase_theta;
+}
+
+void begin_phase(CycleState& cycle, CyclePhase phase, std::int64_t step, double theta) {
+  cycle.phase = phase;
+  cycle.phase_step = step;
+  cycle.phase_theta = theta;
+}
+
 // The tilt from `start` (its first step, or a checkpoint) to the end, in `world`.
 Result<TiltResult> tilt(const TiltSettings& settings, World world, int free_grains,
                         TiltCheckpoint start, std::optional<EpisodeStart> episode_start,
@@ -370,6 +427,35 @@ Result<TiltResult> tilt(const TiltSettings& settings, World world, int free_grai
   const bool tighten_snapshots = settings.snapshot_tolerance < settings.world.solver.tolerance;
   bool rerunning = start.rerunning;  // the episode after a return runs at the tolerance
   bool was_in_episode = start.was_in_episode;
+  // The cycles (TiltSettings::cycles): absent in a run without them.
+  std::optional<CycleState> cycle = std::move(start.cycle);
+  if (settings.cycles > 0 && !cycle) cycle.emplace();
+  std::optional<OnsetDetector> rise;
+  if (cycle && cycle->phase == CyclePhase::rise) {
+    rise.emplace(settings.onset, settings.world.time_step, cycle->rise_onset);
+  }
+  std::vector<GrainSample> grains;
+  const double h = settings.world.time_step;
+  const auto avalanche_step = [&](std::int64_t step, double theta, double energy) {
+    return AvalancheStep{step,
+                         theta,
+                         energy,
+                         tilted_gravity(theta),
+                         h,
+                         settings.bed.width,
+                         settings.onset.energy,
+                         settings.onset.persistence_time,
+                         settings.bed.settle_energy};
+  };
+  const auto start_track = [&](std::int64_t step, double theta) {
+    sample_grains(world, grains);
+    cycle->track = begin_avalanche(step, theta, grains, surface_height(world));
+  };
+  const auto end_track = [&](std::int64_t step, double theta, double energy, bool arrested) {
+    cycle->avalanches.push_back(finish_avalanche(*cycle->track, avalanche_step(step, theta, energy),
+                                                 surface_height(world), arrested));
+    cycle->track.reset();
+  };
 
   // What resume_tilt needs to go on after `step`.
   const auto checkpoint = [&](std::int64_t step) {
@@ -388,6 +474,10 @@ Result<TiltResult> tilt(const TiltSettings& settings, World world, int free_grai
     saved.rerunning = rerunning;
     saved.relax_seconds = result.relax_seconds;
     saved.tilt_seconds = start.tilt_seconds + seconds_since(tilt_start);
+    if (cycle) {
+      saved.cycle = cycle;
+      if (rise) saved.cycle->rise_onset = rise->state();
+    }
     if (episode_start) {
       saved.episode_start =
           TiltCheckpoint::EpisodeStart{episode_start->world.save_state(),
@@ -401,22 +491,39 @@ Result<TiltResult> tilt(const TiltSettings& settings, World world, int free_grai
     return saved;
   };
 
-  double theta = theta_at(settings, start.step);
+  double theta = cycle ? cycle_theta(settings, *cycle, start.step) : theta_at(settings, start.step);
   bool stopped = false;
+  TiltEnd end = TiltEnd::theta_max;
   auto episode_clock = Clock::now();
-  for (std::int64_t step = start.step + 1; step <= total_steps; ++step) {
-    theta = theta_at(settings, step);
+  for (std::int64_t step = start.step + 1;; ++step) {
+    const CyclePhase phase = cycle ? cycle->phase : CyclePhase::first_rise;
+    if (phase == CyclePhase::first_rise && step > total_steps) break;
+    if (phase == CyclePhase::first_rise) {
+      theta = theta_at(settings, step);
+    } else {
+      theta = cycle_theta(settings, *cycle, step);
+      // After an onset the flow is solved at the episode tolerance while it moves (as the
+      // avalanche of a run without cycles), the rest and the rise at the tolerance.
+      const bool moving = world.kinetic_energy() / free_grains > settings.onset.energy;
+      const bool loose = loosen_episodes && phase != CyclePhase::rise && moving;
+      (void)world.set_solver_tolerance(loose ? settings.episode_tolerance
+                                             : settings.world.solver.tolerance);
+    }
     world.set_gravity(tilted_gravity(theta));
-    const bool snapshot_step = step % snapshot_interval == 0;
+    const bool snapshot_step = phase == CyclePhase::first_rise && step % snapshot_interval == 0;
     // In range: validate() bounds both tolerances as the world bounds its own.
     const bool tighten = tighten_snapshots && snapshot_step && !episode_start;
     if (tighten) (void)world.set_solver_tolerance(settings.snapshot_tolerance);
     const StepReport report = world.step();
     if (tighten) (void)world.set_solver_tolerance(settings.world.solver.tolerance);
     const double energy = world.kinetic_energy() / free_grains;
-    onset.observe(theta, step, energy);
-    if (onset.in_episode() && !was_in_episode) episode_clock = Clock::now();
-    was_in_episode = onset.in_episode();
+    if (phase == CyclePhase::first_rise) {
+      onset.observe(theta, step, energy);
+      if (onset.in_episode() && !was_in_episode) episode_clock = Clock::now();
+      was_in_episode = onset.in_episode();
+    } else if (phase == CyclePhase::rise) {
+      rise->observe(theta, step, energy);
+    }
     if (episode_start && !onset.confirmed() && (!onset.in_episode() || step == total_steps)) {
       // A precursor that died, or an episode still unresolved at theta_max (its steps are then
       // in the window): its steps are part of the bed's history before theta_c, so they are
@@ -433,6 +540,7 @@ Result<TiltResult> tilt(const TiltSettings& settings, World world, int free_grai
       was_in_episode = true;  // the episode goes on, from its start again
       rerunning = true;
       ++result.episodes_rerun;
+      if (cycle) start_track(step, theta_at(settings, step));
       continue;
     }
     if (!report.converged) ++result.unconverged_steps;
@@ -456,13 +564,67 @@ Result<TiltResult> tilt(const TiltSettings& settings, World world, int free_grai
       progress.theta = theta;
       progress.sweeps = report.sweeps;
       progress.mean_energy = energy;
-      progress.fraction = 0.1 + 0.9 * static_cast<double>(step) / static_cast<double>(total_steps);
+      const double risen = static_cast<double>(step) / static_cast<double>(total_steps);
+      if (cycle) {
+        // Each avalanche an equal share: half to its onset, half to its arrest.
+        const double within = phase == CyclePhase::first_rise ? 0.5 * risen : 0.5;
+        progress.fraction =
+            0.1 + 0.9 * std::min(1.0, (static_cast<double>(cycle->avalanches.size()) + within) /
+                                          settings.cycles);
+      } else {
+        progress.fraction = 0.1 + 0.9 * risen;
+      }
       observer.on_progress(progress);
     }
     result.tilt_steps = step;
-    if (onset.finished(step)) break;
+    if (!cycle && onset.finished(step)) {
+      end = TiltEnd::onset;
+      break;
+    }
+    if (cycle) {
+      if (phase == CyclePhase::first_rise || phase == CyclePhase::rise) {
+        const OnsetDetector& detector = phase == CyclePhase::first_rise ? onset : *rise;
+        // Every episode of motion is followed from its start; one that dies was a precursor.
+        if (!detector.in_episode() && !detector.confirmed()) {
+          cycle->track.reset();
+        } else if (!cycle->track) {
+          start_track(step, theta);
+        } else {
+          sample_grains(world, grains);
+          observe(*cycle->track, avalanche_step(step, theta, energy), grains);
+        }
+        if (detector.confirmed()) {
+          begin_phase(*cycle, CyclePhase::hold, step, theta);
+          rise.reset();
+          episode_start.reset();  // the first rise's episodes are settled
+        } else if (phase == CyclePhase::rise && theta >= settings.theta_max) {
+          break;  // TiltEnd::theta_max
+        }
+      } else {
+        sample_grains(world, grains);
+        observe(*cycle->track, avalanche_step(step, theta, energy), grains);
+        const double calm_time = static_cast<double>(cycle->track->calm_steps) * h;
+        const double age = static_cast<double>(step - cycle->track->start_step) * h;
+        if (calm_time >= settings.bed.settle_time - 1e-9 * h) {
+          end_track(step, theta, energy, true);
+          if (static_cast<int>(cycle->avalanches.size()) == settings.cycles) {
+            end = TiltEnd::cycles;
+            break;
+          }
+          begin_phase(*cycle, CyclePhase::rise, step, theta);
+          rise.emplace(settings.onset, h);
+        } else if (age >= settings.arrest_time_max - 1e-9 * h) {
+          end_track(step, theta, energy, false);
+          end = TiltEnd::arrest_time_max;
+          break;
+        } else if (phase == CyclePhase::hold && static_cast<double>(step - cycle->phase_step) * h >=
+                                                    settings.hold_time - 1e-9 * h) {
+          begin_phase(*cycle, CyclePhase::back, step, theta);
+        }
+      }
+    }
 
-    if (loosen_episodes) {
+    if (loosen_episodes && (!cycle || cycle->phase == CyclePhase::first_rise)) {
       if (rerunning) {
         rerunning = onset.in_episode();
       } else if (!episode_start && onset.in_episode()) {
@@ -486,6 +648,8 @@ Result<TiltResult> tilt(const TiltSettings& settings, World world, int free_grai
   result.tilt_seconds = start.tilt_seconds + seconds_since(tilt_start);
   if (onset.confirmed()) result.avalanche_seconds = seconds_since(episode_clock);
   if (stopped) return Status::failure("run", "cancelled");
+  result.end = end;
+  if (cycle) result.avalanches = std::move(cycle->avalanches);
 
   result.avalanched = onset.confirmed();
   result.precursors = onset.precursors();
@@ -564,11 +728,23 @@ Result<TiltResult> resume_tilt(const TiltSettings& settings, TiltCheckpoint chec
       experiment_world(settings, settings.world.friction, settings.theta_start);
   const auto total_steps = static_cast<std::int64_t>(
       std::ceil((settings.theta_max - settings.theta_start) / settings.tilt_rate - 1e-9));
-  if (checkpoint.step < 0 || checkpoint.step > total_steps) {
+  const bool rising_first = !checkpoint.cycle || checkpoint.cycle->phase == CyclePhase::first_rise;
+  if (checkpoint.step < 0 || (rising_first && checkpoint.step > total_steps)) {
     return Status::failure("checkpoint", "its step is outside the tilt of these settings");
+  }
+  if (checkpoint.cycle.has_value() != (settings.cycles > 0)) {
+    return Status::failure("checkpoint", "its cycles do not fit these settings");
   }
   const int free_grains = count_free(checkpoint.world.disks);
   if (free_grains == 0) return Status::failure("checkpoint", "its bed has no free grain");
+  if (checkpoint.cycle && checkpoint.cycle->track) {
+    const AvalancheTrack& track = *checkpoint.cycle->track;
+    const auto grains = static_cast<std::size_t>(free_grains);
+    if (track.displacement.size() != grains || track.last_position.size() != grains ||
+        track.start_step > checkpoint.step) {
+      return Status::failure("checkpoint", "its avalanche does not fit its bed");
+    }
+  }
   // Any failure here is the checkpoint's (a damaged or foreign file): said under its name, so
   // that the caller can tell it from a failure of the run and start from the bed instead.
   const auto refused = [](const Status& why) {

@@ -271,6 +271,25 @@ Response handle_series(const ApiContext& context, const Request& request) {
   });
 }
 
+// The avalanches of a run with cycles, to their arrest; a run without cycles has none, and a run
+// file written before them gives the same empty document with end null.
+Response handle_avalanches(const ApiContext& context, const Request& request) {
+  Status errors = check_query(request, {"format"});
+  const bool csv = wants_csv(request, errors);
+  if (!errors.ok()) return validation_problem(errors);
+  Lookup lookup = find_finished_run(context, request);
+  if (lookup.failure) return *lookup.failure;
+  const std::string& id = lookup.run->id;
+  Result<std::optional<std::string>> stored =
+      storage::read_avalanches_json(jobs::run_file_path(context.runs_dir, id));
+  if (!stored.ok()) return problem(500, "the run file: " + stored.status().to_string());
+  json document = stored.value() ? json::parse(*stored.value(), nullptr, false)
+                                 : json{{"end", nullptr}, {"avalanches", json::array()}};
+  if (document.is_discarded()) return problem(500, "the run file's avalanches are damaged");
+  if (csv) return csv_download(api::avalanches_to_csv(document), id + "-avalanches.csv");
+  return json_ok(document);
+}
+
 // The network document of the snapshot nearest `theta` (else the window's middle one), its
 // contacts labelled with the critical clusters at `xi` (else the run's own).
 Response read_network(const ApiContext& context, const RunRecord& run,
@@ -440,6 +459,8 @@ void register_run_routes(http::HttpServer& server, const ApiContext& context) {
   server.add_route("DELETE", id, "/runs/{id}", bind(handle_delete));
   server.add_route("GET", id + "/texture", "/runs/{id}/texture", bind_read(handle_texture));
   server.add_route("GET", id + "/series", "/runs/{id}/series", bind_read(handle_series));
+  server.add_route("GET", id + "/avalanches", "/runs/{id}/avalanches",
+                   bind_read(handle_avalanches));
   server.add_route("GET", id + "/network", "/runs/{id}/network", bind_read(handle_network));
   server.add_route("GET", id + "/data\\.h5", "/runs/{id}/data.h5", bind_read(handle_data));
   server.add_route("GET", id + "/data\\.xmf", "/runs/{id}/data.xmf", bind_read(handle_xdmf));

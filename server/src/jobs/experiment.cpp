@@ -6,11 +6,13 @@
 #include <cstdint>
 #include <cstdio>
 #include <fstream>
+#include <span>
 #include <sstream>
 #include <system_error>
 #include <thread>
 #include <utility>
 
+#include "nscd/api/avalanche_json.hpp"
 #include "nscd/api/cluster_json.hpp"
 #include "nscd/api/hash.hpp"
 #include "nscd/api/stored_json.hpp"
@@ -137,6 +139,15 @@ std::vector<const Snapshot*> run_snapshots(const TiltResult& result) {
   return all;
 }
 
+// The series of the first rise, up to the first avalanche's onset and its hold: the precursors
+// are looked for there, not in the tilt back and the later rises of a run with cycles. The whole
+// series of a run without cycles.
+std::span<const SeriesPoint> first_rise(const std::vector<SeriesPoint>& series) {
+  std::size_t end = std::min<std::size_t>(1, series.size());
+  while (end < series.size() && series[end].theta >= series[end - 1].theta) ++end;
+  return {series.data(), end};
+}
+
 // The analyses and the run file, from a finished tilt.
 Result<ExperimentOutcome> analyse_and_record(const api::RunParams& params,
                                              ExperimentOutcome outcome,
@@ -149,13 +160,15 @@ Result<ExperimentOutcome> analyse_and_record(const api::RunParams& params,
   outcome.texture = std::move(texture).value();
   outcome.texture_json = api::texture_to_json(outcome.texture).dump();
   Result<ClusterReport> clusters =
-      analyse_run_clusters(run_snapshots(outcome.result), outcome.result.series,
+      analyse_run_clusters(run_snapshots(outcome.result), first_rise(outcome.result.series),
                            outcome.result.theta_c, api::to_cluster_settings(params));
   if (!clusters.ok()) return clusters.status();
   outcome.clusters = std::move(clusters).value();
   outcome.clusters_json =
       api::clusters_to_json(outcome.clusters, outcome.result.window_low, outcome.result.window_high)
           .dump();
+  outcome.avalanches_json =
+      api::avalanches_to_json(outcome.result.avalanches, outcome.result.end).dump();
   outcome.analysis_seconds = seconds_since(analysis_start);
 
   const auto write_start = Clock::now();
@@ -167,6 +180,7 @@ Result<ExperimentOutcome> analyse_and_record(const api::RunParams& params,
   content.texture_json = outcome.texture_json;
   content.clusters = &outcome.clusters;
   content.clusters_json = outcome.clusters_json;
+  content.avalanches_json = outcome.avalanches_json;
   const Status status = storage::write_run_file(setup.run_file, content);
   if (!status.ok()) return status;
   outcome.write_seconds = seconds_since(write_start);
@@ -298,6 +312,14 @@ nlohmann::json precursors_json(const std::vector<Precursor>& precursors) {
   return list;
 }
 
+// The avalanches of the result: those of the document without their profiles (GET
+// /runs/{id}/avalanches has them); none for an outcome without the document.
+nlohmann::json avalanche_list(const std::string& document) {
+  const nlohmann::json summary = api::avalanche_summary(api::parse_or_null(document));
+  if (!summary.is_object() || !summary.contains("avalanches")) return nlohmann::json::array();
+  return summary.at("avalanches");
+}
+
 }  // namespace
 
 // A strong ETag of a document: the quoted 64-bit FNV-1a of its bytes.
@@ -326,6 +348,8 @@ nlohmann::json run_result_json(const ExperimentOutcome& outcome, double wall_sec
         {"settled", r.bed.settled},
         {"settle_steps", r.bed.settle_steps},
         {"fabric", api::parse_or_null(outcome.bed_fabric_json)}}},
+      {"end", std::string(to_string(r.end))},
+      {"avalanches", avalanche_list(outcome.avalanches_json)},
       {"precursors", precursors_json(r.precursors)},
       {"precursor_bursts", api::precursor_bursts_to_json(outcome.clusters.precursors)},
       {"survey_snapshots", r.survey.size()},

@@ -68,6 +68,8 @@ struct ExperimentOutcome {
   std::string texture_json;
   ClusterReport clusters;
   std::string clusters_json;
+  /// The document of GET /runs/{id}/avalanches (api::avalanches_to_json).
+  std::string avalanches_json;
   bool bed_from_cache = false;
   /// The bed's own state before the tilt at the run's friction, as the JSON text of
   /// api::bed_fabric_to_json; "null" when it could not be measured.

@@ -2,9 +2,11 @@
 
 #include <hdf5.h>
 
+#include <cstddef>
 #include <cstdio>
 #include <memory>
 #include <mutex>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -193,6 +195,184 @@ Result<OnsetState> read_onset(hid_t parent) {
   return onset;
 }
 
+// A list of velocity profiles: time, theta, energy and slab count per profile (P x 4), and
+// their v_x one after the other.
+void write_profiles(Writer& w, hid_t parent, const char* name,
+                    const std::vector<VelocityProfile>& profiles) {
+  Id group = w.group(parent, name);
+  std::vector<double> heads, vx;
+  for (const VelocityProfile& p : profiles) {
+    heads.insert(heads.end(), {p.time, p.theta, p.energy, static_cast<double>(p.vx.size())});
+    vx.insert(vx.end(), p.vx.begin(), p.vx.end());
+  }
+  w.doubles(group.get(), "heads", heads, 4);
+  w.doubles(group.get(), "vx", vx);
+}
+
+bool read_profiles(hid_t parent, const char* name, std::vector<VelocityProfile>& profiles) {
+  Id group(H5Gopen2(parent, name, H5P_DEFAULT), H5Gclose);
+  std::vector<double> heads, vx;
+  if (!group.ok() || !read_doubles(group.get(), "heads", heads) ||
+      !read_doubles(group.get(), "vx", vx) || heads.size() % 4 != 0) {
+    return false;
+  }
+  std::size_t used = 0;
+  for (std::size_t k = 0; k < heads.size(); k += 4) {
+    const double count = heads[k + 3];
+    if (!(count >= 0.0) || used + static_cast<std::size_t>(count) > vx.size()) return false;
+    const auto begin = vx.begin() + static_cast<std::ptrdiff_t>(used);
+    used += static_cast<std::size_t>(count);
+    profiles.push_back(
+        {heads[k], heads[k + 1], heads[k + 2],
+         std::vector<double>(begin, vx.begin() + static_cast<std::ptrdiff_t>(used))});
+  }
+  return used == vx.size();
+}
+
+// The single numbers of an Avalanche in one row (steps and counts are exact in a double).
+constexpr std::size_t kAvalancheNumbers = 16;
+
+std::vector<double> avalanche_numbers(const Avalanche& a) {
+  return {a.theta_start,
+          a.theta_stop,
+          static_cast<double>(a.start_step),
+          static_cast<double>(a.stop_step),
+          a.duration,
+          a.peak_energy,
+          a.theta_peak,
+          a.peak_time,
+          a.energy_released,
+          static_cast<double>(a.mobilised),
+          a.flowing_depth,
+          a.height_before,
+          a.height_after,
+          a.rest_theta,
+          a.arrested ? 1.0 : 0.0,
+          static_cast<double>(a.aftershocks)};
+}
+
+Avalanche avalanche_from(const double* n) {
+  Avalanche a;
+  a.theta_start = n[0];
+  a.theta_stop = n[1];
+  a.start_step = static_cast<std::int64_t>(n[2]);
+  a.stop_step = static_cast<std::int64_t>(n[3]);
+  a.duration = n[4];
+  a.peak_energy = n[5];
+  a.theta_peak = n[6];
+  a.peak_time = n[7];
+  a.energy_released = n[8];
+  a.mobilised = static_cast<int>(n[9]);
+  a.flowing_depth = n[10];
+  a.height_before = n[11];
+  a.height_after = n[12];
+  a.rest_theta = n[13];
+  a.arrested = n[14] != 0.0;
+  a.aftershocks = static_cast<int>(n[15]);
+  return a;
+}
+
+void write_cycle(Writer& w, hid_t file, const CycleState& cycle) {
+  Id group = w.group(file, "cycle");
+  const hid_t g = group.get();
+  w.attribute(g, "phase", std::int64_t{static_cast<std::uint8_t>(cycle.phase)});
+  w.attribute(g, "phase_step", cycle.phase_step);
+  w.attribute(g, "phase_theta", cycle.phase_theta);
+  write_onset(w, g, cycle.rise_onset);
+  std::vector<double> ended;
+  for (std::size_t k = 0; k < cycle.avalanches.size(); ++k) {
+    const Avalanche& a = cycle.avalanches[k];
+    const std::vector<double> row = avalanche_numbers(a);
+    ended.insert(ended.end(), row.begin(), row.end());
+    const std::string prefix = "avalanche_" + std::to_string(k);
+    write_profiles(w, g, (prefix + "_peak").c_str(), {a.peak_profile});
+    write_profiles(w, g, (prefix + "_profiles").c_str(), a.profiles);
+  }
+  w.doubles(g, "avalanches", ended, kAvalancheNumbers);
+  if (!cycle.track) return;
+  const AvalancheTrack& t = *cycle.track;
+  Id track_group = w.group(g, "track");
+  const hid_t tg = track_group.get();
+  w.attribute(tg, "start_step", t.start_step);
+  w.attribute(tg, "theta_start", t.theta_start);
+  w.attribute(tg, "height_before", t.height_before);
+  w.attribute(tg, "work", t.work);
+  w.attribute(tg, "peak_energy", t.peak_energy);
+  w.attribute(tg, "theta_peak", t.theta_peak);
+  w.attribute(tg, "peak_step", t.peak_step);
+  w.attribute(tg, "end_step", t.end_step);
+  w.attribute(tg, "end_theta", t.end_theta);
+  w.attribute(tg, "moving", std::int64_t{t.moving});
+  w.attribute(tg, "stopped", std::int64_t{t.stopped});
+  w.attribute(tg, "aftershocks", std::int64_t{t.aftershocks});
+  w.attribute(tg, "calm_steps", t.calm_steps);
+  w.doubles(tg, "displacement", flatten(t.displacement), 2);
+  w.doubles(tg, "last_position", flatten(t.last_position), 2);
+  write_profiles(w, tg, "peak_profile", {t.peak_profile});
+  write_profiles(w, tg, "profiles", t.profiles);
+}
+
+Result<CycleState> read_cycle(hid_t file) {
+  const auto damaged = [] { return Status::failure("checkpoint", "its cycle group is damaged"); };
+  Id group(H5Gopen2(file, "cycle", H5P_DEFAULT), H5Gclose);
+  if (!group.ok()) return damaged();
+  const hid_t g = group.get();
+  CycleState cycle;
+  std::int64_t phase = 0;
+  std::vector<double> ended;
+  if (!read_attribute(g, "phase", phase) || !read_attribute(g, "phase_step", cycle.phase_step) ||
+      !read_attribute(g, "phase_theta", cycle.phase_theta) ||
+      !read_doubles(g, "avalanches", ended) || ended.size() % kAvalancheNumbers != 0 || phase < 0 ||
+      phase > static_cast<std::int64_t>(CyclePhase::rise)) {
+    return damaged();
+  }
+  cycle.phase = static_cast<CyclePhase>(phase);
+  Result<OnsetState> onset = read_onset(g);
+  if (!onset.ok()) return onset.status();
+  cycle.rise_onset = std::move(onset).value();
+  for (std::size_t k = 0; k < ended.size() / kAvalancheNumbers; ++k) {
+    Avalanche a = avalanche_from(&ended[k * kAvalancheNumbers]);
+    const std::string prefix = "avalanche_" + std::to_string(k);
+    std::vector<VelocityProfile> peak;
+    if (!read_profiles(g, (prefix + "_peak").c_str(), peak) || peak.size() != 1 ||
+        !read_profiles(g, (prefix + "_profiles").c_str(), a.profiles)) {
+      return damaged();
+    }
+    a.peak_profile = std::move(peak.front());
+    cycle.avalanches.push_back(std::move(a));
+  }
+  if (H5Lexists(g, "track", H5P_DEFAULT) <= 0) return cycle;
+  Id track_group(H5Gopen2(g, "track", H5P_DEFAULT), H5Gclose);
+  const hid_t tg = track_group.get();
+  AvalancheTrack t;
+  std::int64_t moving = 0, stopped = 0, aftershocks = 0;
+  std::vector<double> displacement, last_position;
+  std::vector<VelocityProfile> peak;
+  const bool ok =
+      track_group.ok() && read_attribute(tg, "start_step", t.start_step) &&
+      read_attribute(tg, "theta_start", t.theta_start) &&
+      read_attribute(tg, "height_before", t.height_before) && read_attribute(tg, "work", t.work) &&
+      read_attribute(tg, "peak_energy", t.peak_energy) &&
+      read_attribute(tg, "theta_peak", t.theta_peak) &&
+      read_attribute(tg, "peak_step", t.peak_step) && read_attribute(tg, "end_step", t.end_step) &&
+      read_attribute(tg, "end_theta", t.end_theta) && read_attribute(tg, "moving", moving) &&
+      read_attribute(tg, "stopped", stopped) && read_attribute(tg, "aftershocks", aftershocks) &&
+      read_attribute(tg, "calm_steps", t.calm_steps) &&
+      read_doubles(tg, "displacement", displacement) &&
+      read_doubles(tg, "last_position", last_position) && read_profiles(tg, "peak_profile", peak) &&
+      peak.size() == 1 && read_profiles(tg, "profiles", t.profiles) &&
+      displacement.size() == last_position.size() && displacement.size() % 2 == 0;
+  if (!ok) return damaged();
+  t.moving = moving != 0;
+  t.stopped = stopped != 0;
+  t.aftershocks = static_cast<int>(aftershocks);
+  t.displacement = pairs_of(displacement);
+  t.last_position = pairs_of(last_position);
+  t.peak_profile = std::move(peak.front());
+  cycle.track = std::move(t);
+  return cycle;
+}
+
 void write_tilt(Writer& w, hid_t file, const TiltCheckpoint& tilt) {
   w.attribute(file, "step", tilt.step);
   w.attribute(file, "relax_steps", tilt.relax_steps);
@@ -229,6 +409,7 @@ void write_tilt(Writer& w, hid_t file, const TiltCheckpoint& tilt) {
     write_world(w, group.get(), episode.world);
     write_onset(w, group.get(), episode.onset);
   }
+  if (tilt.cycle) write_cycle(w, file, *tilt.cycle);
 }
 
 Status read_tilt(hid_t file, TiltCheckpoint& tilt) {
@@ -304,6 +485,11 @@ Status read_tilt(hid_t file, TiltCheckpoint& tilt) {
     if (!episode_onset.ok()) return episode_onset.status();
     episode.onset = std::move(episode_onset).value();
     tilt.episode_start = std::move(episode);
+  }
+  if (H5Lexists(file, "cycle", H5P_DEFAULT) > 0) {
+    Result<CycleState> cycle = read_cycle(file);
+    if (!cycle.ok()) return cycle.status();
+    tilt.cycle = std::move(cycle).value();
   }
   return {};
 }

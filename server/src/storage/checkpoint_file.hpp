@@ -9,6 +9,9 @@
 //   /onset       the OnsetState: attributes, and precursors (P x 4)
 //   /series      as in a run file;  /snapshots/<NNNNNN>  the snapshots kept so far, likewise
 //   /episode_start  (while an episode runs loosely) its world and onset groups, attributes
+//   /cycle       (a run with cycles) the CycleState: phase attributes, the later rise's onset
+//                group, the ended avalanches (A x 16) and their profiles (heads P x 4: time,
+//                theta, energy, slabs; vx), and /cycle/track, the avalanche under way
 // Written under a temporary name and renamed over the previous checkpoint, which stays whole
 // until the new one is complete: a kill in the middle of a write leaves the last good one.
 #pragma once

@@ -126,6 +126,41 @@ void write_clusters(Writer& w, hid_t file, const ClusterReport& report,
   w.text_dataset(g, "document", document);
 }
 
+void write_avalanches(Writer& w, hid_t file, const TiltResult& result,
+                      const std::string& document) {
+  Id group = w.group(file, "avalanches");
+  const hid_t g = group.get();
+  w.attribute(g, "end", std::string(to_string(result.end)));
+  std::vector<double> theta_start, theta_stop, duration, peak_energy, energy_released,
+      flowing_depth, rest_theta;
+  std::vector<std::int64_t> start_step, stop_step, mobilised, arrested;
+  for (const Avalanche& a : result.avalanches) {
+    theta_start.push_back(a.theta_start);
+    theta_stop.push_back(a.theta_stop);
+    duration.push_back(a.duration);
+    peak_energy.push_back(a.peak_energy);
+    energy_released.push_back(a.energy_released);
+    flowing_depth.push_back(a.flowing_depth);
+    rest_theta.push_back(a.rest_theta);
+    start_step.push_back(a.start_step);
+    stop_step.push_back(a.stop_step);
+    mobilised.push_back(a.mobilised);
+    arrested.push_back(a.arrested ? 1 : 0);
+  }
+  w.doubles(g, "theta_start", theta_start);
+  w.doubles(g, "theta_stop", theta_stop);
+  w.doubles(g, "duration", duration);
+  w.doubles(g, "peak_energy", peak_energy);
+  w.doubles(g, "energy_released", energy_released);
+  w.doubles(g, "flowing_depth", flowing_depth);
+  w.doubles(g, "rest_theta", rest_theta);
+  w.ints(g, "start_step", start_step);
+  w.ints(g, "stop_step", stop_step);
+  w.ints(g, "mobilised", mobilised);
+  w.ints(g, "arrested", arrested);
+  w.text_dataset(g, "document", document);
+}
+
 // What a viewer colours the contacts of a run file's snapshot by (docs/paraview.md): eta and
 // F / F_h as the texture analysis computes them, and whether the line between the two
 // centres would cross the periodic seam. Checkpoints, which only resume, carry none of it.
@@ -193,6 +228,9 @@ Status write_run_file(const std::filesystem::path& path, const RunFileContent& c
     }
     if (content.texture != nullptr) {
       write_texture(w, file, *content.texture, content.texture_json);
+    }
+    if (content.result != nullptr && !content.avalanches_json.empty()) {
+      write_avalanches(w, file, *content.result, content.avalanches_json);
     }
   });
   if (!written.ok()) return written;
@@ -310,19 +348,31 @@ Result<std::string> read_texture_json(const std::filesystem::path& path) {
   return document;
 }
 
-Result<std::optional<std::string>> read_clusters_json(const std::filesystem::path& path) {
+namespace {
+
+// The document of group `name`; nullopt for a file written before the group existed.
+Result<std::optional<std::string>> read_optional_document(const std::filesystem::path& path,
+                                                          const char* name) {
   const LibraryLock library;
   Result<Id> file = open_file(path);
   if (!file.ok()) return file.status();
-  if (H5Lexists(file.value().get(), "clusters", H5P_DEFAULT) <= 0) {
-    return std::optional<std::string>();
-  }
-  Id group(H5Gopen2(file.value().get(), "clusters", H5P_DEFAULT), H5Gclose);
+  if (H5Lexists(file.value().get(), name, H5P_DEFAULT) <= 0) return std::optional<std::string>();
+  Id group(H5Gopen2(file.value().get(), name, H5P_DEFAULT), H5Gclose);
   std::string document;
   if (!group.ok() || !read_text(group.get(), "document", true, document)) {
-    return Status::failure("storage", "no /clusters/document in the file");
+    return Status::failure("storage", std::string("no /") + name + "/document in the file");
   }
   return std::optional<std::string>(std::move(document));
+}
+
+}  // namespace
+
+Result<std::optional<std::string>> read_clusters_json(const std::filesystem::path& path) {
+  return read_optional_document(path, "clusters");
+}
+
+Result<std::optional<std::string>> read_avalanches_json(const std::filesystem::path& path) {
+  return read_optional_document(path, "avalanches");
 }
 
 }  // namespace nscd::storage

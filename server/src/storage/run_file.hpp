@@ -10,6 +10,9 @@
 //                     laid out like /snapshots
 //   /clusters         the critical contacts' clusters of every snapshot (both groups) as
 //                     datasets, and "document": the exact JSON of GET /runs/{id}/clusters
+//   /avalanches       a run's avalanches to their arrest (cycles): one 1-D dataset per single
+//                     number (theta_start, theta_stop, duration, ...; empty without cycles),
+//                     attribute "end", and "document": the exact JSON of /runs/{id}/avalanches
 //   /texture          the statistics of SPEC section 3 as datasets and attributes (a null of
 //                     the JSON is NaN here), and "document": the exact JSON the API serves
 // Files are written under a temporary name and renamed into place (partial_files.hpp), so a
@@ -36,7 +39,8 @@ struct RunFileContent {
   const TextureReport* texture = nullptr;
   std::string texture_json;  ///< the document of GET /runs/{id}/texture
   const ClusterReport* clusters = nullptr;
-  std::string clusters_json;  ///< the document of GET /runs/{id}/clusters
+  std::string clusters_json;    ///< the document of GET /runs/{id}/clusters
+  std::string avalanches_json;  ///< the document of GET /runs/{id}/avalanches; empty: none
   /// Those of the texture analysis, for each snapshot's F / F_h (the viewer's fields).
   TextureSettings texture_settings;
 };
@@ -68,5 +72,7 @@ Result<double> read_root_attribute(const std::filesystem::path& path, const char
 Result<std::string> read_texture_json(const std::filesystem::path& path);
 /// The clusters document stored in a run file; nullopt for a file written before it.
 Result<std::optional<std::string>> read_clusters_json(const std::filesystem::path& path);
+/// The avalanches document stored in a run file; nullopt for a file written before it.
+Result<std::optional<std::string>> read_avalanches_json(const std::filesystem::path& path);
 
 }  // namespace nscd::storage

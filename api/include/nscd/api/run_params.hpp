@@ -122,6 +122,20 @@ struct RunParams {
   double onset_persistence_time = 1.0;
   /// Time recorded past the confirmed onset, in sqrt(D/g). Range [0, 100]. Default 0.5.
   double onset_run_past_time = 0.5;
+  /// Avalanches followed to their arrest (TiltSettings::cycles): after each onset the slope is
+  /// held for hold_time, tilted back at tilt_rate until the bed is at rest (theta_stop), then
+  /// tilted up again, for `cycles` avalanches in all (GET /runs/{id}/avalanches). Range
+  /// [0, 20]. Default 0: the run ends onset_run_past_time after the onset.
+  int cycles = 0;
+  /// Time the slope is held after each onset before tilting back, in sqrt(D/g). Range
+  /// [0, 1000]. Default 0.
+  double hold_time = 0.0;
+  /// Degrees per step of the tilt back after each onset; 0: tilt_rate
+  /// (TiltSettings::tilt_back_rate). Range [0, 0.05]. Default 0.
+  double tilt_back_rate = 0.0;
+  /// An avalanche not at rest this long after its start ends the run (its result's `end` is
+  /// "arrest_time_max"), in sqrt(D/g). Range (0, 3000]. Default 300.
+  double arrest_time_max = 300.0;
   /// Gauss–Seidel visiting order: JSON "ordered" (default) or "shuffled".
   SweepOrder sweep_order = SweepOrder::ordered;
   /// Gauss–Seidel stopping test: JSON "quad" (LMGC90's Quad) or "qm16" (default, QM/16).

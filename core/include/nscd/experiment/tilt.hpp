@@ -4,7 +4,9 @@
 // reached. It records the series of Fig. 1 and the solver's diagnostics, and keeps the contact
 // snapshots of the averaging window [theta_c - window, theta_c].
 //
-// The onset of the avalanche is detected by experiment/onset.hpp.
+// The onset of the avalanche is detected by experiment/onset.hpp. With `cycles` the run goes on
+// past the onset: it holds the slope, tilts back until the bed is at rest again (theta_stop),
+// and tilts up again for the next avalanche (experiment/avalanche.hpp).
 #pragma once
 
 #include <cstdint>
@@ -14,6 +16,7 @@
 #include <string_view>
 #include <vector>
 
+#include "nscd/experiment/avalanche.hpp"
 #include "nscd/experiment/bed.hpp"
 #include "nscd/experiment/onset.hpp"
 #include "nscd/settings.hpp"
@@ -76,6 +79,22 @@ struct TiltSettings {
   /// and only the avalanche after theta_c is solved loosely. A value not above the tolerance
   /// turns this off. Range (0, 0.1]. Default 1e-3.
   double episode_tolerance = 1e-3;
+  /// Avalanches followed to their arrest. 0: the run ends run_past_time after the onset. n: after
+  /// each onset the slope is held for hold_time, then tilted back at tilt_rate (down to 0 at
+  /// most) until the bed is at rest by the bed's settle criterion (settle_energy for
+  /// settle_time); the slope where that rest began is the avalanche's theta_stop. The bed is
+  /// then tilted up again at tilt_rate, for n avalanches in all. Range [0, 20]. Default 0.
+  int cycles = 0;
+  /// Time the slope is held after an onset before tilting back, in sqrt(D/g). Range [0, 1e4].
+  /// Default 0.
+  double hold_time = 0.0;
+  /// Degrees per step of the tilt back after an onset; 0: tilt_rate. theta_stop lags the flow's
+  /// arrest by how far the slope turns while the flow decays, so a slower tilt back measures it
+  /// closer to a quasi-static one (docs/avalanches.md). Range [0, 0.1]. Default 0.
+  double tilt_back_rate = 0.0;
+  /// An avalanche not at rest this long after its start ends the run (TiltEnd::arrest_time_max),
+  /// in sqrt(D/g). Range (0, 1e5]. Default 300.
+  double arrest_time_max = 300.0;
 };
 
 /// Every out-of-range field, named by its dotted path in TiltSettings: "bed.grains",
@@ -117,6 +136,22 @@ struct TiltProgress {
   double mean_energy = 0.0;
 };
 
+/// Where a run with cycles is: the first rise (the tilt of a run without cycles), the hold and
+/// the tilt back after an onset, or a later rise.
+enum class CyclePhase : std::uint8_t { first_rise, hold, back, rise };
+
+/// The cycles' state between two steps (TiltSettings::cycles > 0).
+struct CycleState {
+  CyclePhase phase = CyclePhase::first_rise;
+  std::int64_t phase_step = 0;  ///< the step the phase began after
+  double phase_theta = 0.0;     ///< and the slope there
+  /// The detector of a later rise (the first rise's is TiltCheckpoint::onset).
+  OnsetState rise_onset;
+  /// The avalanche under way, from the start of its episode of motion.
+  std::optional<AvalancheTrack> track;
+  std::vector<Avalanche> avalanches;  ///< those that ended
+};
+
 /// The whole state of a tilt between two of its steps: resume_tilt goes on from it with the
 /// bits of the run that was not interrupted (series, snapshots, texture).
 struct TiltCheckpoint {
@@ -151,6 +186,8 @@ struct TiltCheckpoint {
     double max_penetration = 0.0;
   };
   std::optional<EpisodeStart> episode_start;
+  /// Present when the run has cycles.
+  std::optional<CycleState> cycle;
 };
 
 struct TiltObserver {
@@ -163,6 +200,15 @@ struct TiltObserver {
   std::function<bool()> checkpoint_due;
   std::function<void(TiltCheckpoint&&)> on_checkpoint;
 };
+
+/// Why the tilt ended.
+enum class TiltEnd : std::uint8_t {
+  theta_max,        ///< the slope reached theta_max without an avalanche
+  onset,            ///< run_past_time after the onset (no cycles)
+  cycles,           ///< the last of the cycles' avalanches came to rest
+  arrest_time_max,  ///< an avalanche did not come to rest within arrest_time_max
+};
+std::string_view to_string(TiltEnd end);
 
 struct TiltResult {
   BedReport bed;
@@ -186,6 +232,9 @@ struct TiltResult {
   double tilt_seconds = 0.0;
   /// The part of tilt_seconds from theta_c on (the avalanche's episode); 0 without avalanche.
   double avalanche_seconds = 0.0;
+  TiltEnd end = TiltEnd::theta_max;
+  /// With cycles: each avalanche to its arrest (the last one unarrested at arrest_time_max).
+  std::vector<Avalanche> avalanches;
 };
 
 /// Tilt per unit of physical time, degrees per sqrt(D/g): tilt_rate / h.
