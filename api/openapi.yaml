@@ -635,7 +635,13 @@ components:
       properties:
         name: {type: string, maxLength: 200, default: ""}
         seed: {type: integer, minimum: 0, maximum: 9007199254740992, default: 1}
-        grains: {type: integer, minimum: 10, maximum: 20000, default: 8000}
+        grains: {type: integer, minimum: 10, maximum: 20000, default: 8000,
+                 description: Not with height.}
+        height: {type: number, minimum: 0, maximum: 200, default: 0, description: "The bed's
+            depth in D, an alternative to grains at the given width: 0.818 height width /
+            (pi <d^2> / 4) grains (the bed's measured height is in the result). 0: grains sets
+            the bed; otherwise at least 2, and refused with grains (422 naming height). A run's
+            params with a height leave grains out."}
         size_ratio: {type: number, minimum: 1, maximum: 3, default: 1.5}
         width: {type: number, minimum: 4, maximum: 400, default: 200, description: In D.}
         friction: {type: number, minimum: 0, maximum: 2, default: 0.5}
@@ -1211,11 +1217,23 @@ components:
           items:
             type: string
             enum: [theta_c, p_xi_0, p_xi_005, a_0, a_all, fabric_direction, stress_direction,
-                   weak_fraction_c005, low_mobilisation, cluster_exponent, susceptibility_peak]
+                   weak_fraction_c005, low_mobilisation, cluster_exponent, susceptibility_peak,
+                   theta_stop, hysteresis]
           description: "theta_c; p_xi at xi = 0 and 0.05; a_xi at 0; the whole packing's
             anisotropy and direction; the major stress direction; the share of C_0.05 in the
             weak network; the share of contacts with eta < 0.3; the fitted exponent and the
-            peak of the critical contacts' susceptibility (GET /runs/{id}/clusters)."
+            peak of the critical contacts' susceptibility (GET /runs/{id}/clusters); the
+            first avalanche's theta_stop and theta_c - theta_stop (runs with cycles, GET
+            /runs/{id}/avalanches)."
+        depth_law:
+          type: object
+          description: "A study that varies height: h(theta) = A (tan theta_2 - tan theta) /
+            (tan theta - tan theta_1) fitted to the points' mean theta_stop (stop, h_stop) and
+            mean theta_c (start, h_start) against their height; null where the points give
+            no fit."
+          properties:
+            stop: {type: [object, "null"]}
+            start: {type: [object, "null"]}
         points:
           type: array
           items:

@@ -22,6 +22,7 @@ add_library(nscd_core
   src/analysis/texture_statistics.cpp
   src/analysis/clusters.cpp
   src/analysis/bed_fabric.cpp
+  src/analysis/depth_law.cpp
 )
 add_library(nscd::core ALIAS nscd_core)
 target_include_directories(nscd_core

@@ -20,6 +20,7 @@ if(GRANULAR_BUILD_TESTS)
     core/clusters_test.cpp
     core/tilt_test.cpp
     core/avalanche_test.cpp
+    core/depth_law_test.cpp
     core/onset_test.cpp
     core/checkpoint_test.cpp
     core/vector_update_test.cpp

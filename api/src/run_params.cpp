@@ -100,13 +100,17 @@ bool is_rain_field(std::string_view name) {
 }
 
 // clang-format off
-const std::array<Field, 39> kFields{{
+const std::array<Field, 40> kFields{{
   {"name", &RunParams::name, 0, 0, false, false, "",
    "Free label, at most 200 characters, no control characters."},
   {"seed", &RunParams::seed, 0, kMaxSeedAsDouble, false, false, "",
    "Seed of the bed (diameters, lattice, jitter) and of the shuffled sweep order."},
   {"grains", &RunParams::grains, 10, 20000, false, false, "",
-   "Free grains of the bed. Paper: 8000."},
+   "Free grains of the bed. Paper: 8000. Not with height."},
+  {"height", &RunParams::height, 0, 200, false, false, "D",
+   "The bed's depth, an alternative to grains at the given width: 0.818 height width / "
+   "(pi <d^2> / 4) grains (the bed's measured height is in the result). 0: grains sets the "
+   "bed. 0 or in [2, 200]; not with grains."},
   {"size_ratio", &RunParams::size_ratio, 1, 3, false, false, "",
    "d_max / d_min of the uniform diameter distribution (mean diameter D). Paper: 1.5."},
   {"width", &RunParams::width, 4, 400, false, false, "D",
@@ -439,6 +443,20 @@ Status validate_except(const RunParams& params, const std::set<std::string>& ski
     status.add("onset_flow_energy", "must be a number in (onset_energy, 10] = (" +
                                         format_number(params.onset_energy) + ", 10] m g D");
   }
+  if (good("height") && params.height > 0.0) {
+    if (params.height < 2.0) {
+      status.add("height", "must be 0 (grains sets the bed) or a number in [2, 200] D");
+    } else if (good("width") && good("size_ratio")) {
+      const int grains = grains_for_height(params.height, params.width, params.size_ratio);
+      if (grains < 10 || grains > 20000) {
+        status.add("height",
+                   "must give grains in [10, 20000] at this width, not " + std::to_string(grains));
+      } else if (params.grains != grains) {
+        status.add("height", "gives " + std::to_string(grains) +
+                                 " grains, not grains = " + std::to_string(params.grains));
+      }
+    }
+  }
   if (good("solver") && good("sweep_order") && params.solver == SolverMethod::nonsmooth_cg &&
       params.sweep_order == SweepOrder::shuffled) {
     status.add("solver", "\"nncg\" accelerates the ordered sweep only (sweep_order \"ordered\")");
@@ -537,9 +555,29 @@ Result<RunParams> parse_run_params(const json& body) {
       }
     }
   }
+  // A height out of its range, or one that gives too many grains, is named by validate_except
+  // below; only one in range sets grains.
+  if (params.height >= 2.0 && params.height <= 200.0 && rejected.count("height") == 0) {
+    const auto grains = body.find("grains");
+    if (grains != body.end() && !grains->is_null()) {
+      status.add("height", "must not be given with grains: it sets the bed's grains");
+      rejected.insert("height");
+    } else if (const int derived =
+                   grains_for_height(params.height, params.width, params.size_ratio);
+               derived >= 10 && derived <= 20000) {
+      params.grains = derived;
+    }
+  }
   status.merge(validate_except(params, rejected));
   if (!status.ok()) return status;
   return params;
+}
+
+int grains_for_height(double height, double width, double size_ratio) {
+  const double smallest = 2.0 / (1.0 + size_ratio);  // the mean diameter is 1
+  const double spread = (size_ratio - 1.0) * smallest;
+  const double mean_area = kPi / 4.0 * (1.0 + spread * spread / 12.0);
+  return static_cast<int>(std::lround(kBedFill * height * width / mean_area));
 }
 
 Status validate(const RunParams& params) {
@@ -551,6 +589,8 @@ json to_json(const RunParams& params) {
   for (const Field& field : kFields) {
     // Another protocol refuses the rain's parameters: they are not part of its runs.
     if (params.preparation != Preparation::rain && is_rain_field(field.name)) continue;
+    // A bed set by its height has the grains it gives, which a body may not give beside it.
+    if (params.height > 0.0 && std::string_view(field.name) == "grains") continue;
     out[field.name] = field_json(field, params);
   }
   return out;

@@ -4,8 +4,12 @@
 #include <array>
 #include <cmath>
 #include <map>
+#include <optional>
 #include <set>
 #include <utility>
+#include <vector>
+
+#include "nscd/analysis/depth_law.hpp"
 
 namespace nscd::api {
 namespace {
@@ -78,6 +82,16 @@ std::optional<double> quantity_of(const StudyRunResult& run, const std::string& 
   if (quantity == "cluster_exponent" || quantity == "susceptibility_peak") {
     return run.result.is_object() ? number_at(run.result, {quantity.c_str()}) : std::nullopt;
   }
+  // The first avalanche of a run with cycles, to its arrest.
+  if (quantity == "theta_stop" || quantity == "hysteresis") {
+    if (!run.result.is_object() || !run.result.contains("avalanches")) return std::nullopt;
+    const json& avalanches = run.result["avalanches"];
+    if (!avalanches.is_array() || avalanches.empty() || !avalanches[0].is_object() ||
+        !avalanches[0].value("arrested", false)) {
+      return std::nullopt;
+    }
+    return number_at(avalanches[0], {quantity.c_str()});
+  }
   const json& texture = run.texture;
   if (!texture.is_object()) return std::nullopt;
   if (quantity == "theta_c") return number_at(texture, {"theta_c"});
@@ -93,6 +107,29 @@ std::optional<double> quantity_of(const StudyRunResult& run, const std::string& 
   if (quantity == "weak_fraction_c005") return number_at(texture, {"weak_fraction_c005"});
   if (quantity == "low_mobilisation") return number_at(texture, {"groups", "low_mobilisation"});
   return std::nullopt;
+}
+
+// The depth law h(theta) fitted to the points' mean slope `quantity` against their height
+// (analysis/depth_law.hpp); null when the points do not give a fit.
+json depth_law_of(const json& points, const char* quantity) {
+  std::vector<DepthPoint> measured;
+  for (const json& point : points) {
+    const json& height = point["point"].value("height", json());
+    const json& mean = point["stats"][quantity]["mean"];
+    if (height.is_number() && mean.is_number()) {
+      measured.push_back({mean.get<double>(), height.get<double>()});
+    }
+  }
+  const std::optional<DepthLawFit> fit = fit_depth_law(measured);
+  if (!fit) return nullptr;
+  return {{"theta_1", fit->theta_1},
+          {"theta_1_error", fit->theta_1_error},
+          {"theta_2", fit->theta_2},
+          {"theta_2_error", fit->theta_2_error},
+          {"a", fit->a},
+          {"a_error", fit->a_error},
+          {"rms", fit->rms},
+          {"points", fit->points}};
 }
 
 bool is_direction(const std::string& quantity) {
@@ -366,7 +403,9 @@ const std::vector<std::string>& summary_quantities() {
                                                       "weak_fraction_c005",
                                                       "low_mobilisation",
                                                       "cluster_exponent",
-                                                      "susceptibility_peak"};
+                                                      "susceptibility_peak",
+                                                      "theta_stop",
+                                                      "hysteresis"};
   return quantities;
 }
 
@@ -483,11 +522,16 @@ json summarise_study(const std::vector<std::string>& axes,
 
   json quantity_names = json::array();
   for (const std::string& quantity : quantities) quantity_names.push_back(quantity);
-  return {{"axes", std::move(point_axes)},
-          {"xi", std::move(xi)},
-          {"quantities", std::move(quantity_names)},
-          {"points", std::move(points)},
-          {"runs", std::move(table)}};
+  json summary = {{"axes", std::move(point_axes)},
+                  {"xi", std::move(xi)},
+                  {"quantities", std::move(quantity_names)},
+                  {"points", points},
+                  {"runs", std::move(table)}};
+  if (std::find(axes.begin(), axes.end(), "height") != axes.end()) {
+    summary["depth_law"] = {{"stop", depth_law_of(points, "theta_stop")},
+                            {"start", depth_law_of(points, "theta_c")}};
+  }
+  return summary;
 }
 
 std::string study_table_csv(const json& summary, const std::vector<std::string>& axes) {

@@ -135,6 +135,7 @@ TEST(RunParams, DefaultParamsJsonHasEveryFieldWithItsDefault) {
                          {"episode_tolerance", 1e-3},
                          {"friction", 0.5},
                          {"grains", 8000},
+                         {"height", 0.0},
                          {"hold_time", 0.0},
                          {"max_iterations", 2000},
                          {"name", ""},
@@ -187,6 +188,7 @@ TEST(RunParams, ToJsonShowsEveryField) {
   const std::set<std::string> expected{"name",
                                        "seed",
                                        "grains",
+                                       "height",
                                        "size_ratio",
                                        "width",
                                        "friction",
@@ -399,6 +401,10 @@ TEST(RunParams, OutOfRangeValuesAreNamedForEveryField) {
       {"onset_persistence_time", 100.1},
       {"onset_run_past_time", -0.1},
       {"onset_run_past_time", 100.1},
+      {"height", -1},
+      {"height", 1},
+      {"height", 200.1},
+      {"height", 150},  // 30,800 grains at the default width
       {"cycles", -1},
       {"cycles", 21},
       {"cycles", 1.5},
@@ -436,6 +442,29 @@ TEST(RunParams, OutOfRangeValuesAreNamedForEveryField) {
   const json defaults = default_params_json();
   for (const auto& [key, value] : defaults.items()) all.insert(key);
   EXPECT_EQ(covered, all);
+}
+
+// A bed given by its depth: the grains it gives at the width and size ratio, refused beside
+// grains, and left out of the parameters it reads back from.
+TEST(RunParams, HeightSetsTheGrainsAndIsRefusedBesideThem) {
+  // 0.818 * 40 * 50 / (pi / 4 * (1 + 0.4^2 / 12)) = 2055.6 grains of size ratio 1.5.
+  EXPECT_EQ(grains_for_height(40.0, 50.0, 1.5), 2056);
+  // Equal disks: 0.818 * 10 * 20 / (pi / 4) = 208.3.
+  EXPECT_EQ(grains_for_height(10.0, 20.0, 1.0), 208);
+  const Result<RunParams> parsed = parse_run_params({{"height", 40}, {"width", 50}});
+  ASSERT_TRUE(parsed.ok()) << parsed.status().to_string();
+  EXPECT_EQ(parsed.value().grains, 2056);
+  const json out = to_json(parsed.value());
+  EXPECT_FALSE(out.contains("grains"));
+  EXPECT_EQ(out["height"], 40.0);
+  EXPECT_EQ(parse_run_params(out).value(), parsed.value());
+
+  const Status both = errors_of({{"height", 40}, {"grains", 2056}});
+  ASSERT_EQ(both.errors().size(), 1u) << both.to_string();
+  EXPECT_EQ(both.errors()[0].field, "height");
+  // Without a height, grains sets the bed as before, and null is no height.
+  EXPECT_EQ(parse_run_params({{"height", nullptr}, {"grains", 300}}).value().grains, 300);
+  EXPECT_EQ(parse_run_params({{"height", 0}, {"grains", 300}}).value().grains, 300);
 }
 
 TEST(RunParams, BoundaryValuesAreAccepted) {

@@ -232,6 +232,49 @@ TEST(StudySummary, AggregatesEachPointOverItsSucceededSeeds) {
   EXPECT_DOUBLE_EQ(summary["runs"][1]["p_xi_005"].get<double>(), 0.16);
 }
 
+// A depth study: theta_c and the first avalanche's theta_stop of each height, two seeds each,
+// made from the law with theta_1 = 20, theta_2 = 30, A = 2 (h_stop) and theta_1 = 22,
+// theta_2 = 32, A = 3 (h_start): the summary's fits give them back.
+TEST(StudySummary, ADepthStudyFitsTheDepthLaw) {
+  const auto slope = [](double depth, double theta_1, double theta_2, double a) {
+    // theta where a (tan theta_2 - tan theta) / (tan theta - tan theta_1) = depth.
+    const double t1 = std::tan(theta_1 * M_PI / 180.0), t2 = std::tan(theta_2 * M_PI / 180.0);
+    return std::atan((a * t2 + depth * t1) / (a + depth)) * 180.0 / M_PI;
+  };
+  std::vector<StudyRunResult> runs;
+  for (const double height : {5.0, 10.0, 20.0, 40.0, 80.0}) {
+    for (const int seed : {1, 2}) {
+      const double spread = seed == 1 ? 0.05 : -0.05;  // the seeds about the law
+      const double start = slope(height, 22, 32, 3) + spread;
+      const double stop = slope(height, 20, 30, 2) + spread;
+      json result = {{"avalanches",
+                      {{{"theta_stop", stop}, {"hysteresis", start - stop}, {"arrested", true}}}}};
+      std::string id = "h";  // appended piece by piece: GCC 12 warns falsely on chains of +
+      id += std::to_string(static_cast<int>(height));
+      id += seed == 1 ? "a" : "b";
+      runs.push_back({id,
+                      "succeeded",
+                      {{"height", height}, {"seed", seed}},
+                      texture(start, 0.1, 0.12, 0.6, 30),
+                      result});
+    }
+  }
+  const json summary = summarise_study({"height", "seed"}, runs);
+  EXPECT_NEAR(summary["points"][2]["stats"]["theta_stop"]["mean"].get<double>(),
+              slope(20.0, 20, 30, 2), 1e-12);
+  const json& stop = summary["depth_law"]["stop"];
+  ASSERT_TRUE(stop.is_object()) << summary["depth_law"].dump();
+  EXPECT_NEAR(stop["theta_1"].get<double>(), 20.0, 1e-6);
+  EXPECT_NEAR(stop["theta_2"].get<double>(), 30.0, 1e-6);
+  EXPECT_NEAR(stop["a"].get<double>(), 2.0, 1e-6);
+  EXPECT_EQ(stop["points"], 5);
+  const json& start = summary["depth_law"]["start"];
+  EXPECT_NEAR(start["theta_1"].get<double>(), 22.0, 1e-6);
+  EXPECT_NEAR(start["a"].get<double>(), 3.0, 1e-6);
+  // A study that does not vary the height has no depth law.
+  EXPECT_FALSE(summarise_study({"seed"}, runs).contains("depth_law"));
+}
+
 TEST(StudySummary, TheTableIsCsv) {
   const std::vector<StudyRunResult> runs = {
       {"r1", "succeeded", {{"sweep_order", "a,b"}, {"seed", 1}}, texture(18, 0.1, 0.12, 0.6, 30)},
@@ -241,9 +284,9 @@ TEST(StudySummary, TheTableIsCsv) {
   EXPECT_EQ(csv,
             "id,status,sweep_order,seed,theta_c,p_xi_0,p_xi_005,a_0,a_all,fabric_direction,"
             "stress_direction,weak_fraction_c005,low_mobilisation,cluster_exponent,"
-            "susceptibility_peak\r\n"
-            "r1,succeeded,\"a,b\",1,18.0,0.1,0.12,0.6,0.25,30.0,-45.0,0.9,0.4,,\r\n"
-            "r2,failed,\"a,b\",2,,,,,,,,,,,\r\n");
+            "susceptibility_peak,theta_stop,hysteresis\r\n"
+            "r1,succeeded,\"a,b\",1,18.0,0.1,0.12,0.6,0.25,30.0,-45.0,0.9,0.4,,,,\r\n"
+            "r2,failed,\"a,b\",2,,,,,,,,,,,,,\r\n");
 }
 
 }  // namespace

@@ -555,6 +555,10 @@ TEST(Server, BadBodiesAreRefusedWithProblems) {
   const Reply not_object = server.post("/runs", "[]");
   EXPECT_TRUE(is_problem(not_object, 422));
 
+  const Reply height = server.post("/runs", R"({"height": 30, "grains": 2000})");
+  EXPECT_TRUE(is_problem(height, 422));
+  EXPECT_EQ(problem_fields(height), std::set<std::string>{"height"});
+
   const Reply cycles =
       server.post("/runs", R"({"cycles": 21, "hold_time": -1, "arrest_time_max": 0})");
   EXPECT_TRUE(is_problem(cycles, 422));

@@ -21,7 +21,9 @@ export const PARAMS = [
     range: '[0, 2^53]', help: 'Seed of the bed and of the shuffled sweep order.' },
 
   { name: 'grains', type: 'integer', default: 8000, group: 'Bed', label: 'Grains',
-    range: '[10, 20000]', help: 'Free grains of the bed. Paper: 8000.' },
+    range: '[10, 20000]', help: 'Free grains of the bed. Paper: 8000. Not sent when a height is given.' },
+  { name: 'height', type: 'number', default: 0, group: 'Bed', label: 'Or height', unit: 'D',
+    range: '0 or [2, 200]', help: 'The bed\'s depth instead of its grains: about 0.818 height × width / (π⟨d²⟩/4) grains at the width. 0: the grains set the bed.' },
   { name: 'size_ratio', type: 'number', default: 1.5, group: 'Bed', label: 'Size ratio',
     range: '[1, 3]', help: 'd_max / d_min. Paper: 1.5.' },
   { name: 'width', type: 'number', default: 200, group: 'Bed', label: 'Width', unit: 'D',

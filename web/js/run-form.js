@@ -90,6 +90,8 @@ function formBody() {
     const number = Number(text);
     body[spec.name] = Number.isFinite(number) ? number : text;  // the server names a bad value
   }
+  // A height sets the grains, which the server refuses beside it.
+  if (typeof body.height === 'number' && body.height > 0) body.grains = null;
   return body;
 }
 

@@ -28,6 +28,8 @@ export const QUANTITIES = {
   low_mobilisation: { label: 'low mobilisation', unit: '%', percent: true, digits: 1 },
   cluster_exponent: { label: 'exponent γ of χ', digits: 2, empty: 'no run with a fitted exponent yet' },
   susceptibility_peak: { label: 'peak χ (contacts)', digits: 2 },
+  theta_stop: { label: 'θ stop (first avalanche)', unit: '°', digits: 2, empty: 'no run with cycles' },
+  hysteresis: { label: 'θc − θ stop', unit: '°', digits: 2, empty: 'no run with cycles' },
 };
 
 /** The critical-contact quantities, which a summary of an older server lacks. */

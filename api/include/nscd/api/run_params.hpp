@@ -34,8 +34,14 @@ struct RunParams {
   /// Seed of the bed (diameters, lattice, jitter) and of the shuffled sweep order.
   /// Range [0, 2^53] (exact in a JavaScript number). Default 1.
   std::uint64_t seed = 1;
-  /// Free grains. Range [10, 20000]. Paper: 8000.
+  /// Free grains. Range [10, 20000]. Paper: 8000. With `height` it is the count that height
+  /// gives (grains_for_height), and the body may not give it.
   int grains = 8000;
+  /// The bed's depth in D, an alternative to `grains` at the given width: grains_for_height
+  /// grains (the bed's measured height is in the result's bed). 0: `grains` sets the bed.
+  /// Range 0 or [2, 200], the grains it gives within [10, 20000]; refused with `grains` in the
+  /// same body. In the run's parameters (to_json) with `height`, `grains` is left out.
+  double height = 0.0;
   /// d_max / d_min. Range [1, 3]. Paper: 1.5.
   double size_ratio = 1.5;
   /// Periodic width of the bed, in D. Range [4, 400]. Paper: 200.
@@ -183,6 +189,15 @@ nlohmann::json params_schema_json();
 
 /// "ordered" / "shuffled".
 std::string_view to_string(SweepOrder order);
+
+/// The grains' area per unit of the bed's cross-section, from the base's line y = 0 to the
+/// free surface of surface_height: the deposit's, measured at paper size (8000 grains in
+/// 200 D x 38.9 D).
+inline constexpr double kBedFill = 0.818;
+
+/// The free grains of a bed `height` D deep and `width` D wide, of diameters uniform in
+/// [d_min, size_ratio d_min] with mean 1: kBedFill height width / (pi <d^2> / 4), rounded.
+int grains_for_height(double height, double width, double size_ratio);
 
 /// The fields that only the protocol `rain` takes; another protocol refuses them.
 inline constexpr std::array<const char*, 2> kRainFields{"rain_intensity", "rain_height"};

@@ -61,7 +61,8 @@ nlohmann::json to_json(const StudySpec& spec);
 
 /// The quantities a summary aggregates, by name, in order: theta_c, p_xi_0, p_xi_005, a_0,
 /// a_all, fabric_direction, stress_direction, weak_fraction_c005, low_mobilisation (from the
-/// texture documents), cluster_exponent, susceptibility_peak (from the runs' results).
+/// texture documents), cluster_exponent, susceptibility_peak, theta_stop and hysteresis (of the
+/// first avalanche to its arrest of a run with cycles; from the runs' results).
 const std::vector<std::string>& summary_quantities();
 
 /// One run as the summary sees it.
@@ -92,7 +93,11 @@ double student_t_975(int degrees);
 ///                "a_xi_mean": [101]}],
 ///    "runs": [{"id", "status", "point", quantity: value | null, ...}]}
 /// Directions (in (-90, 90], axial) are averaged after bringing each within 90 degrees of the
-/// sample's first, then wrapped back.
+/// sample's first, then wrapped back. A study that varies `height` also has
+///   "depth_law": {"stop": fit | null, "start": fit | null}
+/// the depth law h(theta) = A (tan theta_2 - tan theta) / (tan theta - tan theta_1) fitted to
+/// the points' mean theta_stop (h_stop) and mean theta_c (h_start) against their height, fit =
+/// {theta_1, theta_1_error, theta_2, theta_2_error, a, a_error, rms, points}.
 nlohmann::json summarise_study(const std::vector<std::string>& axes,
                                const std::vector<StudyRunResult>& runs);
 
