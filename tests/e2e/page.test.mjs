@@ -986,6 +986,38 @@ test('a study of tiny runs: its view draws its summary and links its runs', asyn
   assert.deepEqual(unexpectedErrors(), []);
 });
 
+test('a study over height with cycles draws the depth law against its summary', async () => {
+  phase = 'study-depth';
+  const { grains, ...bed } = small;  // the height sets the grains
+  const created = await apiJson('POST', '/studies', {
+    name: 'e2e depth', base: { ...bed, cycles: 1 }, vary: { height: [4, 8, 16] } });
+  assert.equal(created.status, 202, JSON.stringify(created.body));
+  const id = created.body.id;
+  const study = await waitStudyFinished(id, 240_000);
+  assert.equal(study.status, 'succeeded', JSON.stringify(study.counts));
+  await page.goto(`${baseUrl}/?study=${id}`, { waitUntil: 'load' });
+  await page.waitForFunction((studyId) => {
+    const view = document.getElementById('study-view');
+    return view.dataset.state === 'ready' && view.dataset.studyId === studyId;
+  }, id, { timeout: 30_000 });
+  const { body: summary } = await apiJson('GET', `/studies/${id}/summary`);
+  assert.ok('depth_law' in summary, 'a study over height has a depth law');
+  assert.equal(await page.locator('#figure-study-depth-law').isVisible(), true);
+  const fig = await figureData('fig-study-depth-law');
+  for (const [which, quantity] of [['start', 'theta_c'], ['stop', 'theta_stop']]) {
+    const shown = summary.points.filter((p) => typeof p.stats[quantity].mean === 'number');
+    const points = trace(fig, `study-depth-${which}`);
+    assertClose(points.x, shown.map((p) => p.stats[quantity].mean), `${which} theta`);
+    assertClose(points.y, shown.map((p) => p.point.height), `${which} height`);
+    const fit = summary.depth_law[which];
+    const curve = trace(fig, `study-depth-${which}-fit`);
+    assert.equal(Boolean(curve), Boolean(fit), `${which}: a curve exactly when there is a fit`);
+    if (fit) assert.match(curve.name, new RegExp(`θ1 = ${fit.theta_1.toFixed(2)}°`));
+  }
+  assert.deepEqual(pageErrors, []);
+  assert.deepEqual(unexpectedErrors(), []);
+});
+
 test('launching a study from the form adds it to the list, which follows it to its end', async () => {
   phase = 'study-launch';
   await page.goto(`${baseUrl}/`, { waitUntil: 'load' });

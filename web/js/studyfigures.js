@@ -234,11 +234,63 @@ export function drawStudyAxi(div, summary) {
   return draw(div, data, layout);
 }
 
+/** h(theta) of a fit of the summary's depth_law ({theta_1, theta_2, a}), in D. */
+export function depthLaw(fit, theta) {
+  const t = Math.tan((theta * Math.PI) / 180);
+  const t1 = Math.tan((fit.theta_1 * Math.PI) / 180);
+  const t2 = Math.tan((fit.theta_2 * Math.PI) / 180);
+  return (fit.a * (t2 - t)) / (t - t1);
+}
+
+/** The slopes of a fit's curve: from just above theta_1 (where h is 12 times the deepest point) to theta_2. */
+export function depthLawThetas(fit, deepest) {
+  const thetas = [];
+  const steps = 60;
+  for (let k = 0; k <= steps; k += 1) {
+    const theta = fit.theta_1 + ((fit.theta_2 - fit.theta_1) * k) / steps;
+    if (theta > fit.theta_1 && depthLaw(fit, theta) <= 12 * deepest) thetas.push(theta);
+  }
+  return thetas;
+}
+
+/**
+ * A study over height: each point's mean theta_c (the start) and mean theta_stop against its
+ * height, with their standard deviations, and the fits of the depth law to them
+ * (summary.depth_law.start and .stop).
+ */
+export function drawStudyDepthLaw(div, summary) {
+  const points = (summary.points || []).filter((p) => p.point && finite(p.point.height));
+  const deepest = Math.max(1, ...points.map((p) => p.point.height));
+  const data = [];
+  for (const [which, quantity, color, label] of [['start', 'theta_c', COLORS.main, 'θ start (θc)'],
+    ['stop', 'theta_stop', COLORS.overlay, 'θ stop']]) {
+    const shown = points.filter((p) => finite(statsOf(p, quantity).mean));
+    data.push({ uid: `study-depth-${which}`, type: 'scatter', mode: 'markers', name: `${label}, mean ± sd`,
+      x: shown.map((p) => statsOf(p, quantity).mean), y: shown.map((p) => p.point.height),
+      error_x: { type: 'data', visible: true, thickness: 1.5, width: 4,
+        array: shown.map((p) => (finite(statsOf(p, quantity).sd) ? statsOf(p, quantity).sd : NaN)) },
+      marker: { color, size: 8 } });
+    const fit = summary.depth_law && summary.depth_law[which];
+    if (!fit) continue;
+    const thetas = depthLawThetas(fit, deepest);
+    data.push({ uid: `study-depth-${which}-fit`, type: 'scatter', mode: 'lines', x: thetas,
+      y: thetas.map((theta) => depthLaw(fit, theta)), line: { color, width: 1.5, dash: 'dash' },
+      name: `fit: θ1 = ${fit.theta_1.toFixed(2)}°, θ2 = ${fit.theta_2.toFixed(2)}°, A = ${fit.a.toFixed(2)}` });
+  }
+  const layout = baseLayout({
+    margin: { l: 64, r: 18, t: 24, b: 52 },
+    xaxis: axis('θ', { title: { text: 'slope θ (degrees)' } }),
+    yaxis: axis('height', { title: { text: 'bed height H / D' }, type: 'log' }),
+    height: 380,
+  });
+  return draw(div, data, layout);
+}
+
 /** Figure (and trace uid) of each critical-contact quantity, shown only when the summary has it. */
 const CLUSTER_UIDS = { cluster_exponent: 'study-cluster-exponent', susceptibility_peak: 'study-susceptibility-peak' };
 
 export const STUDY_FIGURES = ['fig-study-theta-c', 'fig-study-p-xi-0', 'fig-study-pxi', 'fig-study-axi',
-  ...Object.values(CLUSTER_UIDS).map((uid) => `fig-${uid}`)];
+  'fig-study-depth-law', ...Object.values(CLUSTER_UIDS).map((uid) => `fig-${uid}`)];
 
 export function drawStudyFigures(summary) {
   const fig = (id) => document.getElementById(id);
@@ -248,7 +300,10 @@ export function drawStudyFigures(summary) {
     fig(`figure-${uid}`).hidden = !present;
     return present ? drawStudyQuantity(fig(`fig-${uid}`), summary, quantity, uid) : null;
   });
+  const depth = Boolean(summary.depth_law);
+  fig('figure-study-depth-law').hidden = !depth;
   return Promise.all([
+    depth ? drawStudyDepthLaw(fig('fig-study-depth-law'), summary) : null,
     drawStudyThetaC(fig('fig-study-theta-c'), summary),
     drawStudyPxi0(fig('fig-study-p-xi-0'), summary),
     drawStudyPxi(fig('fig-study-pxi'), summary),
