@@ -296,6 +296,18 @@ status=$(http POST /runs -H 'Content-Type: application/json' -d "$tiny")
 expect_status 401 "$status" "POST without the token"
 status=$(http POST "/runs/$interrupted/cancel" -H 'Authorization: Bearer wrong')
 expect_status 401 "$status" "cancel with a wrong token"
+# Writes are denied by default: every route of the OpenAPI document that is not a read answers
+# 401 without the token (a placeholder id in the path; the guard answers before the handler).
+writes=$(/usr/bin/python3 -c 'import sys, yaml
+for path, operations in yaml.safe_load(open(sys.argv[1]))["paths"].items():
+    for method in operations:
+        if method in ("post", "put", "patch", "delete"):
+            print(method.upper(), path.replace("{id}", "0123456789abcdef"))' "$here/../../api/openapi.yaml")
+[ "$(wc -l <<<"$writes")" -ge 7 ] || fail "the OpenAPI document lists too few write routes: $writes"
+while read -r method path; do
+  status=$(http "$method" "$path" -H 'Content-Type: application/json' -d '{}')
+  expect_status 401 "$status" "$method $path without the token"
+done <<<"$writes"
 status=$(http POST "/runs/$interrupted/cancel" -H 'Authorization: Bearer integration-secret')
 expect_status 200 "$status" "cancel with the token"
 if grep -q integration-secret "$work/server.log"; then fail "the token is in the log"; fi

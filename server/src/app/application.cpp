@@ -6,6 +6,7 @@
 #include <thread>
 #include <utility>
 
+#include "app/auth.hpp"
 #include "app/study_routes.hpp"
 #include "jobs/experiment.hpp"
 #include "jobs/slurm_executor.hpp"
@@ -220,6 +221,10 @@ Application::Application(ServerConfig config) : config_(std::move(config)) {
   options.static_dir = config_.web_dir;
   options.threads = config_.http_threads;
   options.log = config_.log;
+  // context_ is a member of this Application, which outlives its HTTP server.
+  options.guard = [this](const http::Request& request, const http::RouteInfo& route) {
+    return guard_writes(context_, request, route);
+  };
   http_ = std::make_unique<http::HttpServer>(std::move(options));
 
   context_.runs_dir = config_.data_dir / "runs";

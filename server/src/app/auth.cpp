@@ -35,4 +35,14 @@ std::optional<http::Response> check_token(const ApiContext& context, const http:
   return response;
 }
 
+std::optional<http::Response> guard_writes(const ApiContext& context, const http::Request& request,
+                                           const http::RouteInfo& route) {
+  const std::string& method = route.method;
+  if (method == "GET" || method == "HEAD" || method == "OPTIONS") return std::nullopt;
+  for (const std::string_view open : kPublicWrites) {
+    if (route.template_path == open) return std::nullopt;
+  }
+  return check_token(context, request);
+}
+
 }  // namespace nscd::app

@@ -5,7 +5,6 @@
 #include <optional>
 #include <string>
 
-#include "app/auth.hpp"
 #include "app/route_helpers.hpp"
 #include "jobs/experiment.hpp"
 #include "nscd/api/bed_document.hpp"
@@ -24,7 +23,6 @@ using nlohmann::json;
 constexpr std::size_t kMaxBedBodyBytes = 8u << 20;
 
 Response handle_create_bed(const ApiContext& context, const Request& request) {
-  if (auto denied = check_token(context, request)) return *denied;
   if (auto refused = check_json_type(request)) return *refused;
   Result<json> body = api::parse_json_text(request.body);
   if (!body.ok()) return problem(400, "the body " + body.status().errors().front().message);

@@ -11,7 +11,6 @@
 #include <system_error>
 #include <vector>
 
-#include "app/auth.hpp"
 #include "app/cluster_routes.hpp"
 #include "app/resource_ids.hpp"
 #include "app/route_helpers.hpp"
@@ -88,7 +87,6 @@ bool etag_matches(const std::string& if_none_match, const std::string& etag) {
 }
 
 Response handle_create(const ApiContext& context, const Request& request) {
-  if (auto denied = check_token(context, request)) return *denied;
   if (auto refused = check_json_type(request)) return *refused;
   Result<json> body = api::parse_json_text(request.body);
   if (!body.ok()) return problem(400, "the body " + body.status().errors().front().message);
@@ -405,7 +403,6 @@ Response handle_xdmf(const ApiContext& context, const Request& request) {
 }
 
 Response handle_cancel(const ApiContext& context, const Request& request) {
-  if (auto denied = check_token(context, request)) return *denied;
   const std::string& id = request.path_params.at(0);
   const Transition outcome = context.store->cancel(id);
   if (outcome == Transition::done) {
@@ -425,7 +422,6 @@ Response handle_cancel(const ApiContext& context, const Request& request) {
 }
 
 Response handle_delete(const ApiContext& context, const Request& request) {
-  if (auto denied = check_token(context, request)) return *denied;
   const std::string& id = request.path_params.at(0);
   Result<std::optional<std::string>> study = context.store->study_of_run(id);
   if (!study.ok()) return problem(503, study.status().to_string());

@@ -8,7 +8,6 @@
 #include <system_error>
 #include <vector>
 
-#include "app/auth.hpp"
 #include "app/resource_ids.hpp"
 #include "app/route_helpers.hpp"
 #include "jobs/experiment.hpp"
@@ -121,7 +120,6 @@ Result<json> current_summary(const ApiContext& context, const StudyRecord& study
 }
 
 Response handle_create_study(const ApiContext& context, const Request& request) {
-  if (auto denied = check_token(context, request)) return *denied;
   if (auto refused = check_json_type(request)) return *refused;
   Result<json> body = api::parse_json_text(request.body);
   if (!body.ok()) return problem(400, "the body " + body.status().errors().front().message);
@@ -249,7 +247,6 @@ Response handle_table(const ApiContext& context, const Request& request) {
 }
 
 Response handle_cancel_study(const ApiContext& context, const Request& request) {
-  if (auto denied = check_token(context, request)) return *denied;
   const std::string& id = request.path_params.at(0);
   StudyLookup lookup = find_study(context, id);
   if (lookup.failure) return *lookup.failure;
@@ -280,7 +277,6 @@ Response handle_cancel_study(const ApiContext& context, const Request& request) 
 }
 
 Response handle_delete_study(const ApiContext& context, const Request& request) {
-  if (auto denied = check_token(context, request)) return *denied;
   const std::string& id = request.path_params.at(0);
   std::vector<std::string> removed;
   const Transition outcome = context.store->remove_study(id, removed);

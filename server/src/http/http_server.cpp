@@ -650,7 +650,17 @@ HttpServer::~HttpServer() {
 void HttpServer::add_route(const std::string& method, const std::string& pattern,
                            std::string template_path, const Handler& handler,
                            std::size_t max_body_bytes) {
-  impl_->compiled.push_back({method, std::regex(pattern), handler, max_body_bytes});
+  routes_.push_back({method, pattern, std::move(template_path)});
+  // The guard runs first, for every route alike and on every way in (the bodiless POSTs of
+  // the pre-routing too): no handler has to remember it.
+  const Handler guarded = [handler, guard = options_.guard,
+                           route = routes_.back()](const Request& request) {
+    if (guard) {
+      if (std::optional<Response> refused = guard(request, route)) return *std::move(refused);
+    }
+    return handler(request);
+  };
+  impl_->compiled.push_back({method, std::regex(pattern), guarded, max_body_bytes});
   if (max_body_bytes > 0) impl_->any_body_limit = true;
   if (max_body_bytes > impl_->largest_body) {
     // httplib's own bound only backs up the largest limit; the pre-routing handler refuses a
@@ -658,13 +668,12 @@ void HttpServer::add_route(const std::string& method, const std::string& pattern
     impl_->largest_body = max_body_bytes;
     impl_->server.set_payload_max_length(max_body_bytes);
   }
-  routes_.push_back({method, pattern, std::move(template_path)});
 
-  httplib::Server::Handler adapter = [handler](const httplib::Request& req,
+  httplib::Server::Handler adapter = [guarded](const httplib::Request& req,
                                                httplib::Response& res) {
     std::vector<std::string> params;
     for (std::size_t i = 1; i < req.matches.size(); ++i) params.push_back(req.matches[i].str());
-    serve(handler, req, std::move(params), res);
+    serve(guarded, req, std::move(params), res);
   };
 
   httplib::Server& server = impl_->server;

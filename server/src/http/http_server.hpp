@@ -87,6 +87,10 @@ struct RouteInfo {
   std::string template_path;
 };
 
+/// Asked before a route's handler with the request and the route it matched: an answer it gives
+/// (a refusal) is sent instead of the handler's; nullopt lets the handler answer.
+using RouteGuard = std::function<std::optional<Response>(const Request&, const RouteInfo&)>;
+
 struct HttpOptions {
   std::string host = "127.0.0.1";
   int port = 8080;  ///< 0 picks a free port
@@ -96,6 +100,8 @@ struct HttpOptions {
   std::filesystem::path static_dir;
   /// Threads that serve connections.
   int threads = 8;
+  /// The policy every route passes first (the token of the writes); empty: none.
+  RouteGuard guard;
   /// Where one line per request goes (method, path, status, milliseconds); may be empty.
   /// Query strings and headers are not logged (no token ends up in a log).
   std::function<void(const std::string&)> log;
