@@ -840,6 +840,9 @@ components:
         tilt_steps: {type: integer}
         unconverged_steps: {type: integer, description: Tilt steps that reached max_iterations
             without passing the convergence test.}
+        fallback_steps: {type: integer, description: "Tilt steps on which solver nncg reached
+            max_iterations and Gauss-Seidel solved the step again from the same start (their
+            sweeps count both); 0 with nlgs."}
         episodes_rerun: {type: integer, description: Episodes of motion that died at
             episode_tolerance and were run again at tolerance.}
         max_penetration: {type: number, description: Deepest overlap of two grains over the

@@ -39,6 +39,9 @@ struct World::Impl {
   // this). Empty on one thread: the solver works on bodies.states directly, with the same bits.
   std::vector<std::int32_t> state_slot;  // body (and identity) -> index in solver_states
   std::vector<BodyState> solver_states;
+  // The start of an nncg solve, to solve the step again by Gauss–Seidel if nncg fails.
+  std::vector<BodyState> fallback_states;
+  std::vector<double> fallback_impulses;
   std::vector<Vec2> positions_at_rebuild;
   int steps_since_rebuild = 0;
   bool candidates_stale = true;
@@ -180,10 +183,35 @@ struct World::Impl {
       }
       states = solver_states;
     }
-    detail::GaussSeidelSolver::apply_impulses(contacts.constraints(), states);
-    const detail::SolveReport report =
-        solver.solve(contacts.constraints(), {contacts.group_start(), contacts.batched_end()},
-                     states, settings.friction);
+    const std::span<detail::ContactConstraint> constraints = contacts.constraints();
+    const detail::ContactLayout layout{contacts.group_start(), contacts.batched_end()};
+    const bool accelerated = solver.method() == SolverMethod::nonsmooth_cg;
+    if (accelerated) {
+      fallback_states.assign(states.begin(), states.end());
+      fallback_impulses.resize(2 * constraints.size());
+      for (std::size_t k = 0; k < constraints.size(); ++k) {
+        fallback_impulses[2 * k] = constraints[k].rn;
+        fallback_impulses[2 * k + 1] = constraints[k].rt;
+      }
+    }
+    detail::GaussSeidelSolver::apply_impulses(constraints, states);
+    detail::SolveReport report = solver.solve(constraints, layout, states, settings.friction);
+    if (accelerated && !report.converged) {
+      // nncg failed (it reached its cap, diverging or not): the step is Gauss–Seidel's, from the
+      // same warm start, and the step's sweeps count both solves.
+      std::copy(fallback_states.begin(), fallback_states.end(), states.begin());
+      for (std::size_t k = 0; k < constraints.size(); ++k) {
+        constraints[k].rn = fallback_impulses[2 * k];
+        constraints[k].rt = fallback_impulses[2 * k + 1];
+      }
+      detail::GaussSeidelSolver::apply_impulses(constraints, states);
+      solver.set_method(SolverMethod::gauss_seidel);
+      detail::SolveReport again = solver.solve(constraints, layout, states, settings.friction);
+      solver.set_method(SolverMethod::nonsmooth_cg);
+      again.sweeps += report.sweeps;
+      again.fell_back = true;
+      report = again;
+    }
     if (!state_slot.empty()) {
       for (std::size_t i = 0; i < bodies.states.size(); ++i) {
         bodies.states[i] = solver_states[state_slot[i]];
@@ -219,6 +247,7 @@ struct World::Impl {
     report.sweeps = solve.sweeps;
     report.residual = solve.residual;
     report.converged = solve.converged;
+    report.fell_back = solve.fell_back;
     report.candidates = contacts.size();
     report.active_contacts = static_cast<int>(
         std::count_if(contacts.constraints().begin(), contacts.constraints().end(),

@@ -49,5 +49,31 @@ TEST(AcceleratedSolver, GivesGaussSeidelsVelocities) {
   EXPECT_GT(accelerated.active_contacts().size(), 300u);
 }
 
+// A step on which nncg fails (here: a cap of 40 sweeps, far short of 1e-9) is Gauss–Seidel's,
+// solved again from the same warm start: the same bits as Gauss–Seidel alone, the fall back
+// reported and the sweeps of both solves counted.
+TEST(AcceleratedSolver, AFailedStepFallsBackToGaussSeidel) {
+  const World state = creeping_bed();
+  const auto capped = [&](SolverMethod method, StepReport& report) {
+    WorldSettings settings = state.settings();
+    settings.solver.method = method;
+    settings.solver.max_sweeps = 40;
+    World world = World::restore(settings, state.save_state()).value();
+    EXPECT_TRUE(world.set_solver_tolerance(1e-9).ok());
+    report = world.step();
+    return world.state_hash();
+  };
+  StepReport plain, accelerated;
+  const std::uint64_t reference = capped(SolverMethod::gauss_seidel, plain);
+  const std::uint64_t fallen_back = capped(SolverMethod::nonsmooth_cg, accelerated);
+  EXPECT_FALSE(plain.converged);
+  EXPECT_FALSE(plain.fell_back);
+  EXPECT_TRUE(accelerated.fell_back);
+  EXPECT_FALSE(accelerated.converged);
+  EXPECT_EQ(accelerated.sweeps, 80);
+  EXPECT_EQ(fallen_back, reference);
+  EXPECT_EQ(accelerated.residual, plain.residual);
+}
+
 }  // namespace
 }  // namespace nscd

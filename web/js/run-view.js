@@ -81,16 +81,24 @@ function showRunHeader(run) {
 }
 
 // A run whose solver hit its sweep cap is flagged: its forces (and so its texture) are those of
-// an unconverged solve in those steps.
+// an unconverged solve in those steps; so is one whose nncg solves fell back to Gauss–Seidel.
 function showSolverWarning(run) {
   const warning = $('#view-solver-warning');
   const result = run.result || {};
   const unconverged = result.unconverged_steps;
-  warning.hidden = !(finite(unconverged) && unconverged > 0);
+  const fellBack = finite(result.fallback_steps) ? result.fallback_steps : 0;
+  warning.hidden = !((finite(unconverged) && unconverged > 0) || fellBack > 0);
   if (warning.hidden) return;
   const share = finite(result.tilt_steps) && result.tilt_steps > 0 ? ` (${(100 * unconverged / result.tilt_steps).toFixed(1)} %)` : '';
-  warning.textContent = `Solver: ${unconverged} of ${result.tilt_steps ?? '?'} tilt steps${share} reached the sweep cap ` +
-    `(max_iterations) without converging; the series shows which (Fig. 1, iterations).`;
+  const parts = [];
+  if (finite(unconverged) && unconverged > 0) {
+    parts.push(`${unconverged} of ${result.tilt_steps ?? '?'} tilt steps${share} reached the sweep cap ` +
+      '(max_iterations) without converging; the series shows which (Fig. 1, iterations).');
+  }
+  if (fellBack > 0) {
+    parts.push(`On ${fellBack} step${fellBack > 1 ? 's' : ''} the nncg solver failed and Gauss–Seidel solved the step again.`);
+  }
+  warning.textContent = `Solver: ${parts.join(' ')}`;
 }
 
 export async function renderView() {

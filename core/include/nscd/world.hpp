@@ -84,10 +84,13 @@ struct ContactView {
 
 /// What one step did.
 struct StepReport {
-  std::int64_t step = 0;    ///< index of the step just completed (1 for the first)
-  int sweeps = 0;           ///< Gauss–Seidel sweeps performed
-  double residual = 0.0;    ///< last relative quadratic-mean change of local velocities
-  bool converged = false;   ///< the convergence test passed before max_sweeps
+  std::int64_t step = 0;   ///< index of the step just completed (1 for the first)
+  int sweeps = 0;          ///< Gauss–Seidel sweeps performed
+  double residual = 0.0;   ///< last relative quadratic-mean change of local velocities
+  bool converged = false;  ///< the convergence test passed before max_sweeps
+  /// The accelerated solver (SolverMethod::nonsmooth_cg) reached max_sweeps and the step was
+  /// solved again by Gauss–Seidel from the same start; `sweeps` counts both solves.
+  bool fell_back = false;
   int candidates = 0;       ///< pairs in the solver
   int active_contacts = 0;  ///< pairs with r_n > 0 at the end of the step
   bool rebuilt = false;     ///< the candidate list was rebuilt this step

@@ -351,6 +351,7 @@ struct EpisodeStart {
   std::size_t snapshot_count;
   std::int64_t unconverged_steps;
   double max_penetration;
+  std::int64_t fallback_steps;
 };
 
 double theta_at(const TiltSettings& settings, std::int64_t step) {
@@ -395,6 +396,7 @@ Result<TiltResult> tilt(const TiltSettings& settings, World world, int free_grai
   result.relax_seconds = start.relax_seconds;
   result.tilt_steps = start.step;
   result.unconverged_steps = start.unconverged_steps;
+  result.fallback_steps = start.fallback_steps;
   result.episodes_rerun = start.episodes_rerun;
   result.max_penetration = start.max_penetration;
   TiltProgress progress;
@@ -468,6 +470,7 @@ Result<TiltResult> tilt(const TiltSettings& settings, World world, int free_grai
     saved.snapshots.assign(recent.begin(), recent.end());
     saved.relax_steps = result.relax_steps;
     saved.unconverged_steps = result.unconverged_steps;
+    saved.fallback_steps = result.fallback_steps;
     saved.episodes_rerun = result.episodes_rerun;
     saved.max_penetration = result.max_penetration;
     saved.was_in_episode = was_in_episode;
@@ -486,7 +489,8 @@ Result<TiltResult> tilt(const TiltSettings& settings, World world, int free_grai
                                        static_cast<std::int64_t>(episode_start->series_size),
                                        static_cast<std::int64_t>(episode_start->snapshot_count),
                                        episode_start->unconverged_steps,
-                                       episode_start->max_penetration};
+                                       episode_start->max_penetration,
+                                       episode_start->fallback_steps};
     }
     return saved;
   };
@@ -535,6 +539,7 @@ Result<TiltResult> tilt(const TiltSettings& settings, World world, int free_grai
       recent.resize(episode_start->snapshot_count);
       result.unconverged_steps = episode_start->unconverged_steps;
       result.max_penetration = episode_start->max_penetration;
+      result.fallback_steps = episode_start->fallback_steps;
       result.tilt_steps = step;
       episode_start.reset();
       was_in_episode = true;  // the episode goes on, from its start again
@@ -544,6 +549,7 @@ Result<TiltResult> tilt(const TiltSettings& settings, World world, int free_grai
       continue;
     }
     if (!report.converged) ++result.unconverged_steps;
+    if (report.fell_back) ++result.fallback_steps;
     result.max_penetration = std::max(result.max_penetration, report.max_penetration);
 
     if (step % settings.series_every == 0 || step == total_steps) {
@@ -632,7 +638,7 @@ Result<TiltResult> tilt(const TiltSettings& settings, World world, int free_grai
         // so going back truncates the snapshots, like the series.
         episode_start.emplace(EpisodeStart{world.clone(), onset, step, result.series.size(),
                                            recent.size(), result.unconverged_steps,
-                                           result.max_penetration});
+                                           result.max_penetration, result.fallback_steps});
         // In range: validate() bounds episode_tolerance as the world bounds its tolerance.
         (void)world.set_solver_tolerance(settings.episode_tolerance);
       }
@@ -767,7 +773,7 @@ Result<TiltResult> resume_tilt(const TiltSettings& settings, TiltCheckpoint chec
         std::move(episode_world).value(),
         OnsetDetector(settings.onset, settings.world.time_step, saved.onset), saved.step,
         static_cast<std::size_t>(saved.series_size), static_cast<std::size_t>(saved.snapshot_count),
-        saved.unconverged_steps, saved.max_penetration});
+        saved.unconverged_steps, saved.max_penetration, saved.fallback_steps});
   }
   return tilt(settings, std::move(world).value(), free_grains, std::move(checkpoint),
               std::move(episode_start), observer);

@@ -96,6 +96,8 @@ struct SolveReport {
   int sweeps = 0;
   double residual = 0.0;
   bool converged = false;
+  /// nncg reached its cap and the step was solved again by Gauss–Seidel from the same start.
+  bool fell_back = false;
 };
 
 /// The sums of one convergence check over a group of contacts.
@@ -125,6 +127,8 @@ class GaussSeidelSolver {
   GaussSeidelSolver& operator=(const GaussSeidelSolver&) = delete;
 
   void set_tolerance(double tolerance) { settings_.tolerance = tolerance; }
+  void set_method(SolverMethod method) { settings_.method = method; }
+  SolverMethod method() const { return settings_.method; }
   /// The generator of the shuffled order, saved and restored with a checkpoint.
   std::uint64_t random_state() const { return random_.state(); }
   void set_random_state(std::uint64_t state) { random_ = Random(state); }

@@ -359,6 +359,7 @@ nlohmann::json run_result_json(const ExperimentOutcome& outcome, double wall_sec
       {"relax_steps", r.relax_steps},
       {"tilt_steps", r.tilt_steps},
       {"unconverged_steps", r.unconverged_steps},
+      {"fallback_steps", r.fallback_steps},
       {"episodes_rerun", r.episodes_rerun},
       {"max_penetration", r.max_penetration},
       {"tilt_rate_per_time", outcome.tilt_rate_per_time},

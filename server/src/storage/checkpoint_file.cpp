@@ -373,10 +373,20 @@ Result<CycleState> read_cycle(hid_t file) {
   return cycle;
 }
 
+// A counter added after the format's first version: 0 in a checkpoint written before it.
+bool read_count(hid_t object, const char* name, std::int64_t& out) {
+  if (H5Aexists(object, name) <= 0) {
+    out = 0;
+    return true;
+  }
+  return read_attribute(object, name, out);
+}
+
 void write_tilt(Writer& w, hid_t file, const TiltCheckpoint& tilt) {
   w.attribute(file, "step", tilt.step);
   w.attribute(file, "relax_steps", tilt.relax_steps);
   w.attribute(file, "unconverged_steps", tilt.unconverged_steps);
+  w.attribute(file, "fallback_steps", tilt.fallback_steps);
   w.attribute(file, "episodes_rerun", std::int64_t{tilt.episodes_rerun});
   w.attribute(file, "max_penetration", tilt.max_penetration);
   w.attribute(file, "was_in_episode", std::int64_t{tilt.was_in_episode});
@@ -406,6 +416,7 @@ void write_tilt(Writer& w, hid_t file, const TiltCheckpoint& tilt) {
     w.attribute(group.get(), "snapshot_count", episode.snapshot_count);
     w.attribute(group.get(), "unconverged_steps", episode.unconverged_steps);
     w.attribute(group.get(), "max_penetration", episode.max_penetration);
+    w.attribute(group.get(), "fallback_steps", episode.fallback_steps);
     write_world(w, group.get(), episode.world);
     write_onset(w, group.get(), episode.onset);
   }
@@ -432,7 +443,9 @@ Status read_tilt(hid_t file, TiltCheckpoint& tilt) {
                   read_attribute(file, "bed_settle_steps", bed.settle_steps) &&
                   read_attribute(file, "bed_settled", settled) &&
                   read_attribute(file, "bed_final_energy", bed.final_energy);
-  if (!ok) return Status::failure("checkpoint", "its attributes are damaged");
+  if (!ok || !read_count(file, "fallback_steps", tilt.fallback_steps)) {
+    return Status::failure("checkpoint", "its attributes are damaged");
+  }
   tilt.episodes_rerun = static_cast<int>(episodes_rerun);
   tilt.was_in_episode = was_in_episode != 0;
   tilt.rerunning = rerunning != 0;
@@ -476,7 +489,8 @@ Status read_tilt(hid_t file, TiltCheckpoint& tilt) {
         read_attribute(group.get(), "series_size", episode.series_size) &&
         read_attribute(group.get(), "snapshot_count", episode.snapshot_count) &&
         read_attribute(group.get(), "unconverged_steps", episode.unconverged_steps) &&
-        read_attribute(group.get(), "max_penetration", episode.max_penetration);
+        read_attribute(group.get(), "max_penetration", episode.max_penetration) &&
+        read_count(group.get(), "fallback_steps", episode.fallback_steps);
     if (!episode_ok) return Status::failure("checkpoint", "its episode start is damaged");
     Result<WorldState> episode_world = read_world(group.get());
     if (!episode_world.ok()) return episode_world.status();

@@ -166,6 +166,7 @@ struct TiltCheckpoint {
   std::vector<std::shared_ptr<const Snapshot>> snapshots;
   std::int64_t relax_steps = 0;
   std::int64_t unconverged_steps = 0;
+  std::int64_t fallback_steps = 0;
   int episodes_rerun = 0;
   double max_penetration = 0.0;
   bool was_in_episode = false;
@@ -184,6 +185,7 @@ struct TiltCheckpoint {
     std::int64_t snapshot_count = 0;
     std::int64_t unconverged_steps = 0;
     double max_penetration = 0.0;
+    std::int64_t fallback_steps = 0;
   };
   std::optional<EpisodeStart> episode_start;
   /// Present when the run has cycles.
@@ -225,6 +227,9 @@ struct TiltResult {
   std::int64_t relax_steps = 0;
   std::int64_t tilt_steps = 0;
   std::int64_t unconverged_steps = 0;  ///< tilt steps that reached the sweep cap
+  /// Tilt steps on which the accelerated solver failed and Gauss–Seidel solved the step again
+  /// (StepReport::fell_back); 0 with nlgs.
+  std::int64_t fallback_steps = 0;
   int episodes_rerun = 0;  ///< episodes that died at episode_tolerance, rerun at the tolerance
   double max_penetration = 0.0;  ///< deepest overlap over the tilt, in D
   double bed_seconds = 0.0;      ///< 0 when the bed came from a cache
