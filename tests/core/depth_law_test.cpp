@@ -58,6 +58,10 @@ TEST(DepthLaw, WhatTheLawCannotFitIsRefused) {
   EXPECT_FALSE(fit_depth_law(std::vector<DepthPoint>{{22, 10}, {25, 5}}).has_value());
   EXPECT_FALSE(fit_depth_law(std::vector<DepthPoint>{{22, 10}, {25, -5}, {28, 2}}).has_value());
   EXPECT_FALSE(fit_depth_law(std::vector<DepthPoint>{{0, 10}, {25, 5}, {28, 2}}).has_value());
+  // Slopes that spread more with depth (the 50 D wide beds' theta_start at 10.6, 20.5 and
+  // 38.9 D, docs/avalanches.md): the law bends the other way.
+  EXPECT_FALSE(fit_depth_law(std::vector<DepthPoint>{{23.32, 10.6}, {22.49, 20.5}, {20.25, 38.9}})
+                   .has_value());
 }
 
 }  // namespace

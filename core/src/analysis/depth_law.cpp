@@ -90,6 +90,12 @@ std::optional<DepthLawFit> fit_depth_law(std::span<const DepthPoint> points) {
   for (const double t : tangents) {
     if (!(x[0] < t && t < x[1])) return std::nullopt;
   }
+  // Points the law cannot bend through (their slopes spread more with depth, not less) send
+  // theta_1 towards -90 degrees, theta_2 towards 90 or A to 0 or without bound: no fit.
+  if (!(x[0] > 0.0 && std::atan(x[1]) < radians(89.0) && x[2] > 0.0 && std::isfinite(x[2]) &&
+        x[2] < 1e6)) {
+    return std::nullopt;
+  }
 
   Eigen::VectorXd r(residuals.values());
   residuals(x, r);

@@ -32,8 +32,10 @@ struct DepthLawFit {
 };
 
 /// The fit of `points`; nullopt with fewer than three points, any slope outside (0, 90)
-/// degrees or depth not positive, or when the optimum leaves theta_1 < theta < theta_2 for
-/// some point (the law has no branch through it).
+/// degrees or depth not positive, when the optimum leaves theta_1 < theta < theta_2 for some
+/// point (the law has no branch through it), or when it runs off to theta_1 <= 0, theta_2 >= 89
+/// degrees, A <= 0 or A >= 1e6 (points whose slopes spread more with depth, which the law
+/// cannot bend through).
 std::optional<DepthLawFit> fit_depth_law(std::span<const DepthPoint> points);
 
 /// h(theta) of a fit, in D; +inf at or below theta_1, 0 at or above theta_2.
