@@ -369,6 +369,54 @@ TEST(RunFile, SeriesReadBackExactly) {
   }
 }
 
+// A run file's large datasets are chunked, shuffled and deflated, and read back to the bits;
+// the small ones stay contiguous.
+TEST(RunFile, LargeDatasetsAreCompressedAndReadBackExactly) {
+  TiltResult result;
+  for (int k = 0; k < 12000; ++k) {
+    SeriesPoint point{};
+    point.step = k;
+    point.theta = 1e-3 * k;
+    point.kinetic_energy = 1e-9 * (1.0 + std::sin(0.01 * k));
+    point.sweeps = 5 + k % 7;
+    result.series.push_back(point);
+  }
+  TemporaryFolder folder;
+  const fs::path file = folder.path() / "large.h5";
+  storage::RunFileContent content;
+  content.params_json = "{}";
+  content.program_version = "test";
+  content.result = &result;
+  ASSERT_TRUE(storage::write_run_file(file, content).ok());
+
+  const hid_t h5 = H5Fopen(file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  ASSERT_GE(h5, 0);
+  const hid_t set = H5Dopen2(h5, "series/theta", H5P_DEFAULT);
+  const hid_t creation = H5Dget_create_plist(set);
+  EXPECT_EQ(H5Pget_layout(creation), H5D_CHUNKED);
+  std::vector<H5Z_filter_t> filters;
+  for (int f = 0; f < H5Pget_nfilters(creation); ++f) {
+    unsigned flags = 0;
+    std::size_t count = 0;
+    filters.push_back(H5Pget_filter2(creation, static_cast<unsigned>(f), &flags, &count, nullptr, 0,
+                                     nullptr, nullptr));
+  }
+  EXPECT_EQ(filters, (std::vector<H5Z_filter_t>{H5Z_FILTER_SHUFFLE, H5Z_FILTER_DEFLATE}));
+  // Deflated: far smaller than its 96,000 bytes.
+  EXPECT_LT(H5Dget_storage_size(set), 48000u);
+  H5Pclose(creation);
+  H5Dclose(set);
+  H5Fclose(h5);
+
+  const std::vector<SeriesPoint> back = storage::read_series(file).value();
+  ASSERT_EQ(back.size(), result.series.size());
+  for (std::size_t k = 0; k < back.size(); ++k) {
+    ASSERT_EQ(back[k].theta, result.series[k].theta);
+    ASSERT_EQ(back[k].kinetic_energy, result.series[k].kinetic_energy);
+    ASSERT_EQ(back[k].sweeps, result.series[k].sweeps);
+  }
+}
+
 TEST(BedCache, RunDifferingOnlyInFrictionReusesTheBed) {
   const TinyRun& run = tiny();
   EXPECT_FALSE(run.outcome.bed_from_cache);

@@ -56,6 +56,14 @@ class Id {
 class Writer {
  public:
   bool ok = true;
+  /// 0: every dataset contiguous. 1 to 9: the datasets of kCompressedFrom elements or more are
+  /// chunked, byte-shuffled and deflated at this level (SPEC section 5 allows it; HDF5 readers,
+  /// h5py and ParaView's included, undo it themselves).
+  int deflate_level = 0;
+  static constexpr hsize_t kCompressedFrom = 4096;
+  /// Elements per chunk, about 64 KiB of doubles: large enough for deflate, small enough that
+  /// a reader of a few rows reads little.
+  static constexpr hsize_t kChunkElements = 8192;
 
   Id group(hid_t parent, const char* name) {
     Id id(H5Gcreate2(parent, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
@@ -67,8 +75,18 @@ class Writer {
   void dataset(hid_t parent, const char* name, hid_t type, const T* data, hsize_t rows,
                hsize_t columns = 1) {
     const hsize_t dims[2] = {rows, columns};
-    Id space(H5Screate_simple(columns == 1 ? 1 : 2, dims, nullptr), H5Sclose);
-    Id set(H5Dcreate2(parent, name, type, space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+    const int rank = columns == 1 ? 1 : 2;
+    Id space(H5Screate_simple(rank, dims, nullptr), H5Sclose);
+    Id creation(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
+    if (deflate_level > 0 && rows * columns >= kCompressedFrom &&
+        H5Zfilter_avail(H5Z_FILTER_DEFLATE) > 0 && H5Zfilter_avail(H5Z_FILTER_SHUFFLE) > 0) {
+      const hsize_t chunk[2] = {std::min(rows, std::max<hsize_t>(1, kChunkElements / columns)),
+                                columns};
+      ok = ok && creation.ok() && H5Pset_chunk(creation.get(), rank, chunk) >= 0 &&
+           H5Pset_shuffle(creation.get()) >= 0 &&
+           H5Pset_deflate(creation.get(), static_cast<unsigned>(deflate_level)) >= 0;
+    }
+    Id set(H5Dcreate2(parent, name, type, space.get(), H5P_DEFAULT, creation.get(), H5P_DEFAULT),
            H5Dclose);
     ok = ok && space.ok() && set.ok();
     if (ok && rows * columns > 0) {

@@ -188,6 +188,9 @@ const char* group_name(SnapshotGroup group) {
 
 Status write_run_file(const std::filesystem::path& path, const RunFileContent& content) {
   Status written = hdf5::write_atomically(path, "run", [&](Writer& w, hid_t file) {
+    // The snapshots, the survey and the series: 29 to 67 MB uncompressed at paper size
+    // (docs/operations.md has the sizes and times).
+    w.deflate_level = kRunFileDeflateLevel;
     w.attribute(file, "params_json", content.params_json);
     // Each parameter also as its own root attribute, for h5py users.
     const nlohmann::json params = nlohmann::json::parse(content.params_json, nullptr, false);

@@ -15,6 +15,7 @@
 //                     attribute "end", and "document": the exact JSON of /runs/{id}/avalanches
 //   /texture          the statistics of SPEC section 3 as datasets and attributes (a null of
 //                     the JSON is NaN here), and "document": the exact JSON the API serves
+// The datasets of 4096 elements or more are chunked, shuffled and deflated (level 4).
 // Files are written under a temporary name and renamed into place (partial_files.hpp), so a
 // reader never sees a partial file.
 #pragma once
@@ -48,6 +49,9 @@ struct RunFileContent {
 /// The two groups of snapshots of a run file: the window's (/snapshots, those the texture
 /// pools) and the survey's (/survey, absent from files written before it: read as empty).
 enum class SnapshotGroup { window, survey };
+
+/// The deflate level of a run file's large datasets (chunked and byte-shuffled first).
+inline constexpr int kRunFileDeflateLevel = 4;
 
 Status write_run_file(const std::filesystem::path& path, const RunFileContent& content);
 
