@@ -444,7 +444,9 @@ Status validate_except(const RunParams& params, const std::set<std::string>& ski
                                         format_number(params.onset_energy) + ", 10] m g D");
   }
   if (good("height") && params.height > 0.0) {
-    if (params.height < 2.0) {
+    if (!params.bed.empty()) {
+      status.add("height", "must be 0 with an uploaded bed, whose grains are its own");
+    } else if (params.height < 2.0) {
       status.add("height", "must be 0 (grains sets the bed) or a number in [2, 200] D");
     } else if (good("width") && good("size_ratio")) {
       const int grains = grains_for_height(params.height, params.width, params.size_ratio);

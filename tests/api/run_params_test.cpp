@@ -462,6 +462,9 @@ TEST(RunParams, HeightSetsTheGrainsAndIsRefusedBesideThem) {
   const Status both = errors_of({{"height", 40}, {"grains", 2056}});
   ASSERT_EQ(both.errors().size(), 1u) << both.to_string();
   EXPECT_EQ(both.errors()[0].field, "height");
+  const Status uploaded = errors_of({{"height", 40}, {"bed", "0123456789abcdef"}});
+  ASSERT_EQ(uploaded.errors().size(), 1u) << uploaded.to_string();
+  EXPECT_EQ(uploaded.errors()[0].field, "height");
   // Without a height, grains sets the bed as before, and null is no height.
   EXPECT_EQ(parse_run_params({{"height", nullptr}, {"grains", 300}}).value().grains, 300);
   EXPECT_EQ(parse_run_params({{"height", 0}, {"grains", 300}}).value().grains, 300);

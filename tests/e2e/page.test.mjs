@@ -258,6 +258,10 @@ test('the page loads without console errors and lists the runs, newest first', a
   assert.deepEqual(ids.slice(0, 2), [runs.other.id, runs.main.id], 'newest first');
   // Every parameter of the form is prefilled with the server's default.
   const { body: defaults } = await apiJson('GET', '/params');
+  // The page's parameter table (web/js/params.js) is the server's: the same fields, no more.
+  const formFields = await page.locator('#launch-form [id^="param-"]').evaluateAll(
+    (inputs) => inputs.map((input) => input.id.slice('param-'.length)).sort());
+  assert.deepEqual(formFields, Object.keys(defaults.schema.properties).sort(), 'the form\'s fields are /params\' fields');
   for (const [name, value] of Object.entries(defaults.defaults)) {
     const input = page.locator(`#param-${name}`);
     assert.equal(await input.count(), 1, `form field ${name}`);

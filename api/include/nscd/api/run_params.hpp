@@ -40,7 +40,8 @@ struct RunParams {
   /// The bed's depth in D, an alternative to `grains` at the given width: grains_for_height
   /// grains (the bed's measured height is in the result's bed). 0: `grains` sets the bed.
   /// Range 0 or [2, 200], the grains it gives within [10, 20000]; refused with `grains` in the
-  /// same body. In the run's parameters (to_json) with `height`, `grains` is left out.
+  /// same body, and with an uploaded `bed`. In the run's parameters (to_json) with `height`,
+  /// `grains` is left out.
   double height = 0.0;
   /// d_max / d_min. Range [1, 3]. Paper: 1.5.
   double size_ratio = 1.5;
