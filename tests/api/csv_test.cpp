@@ -42,7 +42,8 @@ TEST(Csv, AvalanchesHaveOneRowEachAndKeepTheirProfilesInTheJson) {
   EXPECT_EQ(first["hysteresis"], 2.25);
   EXPECT_EQ(first["peak_profile"]["y"], nlohmann::json({0.5, 1.5, 2.5}));
   EXPECT_EQ(first["profiles"][0]["vx"], nlohmann::json({0.0, 0.25}));
-  const nlohmann::json summary = api::avalanche_summary(doc);
+  const nlohmann::json summary =
+      api::avalanches_to_json({a}, TiltEnd::cycles, api::AvalancheProfiles::without);
   EXPECT_FALSE(summary["avalanches"][0].contains("profiles"));
   EXPECT_FALSE(summary["avalanches"][0].contains("peak_profile"));
   EXPECT_EQ(summary["avalanches"][0]["mobilised"], 42);

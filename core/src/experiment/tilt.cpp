@@ -359,10 +359,10 @@ double theta_at(const TiltSettings& settings, std::int64_t step) {
                   settings.theta_start + static_cast<double>(step) * settings.tilt_rate);
 }
 
-// The slope of a step in the cycles: each phase tilts at tilt_rate from where it began, so that
-// its slopes do not carry the rounding of the phases before.
+// The slope of a step in the cycles: each phase turns at its own rate from where it began, so
+// that its slopes do not carry the rounding of the phases before.
 double cycle_theta(const TiltSettings& settings, const CycleState& cycle, std::int64_t step) {
-  const double turned = static_cast<double>(step - cycle.phase_step) * settings.tilt_rate;
+  const auto steps = static_cast<double>(step - cycle.phase_step);
   switch (cycle.phase) {
     case CyclePhase::first_rise:
       return theta_at(settings, step);
@@ -371,10 +371,10 @@ double cycle_theta(const TiltSettings& settings, const CycleState& cycle, std::i
     case CyclePhase::back: {
       const double rate =
           settings.tilt_back_rate > 0.0 ? settings.tilt_back_rate : settings.tilt_rate;
-      return std::max(0.0, cycle.phase_theta - static_cast<double>(step - cycle.phase_step) * rate);
+      return std::max(0.0, cycle.phase_theta - steps * rate);
     }
     case CyclePhase::rise:
-      return std::min(settings.theta_max, cycle.phase_theta + turned);
+      return std::min(settings.theta_max, cycle.phase_theta + steps * settings.tilt_rate);
   }
   return cycle.phase_theta;
 }
@@ -496,6 +496,8 @@ Result<TiltResult> tilt(const TiltSettings& settings, World world, int free_grai
   };
 
   double theta = cycle ? cycle_theta(settings, *cycle, start.step) : theta_at(settings, start.step);
+  // The mean kinetic energy per free grain after the last step (the world's, on a resume).
+  double energy = world.kinetic_energy() / free_grains;
   bool stopped = false;
   TiltEnd end = TiltEnd::theta_max;
   auto episode_clock = Clock::now();
@@ -508,7 +510,7 @@ Result<TiltResult> tilt(const TiltSettings& settings, World world, int free_grai
       theta = cycle_theta(settings, *cycle, step);
       // After an onset the flow is solved at the episode tolerance while it moves (as the
       // avalanche of a run without cycles), the rest and the rise at the tolerance.
-      const bool moving = world.kinetic_energy() / free_grains > settings.onset.energy;
+      const bool moving = energy > settings.onset.energy;
       const bool loose = loosen_episodes && phase != CyclePhase::rise && moving;
       (void)world.set_solver_tolerance(loose ? settings.episode_tolerance
                                              : settings.world.solver.tolerance);
@@ -520,7 +522,7 @@ Result<TiltResult> tilt(const TiltSettings& settings, World world, int free_grai
     if (tighten) (void)world.set_solver_tolerance(settings.snapshot_tolerance);
     const StepReport report = world.step();
     if (tighten) (void)world.set_solver_tolerance(settings.world.solver.tolerance);
-    const double energy = world.kinetic_energy() / free_grains;
+    energy = world.kinetic_energy() / free_grains;
     if (phase == CyclePhase::first_rise) {
       onset.observe(theta, step, energy);
       if (onset.in_episode() && !was_in_episode) episode_clock = Clock::now();
@@ -545,6 +547,7 @@ Result<TiltResult> tilt(const TiltSettings& settings, World world, int free_grai
       was_in_episode = true;  // the episode goes on, from its start again
       rerunning = true;
       ++result.episodes_rerun;
+      energy = world.kinetic_energy() / free_grains;
       if (cycle) start_track(step, theta_at(settings, step));
       continue;
     }

@@ -312,14 +312,6 @@ nlohmann::json precursors_json(const std::vector<Precursor>& precursors) {
   return list;
 }
 
-// The avalanches of the result: those of the document without their profiles (GET
-// /runs/{id}/avalanches has them); none for an outcome without the document.
-nlohmann::json avalanche_list(const std::string& document) {
-  const nlohmann::json summary = api::avalanche_summary(api::parse_or_null(document));
-  if (!summary.is_object() || !summary.contains("avalanches")) return nlohmann::json::array();
-  return summary.at("avalanches");
-}
-
 }  // namespace
 
 // A strong ETag of a document: the quoted 64-bit FNV-1a of its bytes.
@@ -349,7 +341,9 @@ nlohmann::json run_result_json(const ExperimentOutcome& outcome, double wall_sec
         {"settle_steps", r.bed.settle_steps},
         {"fabric", api::parse_or_null(outcome.bed_fabric_json)}}},
       {"end", std::string(to_string(r.end))},
-      {"avalanches", avalanche_list(outcome.avalanches_json)},
+      // Without their profiles: GET /runs/{id}/avalanches has them.
+      {"avalanches",
+       api::avalanches_to_json(r.avalanches, r.end, api::AvalancheProfiles::without)["avalanches"]},
       {"precursors", precursors_json(r.precursors)},
       {"precursor_bursts", api::precursor_bursts_to_json(outcome.clusters.precursors)},
       {"survey_snapshots", r.survey.size()},

@@ -1,5 +1,5 @@
 // The avalanches of a run with cycles as the API serves them (GET /runs/{id}/avalanches, the
-// run file's /avalanches/document, the run result's summary):
+// run file's /avalanches/document, and without the profiles the run result's `avalanches`):
 //   {"end": "theta_max" | "onset" | "cycles" | "arrest_time_max",
 //    "avalanches": [{"index", "theta_start", "theta_stop", "hysteresis", "start_step",
 //      "stop_step", "duration", "peak_energy", "theta_peak", "peak_time", "energy_released",
@@ -9,6 +9,7 @@
 // Units of SPEC section 1; hysteresis = theta_start - theta_stop.
 #pragma once
 
+#include <cstdint>
 #include <nlohmann/json.hpp>
 #include <vector>
 
@@ -17,10 +18,12 @@
 
 namespace nscd::api {
 
-/// The whole document, profiles included.
-nlohmann::json avalanches_to_json(const std::vector<Avalanche>& avalanches, TiltEnd end);
+/// Whether the avalanches carry their velocity profiles: the document of /avalanches does, the
+/// run's result does not (it is listed with every run).
+enum class AvalancheProfiles : std::uint8_t { with, without };
 
-/// The document without its profiles: what the run's result carries.
-nlohmann::json avalanche_summary(const nlohmann::json& document);
+/// The document.
+nlohmann::json avalanches_to_json(const std::vector<Avalanche>& avalanches, TiltEnd end,
+                                  AvalancheProfiles profiles = AvalancheProfiles::with);
 
 }  // namespace nscd::api
