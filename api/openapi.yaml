@@ -22,6 +22,11 @@ info:
     reads need none, unless the server also runs with `--reads token`: then every GET under
     /runs, /studies and /beds needs it too (`/healthz`, `/params` and the page stay open).
 
+    JSON, CSV and text answers of 1 KiB or more are compressed with brotli or gzip when the
+    request's `Accept-Encoding` accepts one (brotli first); they say `Vary: Accept-Encoding`,
+    and a compressed answer's ETag is the identity's with the coding appended inside the
+    quotes (`"abc"` becomes `"abc-gzip"`). `If-None-Match` takes either.
+
     Units: lengths in the mean grain diameter D, time in sqrt(D/g), energies in m g D, angles
     in degrees. Times are RFC 3339 in UTC with milliseconds.
 servers:
@@ -38,6 +43,32 @@ paths:
               schema: {$ref: "#/components/schemas/Health"}
         "503":
           description: The database does not answer.
+  /metrics:
+    get:
+      summary: The service's metrics, in Prometheus's text exposition format.
+      description: |
+        Counters and histograms since the server started: `granular_http_requests_total`
+        and `granular_http_request_duration_seconds` (by route, as its path here, method
+        and status), `granular_runs_finished_total` (by status),
+        `granular_run_phase_seconds` (the wall time of succeeded runs by phase: bed, relax,
+        tilt, avalanche, analysis, write, total), `granular_reclaimed_bytes_total` (run files
+        deleted). Gauges read at the scrape: `granular_runs` (by status),
+        `granular_queue_depth`, `granular_workers`, `granular_workers_busy`,
+        `granular_run_step` and `granular_run_steps_per_second` (per running run),
+        `granular_disk_bytes` (by kind: run_files, checkpoints, beds, database).
+        Needs the token whenever the server has one.
+      security: [{bearer: []}, {}]
+      responses:
+        "200":
+          description: The exposition (text format 0.0.4).
+          content:
+            text/plain:
+              schema: {type: string}
+        "401":
+          description: The server has a token and the request does not carry it.
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
   /params:
     get:
       summary: The default run parameters and their JSON Schema (for forms).

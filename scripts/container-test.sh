@@ -3,10 +3,13 @@
 # from a Debian bookworm base, its server answers /healthz and its HEALTHCHECK, runs a small
 # experiment to the end, serves its texture, runs as a non-root user and keeps its run files
 # in the /data volume, where a second container finds them after a graceful stop and
-# resumes the run that the stop interrupted.
+# resumes the run that the stop interrupted. Then docker/compose.yaml is brought up with
+# podman-compose on the same image, and a real Prometheus (Debian's, beside it on the host)
+# scrapes its /metrics: a PromQL query sees the run counter move after a POST.
 #   usage: scripts/container-test.sh        (ctest: container.image, label container)
 # Exit 77 (skipped) when containers cannot run here; 1 on any failure. Stages and their wall
-# times: base (find or make the base image), build (podman build), run (the checks).
+# times: base (find or make the base image), build (podman build), run (the checks), compose
+# (podman-compose and Prometheus).
 #   GRANULAR_CONTAINER_BASE=IMAGE   build from IMAGE instead of the bookworm base found or
 #                                   made (the probe still runs on that one)
 # The images are left in podman's storage, so a second run reuses the base and the layers;
@@ -49,6 +52,11 @@ cleanup() {
   for c in "$container" "$container2"; do
     podman rm -f -t 2 "$c" >/dev/null 2>&1 || true
   done
+  if [ -n "${prometheus_pid:-}" ]; then kill "$prometheus_pid" 2>/dev/null || true; fi
+  if [ -f "$work/override.yaml" ]; then
+    podman-compose -p "$tag" -f docker/compose.yaml -f "$work/override.yaml" down -v \
+      >/dev/null 2>&1 || true
+  fi
   [ "$created_volume" = 0 ] || podman volume rm -f "$volume" >/dev/null 2>&1 || true
   if [ -n "$rootfs" ]; then
     # debootstrap mounts proc and sys in its target; never delete through a mount left behind.
@@ -312,6 +320,69 @@ do
   sleep 0.2
 done
 echo "... and resumes run $slow_id from its checkpoint"
+end
+
+# ---------------------------------------------------------------------------------------
+begin compose
+command -v podman-compose >/dev/null || fail "podman-compose is not installed (scripts/setup.sh)"
+command -v prometheus >/dev/null || fail "prometheus is not installed (scripts/setup.sh)"
+free_port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'; }
+compose_port=$(free_port)
+# The compose file as a user has it, with this machine's runtime and limits (the probe's) and
+# the image just built: podman-compose 1.0.3 merges the second file over the first.
+{
+  echo "services:"
+  echo "  granular:"
+  echo "    image: $image"
+  if [ ${#run_args[@]} -gt 0 ]; then
+    echo "    ulimits:"
+    echo "      nofile: {soft: $nofile, hard: $nofile}"
+    echo "      nproc: {soft: 4096, hard: 4096}"
+  fi
+} >"$work/override.yaml"
+compose_run=()
+[ ${#runtime_args[@]} -eq 0 ] || compose_run=(--podman-run-args "${runtime_args[*]}")
+GRANULAR_HOST_PORT=$compose_port podman-compose "${compose_run[@]}" -p "$tag" \
+  -f docker/compose.yaml -f "$work/override.yaml" up -d --no-build >"$work/compose.log" 2>&1 ||
+  fail "podman-compose up failed: $(tail -3 "$work/compose.log")"
+compose_url="http://127.0.0.1:$compose_port"
+deadline=$((SECONDS + 60))
+until curl -fsS --max-time 2 "$compose_url/healthz" >/dev/null 2>&1; do
+  [ $SECONDS -lt $deadline ] || fail "the compose service does not answer on $compose_url"
+  sleep 0.2
+done
+echo "podman-compose: docker/compose.yaml up, serving on $compose_url"
+
+prometheus_port=$(free_port)
+cat >"$work/prometheus.yml" <<YAML
+global: {scrape_interval: 1s, evaluation_interval: 1s}
+scrape_configs:
+  - job_name: granular-compose
+    static_configs: [{targets: ["127.0.0.1:$compose_port"]}]
+YAML
+prometheus --config.file="$work/prometheus.yml" --storage.tsdb.path="$work/tsdb" \
+  --web.listen-address="127.0.0.1:$prometheus_port" >"$work/prometheus.log" 2>&1 &
+prometheus_pid=$!
+promql() { # query -> the first result's value, or nothing
+  curl -fsS --max-time 5 "http://127.0.0.1:$prometheus_port/api/v1/query" \
+    --data-urlencode "query=$1" 2>/dev/null | jq -r '.data.result[0].value[1] // empty'
+}
+wait_promql() { # query expected-value what
+  local deadline=$((SECONDS + 60))
+  until [ "$(promql "$1")" = "$2" ]; do
+    [ $SECONDS -lt $deadline ] || fail "$3: PromQL $1 gave '$(promql "$1")', expected $2"
+    sleep 0.5
+  done
+}
+posts='sum(granular_http_requests_total{route="/runs",method="POST"}) or vector(0)'
+wait_promql 'up{job="granular-compose"}' 1 "Prometheus scrapes the compose service"
+wait_promql "$posts" 0 "no POST yet"
+compose_id=$(curl -fsS --max-time 30 -X POST -H 'Content-Type: application/json' \
+  -d "$run_params" "$compose_url/runs" | jq -r .id)
+[ -n "$compose_id" ] || fail "POST /runs to the compose service"
+wait_promql "$posts" 1 "the POST counted"
+wait_promql 'granular_runs_finished_total{status="succeeded"}' 1 "the run finished"
+echo "Prometheus: POST /runs counted and run $compose_id finished, seen through PromQL"
 end
 
 echo "PASS: $image"

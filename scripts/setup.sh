@@ -8,11 +8,14 @@
 #   scripts/setup.sh --runtime  only what the built server needs to run
 set -euo pipefail
 
-runtime_packages=(libcpp-httplib0.11 libhdf5-103-1 libsqlite3-0 curl ca-certificates)
+runtime_packages=(
+  libcpp-httplib0.11 libhdf5-103-1 libsqlite3-0 libprometheus-cpp-core1.0 libbrotli1 zlib1g curl ca-certificates
+)
 
 build_packages=(
   build-essential cmake ninja-build pkg-config git
   libeigen3-dev libcpp-httplib-dev nlohmann-json3-dev libsqlite3-dev libhdf5-dev
+  prometheus-cpp-dev libbrotli-dev zlib1g-dev
 )
 
 test_packages=(
@@ -41,6 +44,9 @@ test_packages=(
   # so that podman's "crun | runc" dependency is not met by crun alone: crun starts no
   # container on a host with cgroups in hybrid mode (the project's machine), runc does.
   podman runc debootstrap
+  # The operations suite (tests/reliability/operations.py): a real Prometheus scrapes
+  # /metrics; podman-compose brings docker/compose.yaml up.
+  prometheus podman-compose
 )
 
 case "${1:-}" in

@@ -36,10 +36,21 @@ granular_unity_build(granular)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CPPHTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
 find_package(SQLite3 REQUIRED)
+# GET /metrics: Debian's prometheus-cpp, its core only (the registry and the text format; the
+# HTTP layer serves it).
+find_package(prometheus-cpp CONFIG REQUIRED)
+# The compressed answers (src/http/compression.cpp): zlib's gzip and brotli's encoder, the
+# libraries Debian's httplib is itself built with.
+find_package(ZLIB REQUIRED)
+pkg_check_modules(BROTLIENC REQUIRED IMPORTED_TARGET libbrotlienc)
 
 add_library(nscd_server_lib
   src/app/api_routes.cpp
   src/app/auth.cpp
+  src/app/metrics.cpp
+  src/app/retention.cpp
+  src/app/backup.cpp
+  src/app/maintenance.cpp
   src/app/bed_routes.cpp
   src/app/resource_ids.cpp
   src/app/run_routes.cpp
@@ -49,6 +60,7 @@ add_library(nscd_server_lib
   src/app/cluster_routes.cpp
   src/app/application.cpp
   src/app/route_helpers.cpp
+  src/http/compression.cpp
   src/http/http_server.cpp
   src/jobs/worker_pool.cpp
   src/jobs/command.cpp
@@ -68,7 +80,8 @@ set_source_files_properties(src/http/http_server.cpp PROPERTIES SKIP_UNITY_BUILD
 target_include_directories(nscd_server_lib PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/src>)
 target_link_libraries(nscd_server_lib
   PUBLIC nscd::jobs SQLite::SQLite3 Threads::Threads
-  PRIVATE PkgConfig::CPPHTTPLIB granular_warnings granular_sanitizers)
+  PRIVATE PkgConfig::CPPHTTPLIB PkgConfig::BROTLIENC ZLIB::ZLIB prometheus-cpp::core
+          granular_warnings granular_sanitizers)
 granular_unity_build(nscd_server_lib)
 
 add_executable(granular-server src/main.cpp)

@@ -80,10 +80,15 @@ if(GRANULAR_BUILD_TESTS)
     server/run_store_test.cpp
     server/response_cache_test.cpp
     server/slurm_executor_test.cpp
+    server/compression_test.cpp
     server/bed_fixture.cpp
   )
-  target_link_libraries(server_tests PRIVATE nscd::server PkgConfig::CPPHTTPLIB granular_test_support
-                                             GTest::gtest_main granular_warnings granular_sanitizers)
+  find_package(ZLIB REQUIRED)
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(BROTLIDEC REQUIRED IMPORTED_TARGET libbrotlidec)
+  target_link_libraries(server_tests PRIVATE nscd::server PkgConfig::CPPHTTPLIB PkgConfig::BROTLIDEC
+                                             ZLIB::ZLIB granular_test_support GTest::gtest_main
+                                             granular_warnings granular_sanitizers)
   target_compile_definitions(server_tests PRIVATE
     GRANULAR_OPENAPI_PATH="${PROJECT_SOURCE_DIR}/api/openapi.yaml")
   granular_unity_build(server_tests)
@@ -142,7 +147,8 @@ if(GRANULAR_BUILD_TESTS AND TARGET granular-server)
       "disk_full"
       "${granular_load_args}"
       "determinism"
-      "access")
+      "access"
+      "operations\;--kills\;12")
   foreach(suite IN LISTS granular_reliability_suites)
     list(POP_FRONT suite name)
     add_test(NAME reliability.${name}

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "app/application.hpp"
+#include "app/maintenance.hpp"
 
 namespace {
 
@@ -31,6 +32,9 @@ int main(int argc, char** argv) {
     if (!value) return std::nullopt;
     return std::string(value);
   };
+  if (const std::optional<int> code = nscd::app::run_maintenance_command(args, getenv)) {
+    return *code;
+  }
   nscd::Result<nscd::app::CommandLine> line = nscd::app::parse_command_line(args, getenv);
   if (!line.ok()) {
     std::fprintf(stderr, "granular-server: %s\n%s", line.status().to_string().c_str(),

@@ -99,9 +99,11 @@ expect_status 200 "$status" "GET series"
 status=$(http GET "/runs/$id/network")
 expect_status 200 "$status" "GET network"
 [ "$(jq '.grains.x | length' "$work/body")" -gt 150 ] || fail "network grains"
-# A browser accepts brotli; httplib's brotli runs at its slowest quality: not for our answers.
+# A browser accepts brotli: the server's own brotli (not httplib's slowest), said by Vary.
 status=$(http GET "/runs/$id/network" -H 'Accept-Encoding: gzip, deflate, br')
-if grep -qi '^content-encoding: br' "$work/headers"; then fail "network sent brotli-compressed"; fi
+grep -qi '^content-encoding: br' "$work/headers" || fail "network not brotli-compressed"
+grep -qi '^vary: accept-encoding' "$work/headers" || fail "network without Vary"
+[ "$(grep -ci '^content-encoding' "$work/headers")" = 1 ] || fail "network compressed twice"
 status=$(http GET "/runs/$id/data.h5")
 expect_status 200 "$status" "GET data.h5"
 grep -qi '^content-type: application/x-hdf5' "$work/headers" || fail "data.h5 content type"

@@ -21,10 +21,12 @@ python=/usr/bin/python3
 
 if $short; then
   suites=("bad_input.py --count 3000" "crash.py --kills 8 --checkpoint-kills 3" "disk_full.py"
-    "load.py --seconds 5 --wrk-seconds 2" "determinism.py" "access.py")
+    "load.py --seconds 5 --wrk-seconds 2" "determinism.py" "access.py"
+    "operations.py --kills 12")
 else
   suites=("bad_input.py --count 20000" "crash.py --kills 30 --checkpoint-kills 12" "disk_full.py"
-    "load.py --seconds 20 --wrk-seconds 10" "determinism.py" "access.py")
+    "load.py --seconds 20 --wrk-seconds 10" "determinism.py" "access.py"
+    "operations.py --kills 50")
 fi
 
 failed=()

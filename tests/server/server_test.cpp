@@ -28,8 +28,10 @@
 #include <vector>
 
 #include "app/application.hpp"
+#include "app/metrics.hpp"
 #include "app/route_helpers.hpp"
 #include "bed_fixture.hpp"
+#include "http/compression.hpp"
 #include "jobs/worker_pool.hpp"
 #include "storage/run_store.hpp"
 #include "support/bed_documents.hpp"
@@ -82,7 +84,8 @@ class TestServer {
  public:
   explicit TestServer(int workers = 1, int queue_limit = 64, std::string token = {},
                       std::optional<std::filesystem::path> dir = std::nullopt,
-                      bool private_reads = false)
+                      bool private_reads = false,
+                      const std::function<void(nscd::app::ServerConfig&)>& configure = {})
       : dir_(dir ? *dir : fresh_directory()), owns_dir_(!dir) {
     std::filesystem::create_directories(dir_ / "web");
     std::ofstream(dir_ / "web" / "index.html") << "<!doctype html><title>granular</title>";
@@ -96,6 +99,7 @@ class TestServer {
     config_.private_reads = private_reads;
     config_.http_threads = 4;
     config_.progress_interval = 100ms;
+    if (configure) configure(config_);
     app_ = std::make_unique<nscd::app::Application>(config_);
     const nscd::Status started = app_->start();
     EXPECT_TRUE(started.ok()) << started.to_string();
@@ -842,6 +846,126 @@ TEST(Server, PrivateReadsNeedTheTokenToo) {
   EXPECT_EQ(server.get("/").status, 200);
 }
 
+// The value of the exposition's sample `series` (its name and labels, exactly as printed), or
+// -1 when it is not there.
+double metric(const std::string& exposition, const std::string& series) {
+  std::istringstream lines(exposition);
+  for (std::string line; std::getline(lines, line);) {
+    if (line.size() > series.size() && line.compare(0, series.size(), series) == 0 &&
+        line[series.size()] == ' ') {
+      return std::stod(line.substr(series.size() + 1));
+    }
+  }
+  return -1;
+}
+
+TEST(Server, MetricsCountRequestsRunsAndTheBytesOnDisk) {
+  TestServer server;
+  const std::string id = server.create(kTinyRun);
+  ASSERT_EQ(server.wait_finished(id)["status"], "succeeded");
+  EXPECT_EQ(server.get("/runs/0123456789abcdef").status, 404);
+
+  const Reply scraped = server.get("/metrics");
+  ASSERT_EQ(scraped.status, 200);
+  EXPECT_EQ(scraped.header("Content-Type"), "text/plain; version=0.0.4; charset=utf-8");
+  const std::string& text = scraped.body;
+  EXPECT_EQ(
+      metric(text, R"(granular_http_requests_total{method="POST",route="/runs",status="202"})"), 1);
+  EXPECT_EQ(metric(text, R"(granular_http_requests_total{method="GET",route="/runs/{id}",)"
+                         R"(status="404"})"),
+            1);
+  EXPECT_GE(metric(text, R"(granular_http_request_duration_seconds_count{method="GET",)"
+                         R"(route="/runs/{id}"})"),
+            2);
+  EXPECT_EQ(metric(text, R"(granular_runs{status="succeeded"})"), 1);
+  EXPECT_EQ(metric(text, R"(granular_runs{status="queued"})"), 0);
+  EXPECT_EQ(metric(text, "granular_queue_depth"), 0);
+  EXPECT_EQ(metric(text, "granular_workers"), 1);
+  EXPECT_EQ(metric(text, R"(granular_runs_finished_total{status="succeeded"})"), 1);
+  EXPECT_EQ(metric(text, R"(granular_run_phase_seconds_count{phase="tilt"})"), 1);
+  EXPECT_GT(metric(text, R"(granular_run_phase_seconds_sum{phase="total"})"), 0);
+
+  // The run's HDF5 file and its XDMF description.
+  double run_bytes = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(server.dir() / "data" / "runs")) {
+    run_bytes += static_cast<double>(entry.file_size());
+  }
+  ASSERT_GT(run_bytes, 0);
+  EXPECT_EQ(metric(text, R"(granular_disk_bytes{kind="run_files"})"), run_bytes);
+  EXPECT_GT(metric(text, R"(granular_disk_bytes{kind="database"})"), 0);
+  EXPECT_EQ(metric(text, "granular_reclaimed_bytes_total"), 0);
+
+  ASSERT_EQ(server.del("/runs/" + id).status, 204);
+  const std::string after = server.get("/metrics").body;
+  EXPECT_EQ(metric(after, "granular_reclaimed_bytes_total"), run_bytes);
+  EXPECT_EQ(metric(after, R"(granular_disk_bytes{kind="run_files"})"), 0);
+  EXPECT_EQ(metric(after, R"(granular_runs{status="succeeded"})"), 0);
+}
+
+TEST(Server, MetricsNeedTheTokenWhenOneIsSet) {
+  TestServer server(0, 64, "s3cret-token");
+  EXPECT_TRUE(is_problem(server.get("/metrics"), 401));
+  EXPECT_EQ(server.get("/metrics", {{"Authorization", "Bearer s3cret-token"}}).status, 200);
+}
+
+TEST(Server, LargeAnswersAreCompressedEachCodingWithItsOwnEtag) {
+  TestServer server;
+  const std::string id = server.create(kTinyRun);
+  ASSERT_EQ(server.wait_finished(id)["status"], "succeeded");
+  const Reply identity = server.get("/runs/" + id + "/series", {{"Accept-Encoding", "identity"}});
+  ASSERT_EQ(identity.status, 200);
+  EXPECT_EQ(identity.header("Content-Encoding"), "");
+  EXPECT_EQ(identity.header("Vary"), "Accept-Encoding");
+  ASSERT_GT(identity.body.size(), nscd::http::kMinCompressedBytes);
+
+  // The raw bytes of each coding, and the same document once httplib's client decodes them.
+  httplib::Client raw("127.0.0.1", server.port());
+  raw.set_decompress(false);
+  for (const auto& [accept, coding] :
+       std::vector<std::pair<std::string, std::string>>{{"gzip", "gzip"}, {"gzip, br", "br"}}) {
+    const Reply coded =
+        reply_of(raw.Get(("/runs/" + id + "/series").c_str(), {{"Accept-Encoding", accept}}));
+    ASSERT_EQ(coded.status, 200);
+    EXPECT_EQ(coded.header("Content-Encoding"), coding);
+    EXPECT_EQ(coded.header("Vary"), "Accept-Encoding");
+    EXPECT_LT(coded.body.size(), identity.body.size() / 2) << coding;
+    const Reply decoded = server.get("/runs/" + id + "/series", {{"Accept-Encoding", accept}});
+    EXPECT_EQ(decoded.body, identity.body) << coding;
+  }
+  // CSV too, and not a second time by httplib.
+  const Reply csv = reply_of(
+      raw.Get(("/runs/" + id + "/series?format=csv").c_str(), {{"Accept-Encoding", "gzip, br"}}));
+  EXPECT_EQ(csv.header("Content-Encoding"), "br");
+  EXPECT_EQ(
+      server.get("/runs/" + id + "/series?format=csv", {{"Accept-Encoding", "br"}}).body,
+      server.get("/runs/" + id + "/series?format=csv", {{"Accept-Encoding", "identity"}}).body);
+
+  // The texture's ETag, per coding; a condition on the coded one is a 304 naming it.
+  const std::string path = "/runs/" + id + "/texture";
+  const std::string plain_tag = server.get(path, {{"Accept-Encoding", "identity"}}).header("ETag");
+  const Reply gzipped = reply_of(raw.Get(path.c_str(), {{"Accept-Encoding", "gzip"}}));
+  ASSERT_EQ(gzipped.header("Content-Encoding"), "gzip");
+  const std::string gzip_tag = gzipped.header("ETag");
+  EXPECT_EQ(gzip_tag, plain_tag.substr(0, plain_tag.size() - 1) + "-gzip\"");
+  const Reply unchanged =
+      reply_of(raw.Get(path.c_str(), {{"Accept-Encoding", "gzip"}, {"If-None-Match", gzip_tag}}));
+  EXPECT_EQ(unchanged.status, 304);
+  EXPECT_EQ(unchanged.header("ETag"), gzip_tag);
+  EXPECT_EQ(reply_of(raw.Get(path.c_str(),
+                             {{"Accept-Encoding", "identity"}, {"If-None-Match", plain_tag}}))
+                .status,
+            304);
+  EXPECT_EQ(reply_of(raw.Get(path.c_str(),
+                             {{"Accept-Encoding", "gzip"}, {"If-None-Match", "\"other-gzip\""}}))
+                .status,
+            200);
+
+  // Small answers go as they are.
+  const Reply small = reply_of(raw.Get("/healthz", {{"Accept-Encoding", "gzip"}}));
+  EXPECT_EQ(small.header("Content-Encoding"), "");
+  EXPECT_EQ(json::parse(small.body)["status"], "ok");
+}
+
 TEST(Server, ServesTheStaticPageWithoutEscapingItsFolder) {
   TestServer server(0);
   const Reply page = server.get("/");
@@ -926,6 +1050,46 @@ TEST(Server, RunFilesOfDeletedRunsAreRemovedAtStart) {
     EXPECT_TRUE(std::filesystem::exists(runs / (kept + ".h5")));
     EXPECT_TRUE(std::filesystem::exists(runs / "notes.txt"));
     EXPECT_EQ(server.get("/runs/" + kept + "/texture").status, 200);
+  }
+  std::error_code error;
+  std::filesystem::remove_all(dir, error);
+}
+
+TEST(Server, PostsThatWouldPassTheDiskLimitAre507) {
+  const std::filesystem::path dir = fresh_directory();
+  {
+    TestServer server(1, 64, {}, dir);
+    ASSERT_EQ(server.wait_finished(server.create(kTinyRun))["status"], "succeeded");
+  }
+  const nscd::app::DiskUse use = nscd::app::measure_disk_use(dir / "data");
+  ASSERT_EQ(use.run_file_count, 1);
+  const std::uintmax_t run = use.run_files;
+  const auto limited = [](std::uintmax_t bytes) {
+    return [bytes](nscd::app::ServerConfig& config) { config.max_disk_bytes = bytes; };
+  };
+  {
+    // Room for half a run: nothing that adds to the folder is taken.
+    TestServer server(0, 64, {}, dir, false, limited(use.total() + run / 2));
+    const Reply refused = server.post("/runs", kTinyRun.dump());
+    ASSERT_TRUE(is_problem(refused, 507)) << refused.body;
+    const json problem = refused.document();
+    EXPECT_EQ(problem["limit_bytes"], use.total() + run / 2);
+    EXPECT_GE(problem["used_bytes"].get<std::uintmax_t>(), use.total() - use.database);
+    EXPECT_GT(problem["projected_bytes"].get<std::uintmax_t>(), use.total() + run / 2);
+    EXPECT_NE(problem["detail"].get<std::string>().find("--max-disk"), std::string::npos);
+    const std::string study = json{{"base", kTinyRun}, {"vary", {{"seed", {1, 2}}}}}.dump();
+    EXPECT_TRUE(is_problem(server.post("/studies", study), 507));
+    EXPECT_EQ(server.get("/runs").document()["runs"].size(), 1u);
+    EXPECT_EQ(server.get("/studies").document()["studies"].size(), 0u);
+  }
+  {
+    // Room for a run and a half: one more is queued, a study of two is not.
+    TestServer server(0, 64, {}, dir, false, limited(use.total() + run * 3 / 2));
+    EXPECT_EQ(server.post("/runs", kTinyRun.dump()).status, 202);
+    const std::string study = json{{"base", kTinyRun}, {"vary", {{"seed", {1, 2}}}}}.dump();
+    EXPECT_TRUE(is_problem(server.post("/studies", study), 507));
+    // The queued run counts as a run file to come.
+    EXPECT_TRUE(is_problem(server.post("/runs", kTinyRun.dump()), 507));
   }
   std::error_code error;
   std::filesystem::remove_all(dir, error);
@@ -1408,6 +1572,16 @@ TEST(ServerConfig, FlagsOverrideTheEnvironment) {
   EXPECT_FALSE(nscd::app::parse_command_line({"--port", "70000"}, none).ok());
   EXPECT_FALSE(nscd::app::parse_command_line({"--workers"}, none).ok());
   EXPECT_FALSE(nscd::app::parse_command_line({"--colour", "red"}, none).ok());
+  EXPECT_EQ(
+      nscd::app::parse_command_line({"--max-disk", "5000"}, none).value().config.max_disk_bytes,
+      5000u);
+  EXPECT_EQ(nscd::app::parse_command_line({"--max-disk=2G"}, none).value().config.max_disk_bytes,
+            std::uintmax_t{2} << 30);
+  for (const char* bad : {"", "0", "-5", "12X", "1.5G", "G", "99999999999T", "5 M"}) {
+    const auto refused = nscd::app::parse_command_line({"--max-disk", bad}, none);
+    ASSERT_FALSE(refused.ok()) << bad;
+    EXPECT_EQ(refused.status().errors()[0].field, "--max-disk") << bad;
+  }
   const auto bad_env = [](const std::string& name) -> std::optional<std::string> {
     if (name == "GRANULAR_PORT") return "http";
     return std::nullopt;

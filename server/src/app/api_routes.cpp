@@ -3,6 +3,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "app/auth.hpp"
 #include "app/bed_routes.hpp"
 #include "app/cluster_routes.hpp"
 #include "app/route_helpers.hpp"
@@ -41,6 +42,17 @@ Response handle_params(const Request&) {
   return json_ok({{"defaults", api::default_params_json()}, {"schema", api::params_schema_json()}});
 }
 
+// Operators' data (disk use, the running runs): behind the token whenever one is set.
+Response handle_metrics(const ApiContext& context, const Request& request) {
+  if (auto denied = check_token(context, request)) return *std::move(denied);
+  Response response;
+  // The exposition format's media type (Prometheus text format 0.0.4).
+  response.content_type = "text/plain; version=0.0.4; charset=utf-8";
+  response.body = context.metrics->expose(*context.store, context.executor->busy(), context.workers,
+                                          context.data_dir);
+  return response;
+}
+
 Response handle_no_page(const Request&) {
   return problem(404, "no web page is installed (start the server with --web DIR)");
 }
@@ -51,6 +63,7 @@ void register_api_routes(http::HttpServer& server, const ApiContext& context) {
   // Routes are tried in registration order (HttpServer::add_route).
   server.add_route("GET", "/healthz", "/healthz", bind_handler(context, handle_healthz));
   server.add_route("GET", "/params", "/params", handle_params);
+  server.add_route("GET", "/metrics", "/metrics", bind_handler(context, handle_metrics));
   register_run_routes(server, context);
   register_bed_routes(server, context);
   register_cluster_routes(server, context);

@@ -19,9 +19,14 @@ namespace {
 constexpr const char* kUsage =
     "usage: granular-server [--host H] [--port P] [--data DIR] [--web DIR] [--workers N]\n"
     "                       [--threads-per-run N] [--checkpoint-interval S]\n"
-    "                       [--queue-limit N] [--token T] [--reads open|token]\n"
+    "                       [--queue-limit N] [--max-disk BYTES] [--retain 30d|N]\n"
+    "                       [--token T]\n"
+    "                       [--reads open|token]\n"
     "                       [--executor pool|slurm] [--slurm-partition P] [--slurm-account A]\n"
     "                       [--slurm-time T] [--slurm-mem M] [--slurm-program FILE]\n"
+    "       granular-server retain --retain 30d|N [--data DIR] [--dry-run]\n"
+    "       granular-server backup DIR [--data DIR]\n"
+    "       granular-server restore BACKUP DIR\n"
     "       granular-server --help\n"
     "\n"
     "Serves the REST API of granular-texture (POST /runs, GET /runs/{id}/texture, ...) and\n"
@@ -43,6 +48,14 @@ constexpr const char* kUsage =
     "                                          (default 60): a crash loses at most that much\n"
     "  --queue-limit N   GRANULAR_QUEUE_LIMIT  queued runs before POST /runs answers 429\n"
     "                                          (default 64)\n"
+    "  --max-disk B      GRANULAR_MAX_DISK     bytes the data folder may hold (a number, or\n"
+    "                                          with K, M, G or T: powers of 1024); a POST\n"
+    "                                          that would pass it is a 507. Default: none\n"
+    "  --retain R        GRANULAR_RETAIN       delete the finished runs that no study holds\n"
+    "                                          once older than R days (\"30d\") or beyond the\n"
+    "                                          R newest (\"100\"); at start, after each run\n"
+    "                                          and hourly. `retain --dry-run` lists them.\n"
+    "                                          Default: keep every run\n"
     "  --token T         GRANULAR_TOKEN        if set, POST and DELETE need\n"
     "                                          'Authorization: Bearer T' (prefer the\n"
     "                                          variable: a flag shows in the process list)\n"
@@ -74,6 +87,8 @@ constexpr Flag kFlags[] = {
     {"web", "GRANULAR_WEB"},
     {"workers", "GRANULAR_WORKERS"},
     {"queue-limit", "GRANULAR_QUEUE_LIMIT"},
+    {"max-disk", "GRANULAR_MAX_DISK"},
+    {"retain", "GRANULAR_RETAIN"},
     {"token", "GRANULAR_TOKEN"},
     {"reads", "GRANULAR_READS"},
     {"threads-per-run", "GRANULAR_THREADS_PER_RUN"},
@@ -86,6 +101,29 @@ constexpr Flag kFlags[] = {
     {"slurm-program", "GRANULAR_SLURM_PROGRAM"},
     {"slurm-poll-ms", "GRANULAR_SLURM_POLL_MS"},
 };
+
+// "5000000", "512M", "2G": bytes, the suffixes in powers of 1024. nullopt when malformed, 0 or
+// beyond 2^63.
+std::optional<std::uintmax_t> parse_bytes(const std::string& text) {
+  std::uint64_t value = 0;
+  const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
+  if (error != std::errc() || end == text.data()) return std::nullopt;
+  const std::string_view suffix(end, static_cast<std::size_t>(text.data() + text.size() - end));
+  int shift = 0;
+  if (suffix == "K" || suffix == "k") {
+    shift = 10;
+  } else if (suffix == "M") {
+    shift = 20;
+  } else if (suffix == "G") {
+    shift = 30;
+  } else if (suffix == "T") {
+    shift = 40;
+  } else if (!suffix.empty()) {
+    return std::nullopt;
+  }
+  if (value == 0 || value > (std::uint64_t{1} << (63 - shift))) return std::nullopt;
+  return value << shift;
+}
 
 std::optional<int> parse_int(const std::string& text) {
   int value = 0;
@@ -125,6 +163,19 @@ Status apply(ServerConfig& config, const std::string& name, const std::string& v
     return parsed;
   } else if (name == "queue-limit") {
     return integer(config.queue_limit, 1, 1000000);
+  } else if (name == "max-disk") {
+    const auto bytes = parse_bytes(value);
+    if (!bytes) {
+      return Status::failure("--max-disk",
+                             "must be a positive number of bytes, optionally "
+                             "with K, M, G or T (\"500G\"), not '" +
+                                 value + "'");
+    }
+    config.max_disk_bytes = *bytes;
+  } else if (name == "retain") {
+    Result<RetentionPolicy> policy = parse_retention(value, "--retain");
+    if (!policy.ok()) return policy.status();
+    config.retain = policy.value();
   } else if (name == "token") {
     config.token = value;
   } else if (name == "reads") {
@@ -221,17 +272,22 @@ Application::Application(ServerConfig config) : config_(std::move(config)) {
   options.static_dir = config_.web_dir;
   options.threads = config_.http_threads;
   options.log = config_.log;
+  options.observe = [metrics = context_.metrics](const http::RequestRecord& request) {
+    metrics->observe_request(request.method, request.route, request.status, request.seconds);
+  };
   // context_ is a member of this Application, which outlives its HTTP server.
   options.guard = [this](const http::Request& request, const http::RouteInfo& route) {
     return guard_writes(context_, request, route);
   };
   http_ = std::make_unique<http::HttpServer>(std::move(options));
 
+  context_.data_dir = config_.data_dir;
   context_.runs_dir = config_.data_dir / "runs";
   context_.uploaded_beds_dir = jobs::uploaded_beds_dir(config_.data_dir / "beds");
   context_.token = config_.token;
   context_.private_reads = config_.private_reads;
   context_.queue_limit = config_.queue_limit;
+  context_.max_disk_bytes = config_.max_disk_bytes;
   context_.workers = config_.workers;
   register_api_routes(*http_, context_);
 }
@@ -269,7 +325,13 @@ Status Application::start() {
 
   const int threads_per_run =
       config_.threads_per_run > 0 ? config_.threads_per_run : shared_cores(config_.workers);
-  auto finished = [this](const std::string& id) { refresh_study_summary(context_, id); };
+  auto finished = [this](const std::string& id) {
+    if (Result<std::optional<storage::RunRecord>> run = store_->get(id); run.ok() && run.value()) {
+      context_.metrics->observe_finished_run(*run.value());
+    }
+    refresh_study_summary(context_, id);
+    apply_retention();
+  };
   if (config_.executor == "slurm") {
     jobs::SlurmOptions options = config_.slurm;
     options.cpus_per_run = config_.threads_per_run > 0 ? config_.threads_per_run : 1;
@@ -297,6 +359,17 @@ Status Application::start() {
   }
   context_.store = store_.get();
   context_.executor = executor_.get();
+  apply_retention();
+  if (config_.retain.active()) {
+    retention_thread_ = std::thread([this] {
+      std::unique_lock lock(retention_mutex_);
+      while (!retention_wake_.wait_for(lock, std::chrono::hours(1), [this] { return stopping_; })) {
+        lock.unlock();
+        apply_retention();
+        lock.lock();
+      }
+    });
+  }
   executor_->start();
 
   Result<int> bound = http_->bind();
@@ -312,9 +385,28 @@ Status Application::start() {
   return Status();
 }
 
+void Application::apply_retention() {
+  if (!config_.retain.active() || !store_) return;
+  Result<std::vector<ExpiredRun>> expired =
+      expired_runs(context_, config_.retain, storage::now_ms());
+  if (!expired.ok()) {
+    log("retention: " + expired.status().to_string());
+    return;
+  }
+  if (expired.value().empty()) return;
+  const std::vector<ExpiredRun> deleted = delete_expired(context_, expired.value());
+  log("retention (--retain) deleted " + describe_expired(deleted));
+}
+
 bool Application::stop(std::chrono::milliseconds grace) {
   if (stopped_) return true;
   stopped_ = true;
+  {
+    const std::lock_guard lock(retention_mutex_);
+    stopping_ = true;
+  }
+  retention_wake_.notify_all();
+  if (retention_thread_.joinable()) retention_thread_.join();
   // Stop accepting first, so no run is queued behind the workers' backs; then the workers.
   http_->stop();
   if (http_thread_.joinable()) http_thread_.join();

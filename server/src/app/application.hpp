@@ -9,16 +9,20 @@
 #pragma once
 
 #include <chrono>
+#include <condition_variable>
 #include <cstddef>
+#include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "app/api_routes.hpp"
+#include "app/retention.hpp"
 #include "http/http_server.hpp"
 #include "jobs/executor.hpp"
 #include "jobs/slurm_executor.hpp"
@@ -39,6 +43,12 @@ struct ServerConfig {
   int threads_per_run = 0;
   /// Queued runs beyond which POST /runs answers 429. Range [1, 1000000].
   int queue_limit = 64;
+  /// --max-disk: bytes of the data folder past which the POSTs that add runs or beds are
+  /// refused with 507; 0: no limit. A run accepted below it always completes.
+  std::uintmax_t max_disk_bytes = 0;
+  /// --retain: the finished runs outside studies to delete (at start, after each run that
+  /// ends, hourly); inactive: keep everything.
+  RetentionPolicy retain;
   /// Bearer token of the mutating endpoints; empty: none.
   std::string token;
   /// With a token: the GETs of runs need it too (not /healthz, /params nor the page).
@@ -94,6 +104,8 @@ class Application {
 
  private:
   void log(const std::string& line) const;
+  /// Deletes what --retain lets go, and logs it.
+  void apply_retention();
 
   ServerConfig config_;
   std::unique_ptr<storage::RunStore> store_;
@@ -101,6 +113,11 @@ class Application {
   ApiContext context_;
   std::unique_ptr<http::HttpServer> http_;
   std::thread http_thread_;
+  /// Applies --retain every hour, until stop().
+  std::thread retention_thread_;
+  std::mutex retention_mutex_;
+  std::condition_variable retention_wake_;
+  bool stopping_ = false;
   bool stopped_ = false;
 };
 

@@ -48,6 +48,7 @@ Response handle_create_bed(const ApiContext& context, const Request& request) {
   if (known.ok() && known.value()) {
     summary = *known.value();
   } else {
+    if (auto refused = refuse_over_quota(context, 0, request.body.size())) return *refused;
     Result<json> stored = jobs::store_uploaded_bed(context.uploaded_beds_dir, bed);
     if (!stored.ok()) {
       Response response =

@@ -41,10 +41,14 @@ Response json_ok(const json& body, int status) {
 
 void remove_run_files(const ApiContext& context, const std::string& id) {
   const std::filesystem::path file = jobs::run_file_path(context.runs_dir, id);
-  std::error_code error;
-  std::filesystem::remove(file, error);
-  std::filesystem::remove(storage::xdmf_path(file), error);
-  std::filesystem::remove(storage::checkpoint_path(file), error);
+  std::uintmax_t reclaimed = 0;
+  for (const std::filesystem::path& path :
+       {file, storage::xdmf_path(file), storage::checkpoint_path(file)}) {
+    std::error_code error;
+    const std::uintmax_t bytes = std::filesystem::file_size(path, error);
+    if (std::filesystem::remove(path, error) && !error) reclaimed += bytes;
+  }
+  if (context.metrics) context.metrics->observe_reclaimed(reclaimed);
 }
 
 // Unknown query parameters are errors, like unknown body fields (SPEC section 4).
@@ -192,6 +196,40 @@ Result<std::shared_ptr<const std::string>> load_texture(const ApiContext& contex
   auto document = std::make_shared<const std::string>(std::move(stored).value());
   context.textures->put(run.id, run.texture_etag, document);
   return std::shared_ptr<const std::string>(document);
+}
+
+std::optional<Response> refuse_over_quota(const ApiContext& context, std::int64_t new_runs,
+                                          std::uintmax_t new_bytes) {
+  if (context.max_disk_bytes == 0) return std::nullopt;
+  const DiskUse use = measure_disk_use(context.data_dir);
+  std::int64_t pending = new_runs;
+  if (Result<storage::StatusCounts> counts = context.store->counts(); counts.ok()) {
+    pending += counts.value().queued + counts.value().running;
+  }
+  const std::uintmax_t mean_run =
+      use.run_file_count > 0 ? use.run_files / static_cast<std::uintmax_t>(use.run_file_count) : 0;
+  const std::uintmax_t used = use.total();
+  const std::uintmax_t projected =
+      used + new_bytes + static_cast<std::uintmax_t>(std::max<std::int64_t>(pending, 0)) * mean_run;
+  if (projected <= context.max_disk_bytes) return std::nullopt;
+  json document = api::problem_json(
+      507, api::status_title(507),
+      "the data folder holds " + std::to_string(used) +
+          " bytes; with the runs queued, running "
+          "and asked for (at " +
+          std::to_string(mean_run) +
+          " bytes each, the mean run file) it "
+          "would hold " +
+          std::to_string(projected) + ", past the server's --max-disk of " +
+          std::to_string(context.max_disk_bytes) + " bytes. Delete runs or studies to make room");
+  document["used_bytes"] = used;
+  document["projected_bytes"] = projected;
+  document["limit_bytes"] = context.max_disk_bytes;
+  Response response;
+  response.status = 507;
+  response.content_type = std::string(api::kProblemContentType);
+  response.body = document.dump();
+  return response;
 }
 
 Lookup find_run(const ApiContext& context, const http::Request& request) {

@@ -81,6 +81,13 @@ Lookup find_run(const ApiContext& context, const http::Request& request);
 /// The same for a run that has succeeded (its file is there); 409 while it has not.
 Lookup find_finished_run(const ApiContext& context, const http::Request& request);
 /// A body labelled as something else than JSON: the 415 to answer.
+/// The 507 of --max-disk when `new_runs` more runs, and `new_bytes` written at once, would take
+/// the data folder past it: its use now, plus the runs queued and running and the new ones at
+/// the mean size of the run files it holds. The problem document carries `used_bytes`,
+/// `projected_bytes` and `limit_bytes`. nullopt: within the limit (or none).
+std::optional<http::Response> refuse_over_quota(const ApiContext& context, std::int64_t new_runs,
+                                                std::uintmax_t new_bytes = 0);
+
 std::optional<http::Response> check_json_type(const http::Request& request);
 
 }  // namespace nscd::app

@@ -109,6 +109,7 @@ Response handle_create(const ApiContext& context, const Request& request) {
   const std::string params_json = api::to_json(params).dump();
   KeyRead key = read_idempotency_key(request, "POST /runs", params_json);
   if (key.failure) return *key.failure;
+  if (auto refused = refuse_over_quota(context, 1)) return *refused;
 
   std::string id;
   for (int attempt = 0; attempt < 4; ++attempt) {

@@ -151,6 +151,9 @@ Response handle_create_study(const ApiContext& context, const Request& request) 
   }
   KeyRead key = read_idempotency_key(request, "POST /studies", study.spec_json);
   if (key.failure) return *key.failure;
+  if (auto refused = refuse_over_quota(context, static_cast<std::int64_t>(new_runs.size()))) {
+    return *refused;
+  }
   auto outcome = storage::RunStore::CreateOutcome::duplicate_id;
   std::string replayed;
   for (int attempt = 0; attempt < 4 && outcome == storage::RunStore::CreateOutcome::duplicate_id;

@@ -1,5 +1,7 @@
 #include "http/http_server.hpp"
 
+#include "http/compression.hpp"
+
 #include <httplib.h>
 #include <netdb.h>
 #include <netinet/in.h>
@@ -159,13 +161,52 @@ bool refuse_body_of_bodiless_method(const httplib::Request& req, httplib::Respon
   return true;
 }
 
-// Copies a handler's Response into httplib's; a file body is streamed from an open stream,
-// which keeps the file readable even if it is deleted meanwhile.
-void write_response(const Response& value, httplib::Response& res) {
+// A body held in memory, handed to httplib as a sized content provider: httplib compresses a
+// text/* body it is given with set_content (at brotli's slowest quality, and a second time if
+// this layer had compressed it), but it sends a sized provider's bytes as they are.
+void write_body(std::shared_ptr<const std::string> body, const std::string& content_type,
+                httplib::Response& res) {
+  const std::size_t size = body->size();
+  res.set_content_provider(
+      size, content_type,
+      [body = std::move(body)](std::size_t offset, std::size_t length, httplib::DataSink& sink) {
+        return sink.write(body->data() + offset, length);
+      });
+}
+
+// Copies a handler's Response into httplib's, in `coding` when the body is worth compressing;
+// a file body is streamed from an open stream, which keeps the file readable even if it is
+// deleted meanwhile. `named`: the coding whose ETag the request's condition named.
+void write_response(Response value, ContentCoding coding, ContentCoding named,
+                    const std::string& target, CompressedBodies& cache, httplib::Response& res) {
   res.status = value.status;
-  for (const auto& [name, header_value] : value.headers) res.set_header(name, header_value);
+  const bool compressible = !value.file && is_compressible_type(value.content_type);
+  if (compressible && (value.status == 200 || value.status == 304)) {
+    value.headers.emplace_back("Vary", "Accept-Encoding");
+  }
+  ContentCoding used = ContentCoding::identity;
+  if (compressible && value.status == 200 && value.body.size() >= kMinCompressedBytes) {
+    if (std::optional<std::string> compressed = cache.compress(target, value.body, coding)) {
+      if (coding != ContentCoding::identity) value.body = *std::move(compressed);
+      used = coding;
+    }
+  }
+  // A 304 names the representation the client holds, the one its condition named.
+  const ContentCoding tagged = value.status == 304 ? named : used;
+  for (auto& [name, header_value] : value.headers) {
+    if (lower(name) == "etag") header_value = coded_etag(header_value, tagged);
+    res.set_header(name, header_value);
+  }
+  if (used != ContentCoding::identity) {
+    res.set_header("Content-Encoding", std::string(coding_token(used)));
+  }
   if (!value.file) {
-    if (!value.body.empty() || (value.status != 204 && value.status != 304)) {
+    if (value.body.empty() && (value.status == 204 || value.status == 304)) return;
+    // Only successes: httplib's error handler takes a refusal without a body for its own.
+    if (compressible && value.status == 200 && !value.body.empty()) {
+      write_body(std::make_shared<const std::string>(std::move(value.body)), value.content_type,
+                 res);
+    } else {
       res.set_content(value.body, value.content_type.c_str());
     }
     return;
@@ -192,7 +233,7 @@ void write_response(const Response& value, httplib::Response& res) {
 
 // The boundary: a handler's exception becomes a 500 problem, never a crash or a hang.
 void serve(const Handler& handler, const httplib::Request& req, std::vector<std::string> params,
-           httplib::Response& res) {
+           CompressedBodies& cache, httplib::Response& res) {
   try {
     Request request;
     request.method = req.method;
@@ -201,7 +242,17 @@ void serve(const Handler& handler, const httplib::Request& req, std::vector<std:
     for (const auto& [name, value] : req.params) request.query.emplace(name, value);
     for (const auto& [name, value] : req.headers) request.headers.emplace(lower(name), value);
     request.body = req.body;
-    write_response(handler(request), res);
+    const ContentCoding coding = negotiate_coding(request.header("accept-encoding").value_or(""));
+    // The routes know their identity's ETag only.
+    ContentCoding named = ContentCoding::identity;
+    for (const char* condition : {"if-none-match", "if-match"}) {
+      const auto it = request.headers.find(condition);
+      if (it == request.headers.end()) continue;
+      IdentityTags tags = identity_tags(it->second);
+      it->second = std::move(tags.value);
+      if (named == ContentCoding::identity) named = tags.named;
+    }
+    write_response(handler(request), coding, named, req.target, cache, res);
   } catch (const std::exception& error) {
     write_problem(res, 500, std::string("internal error: ") + error.what());
   } catch (...) {
@@ -431,6 +482,14 @@ class HalfCloseSafeServer final : public httplib::Server {
   }
 };
 
+// What the observer of the request being served on this thread is told: httplib serves a
+// request on one thread, from its pre-routing handler to its logger.
+struct RequestInFlight {
+  std::chrono::steady_clock::time_point start;
+  std::string route;  ///< empty until a route's handler runs
+};
+thread_local RequestInFlight request_in_flight;
+
 }  // namespace
 
 std::string lower(std::string_view text) {
@@ -478,6 +537,8 @@ class HttpServer::Impl {
 
   HalfCloseSafeServer server;
   std::vector<CompiledRoute> compiled;
+  /// The compressed bodies of large answers (64 MiB of them at most).
+  mutable CompressedBodies compressed{std::size_t{64} << 20};
   bool any_body_limit = false;   ///< a route has a limit of its own
   std::size_t largest_body = 0;  ///< httplib's payload limit: the largest of all
 
@@ -533,7 +594,7 @@ class HttpServer::Impl {
       if (route.method == req.method && std::regex_match(req.path, match, route.pattern)) {
         std::vector<std::string> params;
         for (std::size_t i = 1; i < match.size(); ++i) params.push_back(match[i].str());
-        serve(route.handler, req, std::move(params), res);
+        serve(route.handler, req, std::move(params), compressed, res);
         return true;
       }
     }
@@ -578,6 +639,7 @@ void HttpServer::install_pre_routing() {
   impl_->server.set_pre_routing_handler(
       [this](const httplib::Request& req, httplib::Response& res) {
         using Outcome = httplib::Server::HandlerResponse;
+        request_in_flight = {std::chrono::steady_clock::now(), {}};
         ignore_ranges(req);
         // The path first: body_limit() runs the route patterns over it.
         if (refuse_unservable_path(req, res)) return Outcome::Handled;
@@ -640,6 +702,19 @@ void HttpServer::install_error_handlers() {
 void HttpServer::install_logger() {
   impl_->server.set_logger([this](const httplib::Request& req, const httplib::Response& res) {
     if (options_.log) options_.log(req.method + " " + req.path + " " + std::to_string(res.status));
+    if (options_.observe) {
+      RequestInFlight& request = request_in_flight;
+      std::string route = std::move(request.route);
+      if (route.empty()) route = res.status < 400 ? "static" : "unmatched";
+      // A request httplib refused before its pre-routing has no start: 0 seconds.
+      const double seconds =
+          request.start == std::chrono::steady_clock::time_point{}
+              ? 0.0
+              : std::chrono::duration<double>(std::chrono::steady_clock::now() - request.start)
+                    .count();
+      request = {};
+      options_.observe({req.method, std::move(route), res.status, seconds});
+    }
   });
 }
 
@@ -655,6 +730,7 @@ void HttpServer::add_route(const std::string& method, const std::string& pattern
   // the pre-routing too): no handler has to remember it.
   const Handler guarded = [handler, guard = options_.guard,
                            route = routes_.back()](const Request& request) {
+    request_in_flight.route = route.template_path;
     if (guard) {
       if (std::optional<Response> refused = guard(request, route)) return *std::move(refused);
     }
@@ -669,11 +745,11 @@ void HttpServer::add_route(const std::string& method, const std::string& pattern
     impl_->server.set_payload_max_length(max_body_bytes);
   }
 
-  httplib::Server::Handler adapter = [guarded](const httplib::Request& req,
-                                               httplib::Response& res) {
+  httplib::Server::Handler adapter = [guarded, cache = &impl_->compressed](
+                                         const httplib::Request& req, httplib::Response& res) {
     std::vector<std::string> params;
     for (std::size_t i = 1; i < req.matches.size(); ++i) params.push_back(req.matches[i].str());
-    serve(guarded, req, std::move(params), res);
+    serve(guarded, req, std::move(params), *cache, res);
   };
 
   httplib::Server& server = impl_->server;

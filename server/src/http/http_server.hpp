@@ -91,6 +91,17 @@ struct RouteInfo {
 /// (a refusal) is sent instead of the handler's; nullopt lets the handler answer.
 using RouteGuard = std::function<std::optional<Response>(const Request&, const RouteInfo&)>;
 
+/// One answered request, for the metrics.
+struct RequestRecord {
+  std::string method;
+  /// The route's RouteInfo::template_path; "static" for a file of the static folder,
+  /// "unmatched" for a request no route nor file served.
+  std::string route;
+  int status = 0;
+  /// From the request's headers (the pre-routing) to its answer's last byte.
+  double seconds = 0;
+};
+
 struct HttpOptions {
   std::string host = "127.0.0.1";
   int port = 8080;  ///< 0 picks a free port
@@ -105,6 +116,8 @@ struct HttpOptions {
   /// Where one line per request goes (method, path, status, milliseconds); may be empty.
   /// Query strings and headers are not logged (no token ends up in a log).
   std::function<void(const std::string&)> log;
+  /// Told of every answered request, after its answer is written; may be empty.
+  std::function<void(const RequestRecord&)> observe;
 };
 
 /// A JSON problem response (RFC 9457), e.g. problem(404, "no run 'x'").
@@ -151,6 +164,7 @@ class HttpServer {
   void install_expect_continue();
   /// The problem envelope of httplib's own errors, and the 500 of an escaped exception.
   void install_error_handlers();
+  /// The log line and the observer of every answered request.
   void install_logger();
 
   HttpOptions options_;

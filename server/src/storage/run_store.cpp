@@ -458,6 +458,12 @@ Result<std::vector<RunRecord>> RunStore::unsubmitted_runs() {
   return select_runs("status = 'queued' AND executor_job = ''");
 }
 
+Result<std::vector<RunRecord>> RunStore::unheld_finished_runs() {
+  return select_runs(
+      "status IN ('succeeded', 'failed', 'cancelled') AND id NOT IN (SELECT run_id FROM "
+      "study_runs)");
+}
+
 Result<std::vector<RunRecord>> RunStore::submitted_runs() {
   return select_runs("status IN ('queued', 'running') AND executor_job != ''");
 }

@@ -216,6 +216,9 @@ class RunStore {
   Transition mark_started(const std::string& id);
   /// The runs whose job is submitted and not finished: queued or running with a job.
   Result<std::vector<RunRecord>> submitted_runs();
+  /// The finished runs (succeeded, failed, cancelled) that no study holds, oldest first: what
+  /// retention may delete.
+  Result<std::vector<RunRecord>> unheld_finished_runs();
   /// A running run resumed from its checkpoint after tilt step `step`.
   Transition record_resume(const std::string& id, std::int64_t step);
   /// A running run's checkpoint was refused, for `note`.
