@@ -131,6 +131,10 @@ paths:
           in: query
           description: One status or a comma-separated list of them.
           schema: {type: string, example: "queued,running"}
+        - name: study
+          in: query
+          description: Only the runs of this study (404 when there is no such study).
+          schema: {type: string, example: 5b1c0e9f2a7d4c33}
       responses:
         "200":
           description: One page.
@@ -355,7 +359,8 @@ paths:
       description: The runs are the product of the points and the axes, expanded points
         first, then the axes in name order with seed last; each is validated like a POST /runs
         body and named "<name> <field>=<value> ...". At most 200 runs; all of them enter the
-        queue at once or none does (429 when they do not fit under --queue-limit). They are
+        queue at once, in order, while it has room (fewer than --queue-limit queued runs), even
+        past the limit; a full queue refuses the study (429). They are
         ordinary runs (GET /runs/{id}) that share cached beds, and are deleted with their
         study only.
       security: [{bearer: []}, {}]
@@ -389,7 +394,7 @@ paths:
             application/problem+json:
               schema: {$ref: "#/components/schemas/Problem"}
         "429":
-          description: The study's runs do not fit in the queue.
+          description: The queue already holds --queue-limit queued runs.
           headers:
             Retry-After: {schema: {type: integer}, description: Seconds.}
           content:
@@ -792,6 +797,8 @@ components:
             - type: "null"
             - $ref: "#/components/schemas/RunResult"
         error: {type: [string, "null"]}
+        study: {type: [string, "null"], description: The id of the study that holds the run
+          (links.study is its resource); null for a run of its own.}
         attempts: {type: integer, description: Times a worker started the run (a restart after
             a crash or a shutdown counts).}
         checkpoint:
@@ -1297,9 +1304,11 @@ components:
       type: object
       additionalProperties: false
       required: [width, grain_position, grain_radius, grain_fixed]
-      description: A packing, with the names of a snapshot's datasets (SPEC section 5); the three
-        arrays have one entry per grain, in the same order. Lengths in D; no velocities (an
-        imported bed starts at rest and is relaxed before the tilt).
+      description: A packing, with the names of a snapshot's datasets (SPEC section 5); the
+        arrays have one entry per grain, in the same order. Lengths in D. The velocities are
+        optional (absent, the bed starts at rest); `granular bed` exports a rain's, so that a
+        run on the bed tilts to the bits of the run that rained it. A bed at rest has the same
+        document and id with or without them.
       properties:
         width: {type: number, minimum: 4, maximum: 400, description: The periodic width.}
         grain_position:
@@ -1316,6 +1325,16 @@ components:
             oneOf:
               - {type: integer, enum: [0, 1]}
               - {type: boolean}
+        grain_velocity:
+          type: array
+          maxItems: 40000
+          description: "[vx, vy] of each grain, in sqrt(g D), each at most 1000 in size."
+          items: {type: array, items: {type: number}, minItems: 2, maxItems: 2}
+        grain_angular_velocity:
+          type: array
+          maxItems: 40000
+          description: Of each grain, in sqrt(g / D), at most 1000 in size.
+          items: {type: number}
     Bed:
       type: object
       required: [id, width, free_grains, base_grains, height, solid_fraction]

@@ -22,8 +22,13 @@ using detail::number;
 
 using nlohmann::json;
 
-constexpr std::array<std::string_view, 4> kKeys{"width", "grain_position", "grain_radius",
-                                                "grain_fixed"};
+constexpr std::array<std::string_view, 6> kKeys{"width",          "grain_position",
+                                                "grain_radius",   "grain_fixed",
+                                                "grain_velocity", "grain_angular_velocity"};
+
+// Speeds a bed document may give, in sqrt(g D) and sqrt(g / D): a bed is at rest or settling;
+// the bound keeps a typo from launching grains through the period.
+constexpr double kMaxBedSpeed = 1e3;
 
 /// The first bad entry of an array and how many there are: "entry 3 <what>" or
 /// "entry 3 <what> (and 5 more)".
@@ -173,6 +178,46 @@ Result<ImportedBed> parse(const json& document) {
                                     " are accepted (the range of grains)");
     }
   }
+  // The optional velocities: absent, every grain is at rest.
+  if (document.contains("grain_velocity") && !document["grain_velocity"].is_null()) {
+    if (const json* velocities = array_field(document, "grain_velocity",
+                                             "an array of [vx, vy] pairs, in sqrt(g D)", status);
+        velocities != nullptr && check_length(*velocities, "grain_velocity")) {
+      BadEntries bad("must be a pair [vx, vy] of numbers of at most " +
+                     format_number(kMaxBedSpeed) + " in size");
+      for (std::size_t i = 0; i < velocities->size(); ++i) {
+        const json& entry = (*velocities)[i];
+        std::optional<double> vx, vy;
+        if (entry.is_array() && entry.size() == 2) {
+          vx = finite_number(entry[0]);
+          vy = finite_number(entry[1]);
+        }
+        if (!vx || !vy || std::abs(*vx) > kMaxBedSpeed || std::abs(*vy) > kMaxBedSpeed) {
+          bad.add(i);
+        } else if (i < disks.size()) {
+          disks[i].velocity = Vec2(*vx, *vy);
+        }
+      }
+      bad.report(status, "grain_velocity");
+    }
+  }
+  if (document.contains("grain_angular_velocity") &&
+      !document["grain_angular_velocity"].is_null()) {
+    if (const json* spins = array_field(document, "grain_angular_velocity",
+                                        "an array of angular velocities, in sqrt(g / D)", status);
+        spins != nullptr && check_length(*spins, "grain_angular_velocity")) {
+      BadEntries bad("must be a number of at most " + format_number(kMaxBedSpeed) + " in size");
+      for (std::size_t i = 0; i < spins->size(); ++i) {
+        const std::optional<double> w = finite_number((*spins)[i]);
+        if (!w || std::abs(*w) > kMaxBedSpeed) {
+          bad.add(i);
+        } else if (i < disks.size()) {
+          disks[i].angular_velocity = *w;
+        }
+      }
+      bad.report(status, "grain_angular_velocity");
+    }
+  }
   if (!status.ok()) return status;
 
   Result<BedState> imported = import_bed(std::move(disks), width);
@@ -198,17 +243,30 @@ json bed_to_json(const BedState& bed, double width) {
   json positions = json::array();
   json radii = json::array();
   json fixed = json::array();
+  json velocities = json::array();
+  json spins = json::array();
+  bool moving = false;
   for (const DiskDef& disk : bed.disks) {
     positions.push_back(json::array({disk.position.x(), disk.position.y()}));
     radii.push_back(disk.radius);
     fixed.push_back(disk.fixed ? 1 : 0);
+    velocities.push_back(json::array({disk.velocity.x(), disk.velocity.y()}));
+    spins.push_back(disk.angular_velocity);
+    moving = moving || disk.velocity.x() != 0.0 || disk.velocity.y() != 0.0 ||
+             disk.angular_velocity != 0.0;
   }
   // nlohmann::json keeps object keys sorted and prints doubles in their shortest round-trip
   // form: the dump is canonical.
-  return {{"width", width},
-          {"grain_position", std::move(positions)},
-          {"grain_radius", std::move(radii)},
-          {"grain_fixed", std::move(fixed)}};
+  json document = {{"width", width},
+                   {"grain_position", std::move(positions)},
+                   {"grain_radius", std::move(radii)},
+                   {"grain_fixed", std::move(fixed)}};
+  // A bed at rest has the document (and the id) it had before velocities were part of it.
+  if (moving) {
+    document["grain_velocity"] = std::move(velocities);
+    document["grain_angular_velocity"] = std::move(spins);
+  }
+  return document;
 }
 
 std::string bed_id(const BedState& bed, double width) {

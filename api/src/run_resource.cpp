@@ -36,6 +36,7 @@ json run_resource_json(const StoredRun& run) {
     links["data"] = self + "/data.h5";
     links["xdmf"] = self + "/data.xmf";
   }
+  if (!run.study.empty()) links["study"] = "/studies/" + run.study;
   return {{"id", run.id},
           {"name", run.name},
           {"status", run.status},
@@ -46,6 +47,7 @@ json run_resource_json(const StoredRun& run) {
           {"progress", std::move(progress)},
           {"result", parse_or_null(run.result_json)},
           {"error", text_or_null(run.error)},
+          {"study", text_or_null(run.study)},
           {"attempts", run.attempts},
           {"checkpoint",
            {{"resumes", run.resumes},

@@ -139,6 +139,45 @@ TEST(BedDocument, NonFiniteAndFarNumbersAreRefused) {
   EXPECT_EQ(message_for(parse_bed_document(width).status(), "width"), "must be a finite number");
 }
 
+TEST(BedDocument, VelocitiesAreOptionalAndChecked) {
+  json moving = little_bed();
+  const std::size_t n = moving["grain_radius"].size();
+  moving["grain_velocity"] = json::array();
+  moving["grain_angular_velocity"] = json::array();
+  for (std::size_t i = 0; i < n; ++i) {
+    moving["grain_velocity"].push_back({0.001 * static_cast<double>(i), -0.5});
+    moving["grain_angular_velocity"].push_back(0.25);
+  }
+  const Result<ImportedBed> read = parse_bed_document(moving);
+  ASSERT_TRUE(read.ok()) << read.status().to_string();
+  EXPECT_EQ(read.value().bed.disks[3].velocity, Vec2(0.003, -0.5));
+  EXPECT_EQ(read.value().bed.disks[3].angular_velocity, 0.25);
+  EXPECT_NE(read.value().id, parse_bed_document(little_bed()).value().id);
+  EXPECT_EQ(bed_to_json(read.value().bed, 4.0)["grain_velocity"], moving["grain_velocity"]);
+
+  // All at rest: the document and the id of a bed without them.
+  json resting = little_bed();
+  resting["grain_velocity"] = json::array();
+  resting["grain_angular_velocity"] = json::array();
+  for (std::size_t i = 0; i < n; ++i) {
+    resting["grain_velocity"].push_back({0, 0});
+    resting["grain_angular_velocity"].push_back(0);
+  }
+  EXPECT_EQ(parse_bed_document(resting).value().id, parse_bed_document(little_bed()).value().id);
+
+  json bad = moving;
+  bad["grain_velocity"][2] = {1e4, 0};
+  bad["grain_velocity"][5] = "fast";
+  bad["grain_angular_velocity"].erase(0);
+  const Result<ImportedBed> refused = parse_bed_document(bad);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(fields_of(refused.status()),
+            (std::set<std::string>{"grain_velocity", "grain_angular_velocity"}));
+  EXPECT_TRUE(contains(message_for(refused.status(), "grain_velocity"), "entry 2"));
+  EXPECT_TRUE(contains(message_for(refused.status(), "grain_velocity"), "and 1 more"));
+  EXPECT_TRUE(contains(message_for(refused.status(), "grain_angular_velocity"), "entries"));
+}
+
 TEST(BedDocument, TwoGrainsThatOverlapAreNamedTogether) {
   json bed = little_bed();
   bed["grain_position"][6] = {1.2, std::sqrt(0.75)};  // 0.2 D from grain 4: overlap 0.8 D
@@ -203,9 +242,18 @@ TEST(BedDocument, ARainedBedSurvivesTheRoundTrip) {
         << i;
     EXPECT_EQ(std::bit_cast<std::uint64_t>(a.radius), std::bit_cast<std::uint64_t>(b.radius)) << i;
     EXPECT_EQ(a.fixed, b.fixed) << i;
-    EXPECT_EQ(b.velocity, Vec2(0.0, 0.0)) << i;
-    EXPECT_EQ(b.angular_velocity, 0.0) << i;
+    // The rain's last velocities travel with the document, bit for bit.
+    EXPECT_EQ(std::bit_cast<std::uint64_t>(a.velocity.x()),
+              std::bit_cast<std::uint64_t>(b.velocity.x()))
+        << i;
+    EXPECT_EQ(std::bit_cast<std::uint64_t>(a.velocity.y()),
+              std::bit_cast<std::uint64_t>(b.velocity.y()))
+        << i;
+    EXPECT_EQ(std::bit_cast<std::uint64_t>(a.angular_velocity),
+              std::bit_cast<std::uint64_t>(b.angular_velocity))
+        << i;
   }
+  EXPECT_TRUE(json::parse(text).contains("grain_velocity"));
   EXPECT_EQ(read.value().id, bed_id(original, 10.0));
   EXPECT_EQ(bed_to_json(copy, 10.0).dump(), text);
   EXPECT_EQ(copy.report.free_grains, original.report.free_grains);
@@ -217,11 +265,7 @@ TEST(BedDocument, ARainedBedSurvivesTheRoundTrip) {
   world_settings.gravity = Vec2(0.0, -1.0);  // theta_start = 0
   const auto first_step = [&](const BedState& bed) {
     World world = World::create(world_settings).value();
-    for (DiskDef disk : bed.disks) {
-      disk.velocity = Vec2(0.0, 0.0);
-      disk.angular_velocity = 0.0;
-      EXPECT_TRUE(world.add_disk(disk).ok());
-    }
+    for (const DiskDef& disk : bed.disks) EXPECT_TRUE(world.add_disk(disk).ok());
     const std::uint64_t before = world.state_hash();
     (void)world.step();
     return std::pair{before, world.state_hash()};

@@ -1018,6 +1018,19 @@ test('a study over height with cycles draws the depth law against its summary', 
     assert.equal(Boolean(curve), Boolean(fit), `${which}: a curve exactly when there is a fit`);
     if (fit) assert.match(curve.name, new RegExp(`θ1 = ${fit.theta_1.toFixed(2)}°`));
   }
+
+  // The runs table's filter shows this study's runs only: those of GET /runs?study=.
+  const { body: listed } = await apiJson('GET', `/runs?study=${id}`);
+  assert.equal(listed.runs.length, 3);
+  await page.locator(`#runs-study option[value="${id}"]`).waitFor({ state: 'attached', timeout: 15_000 });
+  await page.locator('#runs-study').selectOption(id);
+  await page.waitForFunction((ids) => {
+    const rows = [...document.querySelectorAll('#runs-body tr[data-run-id]')].map((tr) => tr.dataset.runId);
+    return rows.length === ids.length && rows.every((r, i) => r === ids[i]);
+  }, listed.runs.map((r) => r.id), { timeout: 15_000 });
+  await page.locator('#runs-study').selectOption('');
+  await page.waitForFunction((n) => document.querySelectorAll('#runs-body tr[data-run-id]').length > n, 3,
+    { timeout: 15_000 });
   assert.deepEqual(pageErrors, []);
   assert.deepEqual(unexpectedErrors(), []);
 });

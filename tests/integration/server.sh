@@ -64,7 +64,9 @@ stop_server() { # signal: waits at most 10 s, returns the exit code in $exit_cod
 }
 
 step "--help"
-"$server_bin" --help | grep -q -- '--queue-limit' || fail "--help does not list the flags"
+# Into a file: grep -q closing the pipe early would kill the writer of a long text (SIGPIPE).
+"$server_bin" --help >"$work/help" || fail "--help exits non-zero"
+grep -q -- '--queue-limit' "$work/help" || fail "--help does not list the flags"
 if "$server_bin" --port nope >/dev/null 2>&1; then fail "a bad --port was accepted"; fi
 
 step "start on a free port"

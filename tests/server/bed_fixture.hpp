@@ -12,4 +12,8 @@ namespace nscd::testing {
 /// as `granular bed` writes it.
 std::string rained_bed_document(int grains, double width, std::uint64_t seed);
 
+/// The bed document of the rain that the run parameters `params_json` (a POST /runs body)
+/// prepare, exactly as the run prepares it; empty if they are invalid.
+std::string bed_document_of_run(const std::string& params_json);
+
 }  // namespace nscd::testing

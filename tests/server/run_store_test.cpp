@@ -212,13 +212,15 @@ nscd::storage::StudyRecord study_record(const std::string& id) {
 
 TEST_F(RunStoreTest, AStudyAndItsRunsAreCreatedTogetherOrNotAtAll) {
   ASSERT_EQ(store_->create("alone", "", "{}", 10), RunStore::CreateOutcome::created);
-  // One queued run and four more exceed a limit of four: nothing of the study is written.
-  EXPECT_EQ(store_->create_study(study_record("s1"), study_runs(4), 4),
+  // A queue already at its limit (one queued run, a limit of one) takes no study: nothing of it
+  // is written.
+  EXPECT_EQ(store_->create_study(study_record("s1"), study_runs(4), 1),
             RunStore::CreateOutcome::queue_full);
   EXPECT_FALSE(store_->get_study("s1").value());
   EXPECT_FALSE(store_->get("r0").value());
 
-  ASSERT_EQ(store_->create_study(study_record("s1"), study_runs(4), 5),
+  // Below its limit, the queue takes the whole study, past the limit.
+  ASSERT_EQ(store_->create_study(study_record("s1"), study_runs(4), 2),
             RunStore::CreateOutcome::created);
   // An id taken by a run already: the whole study is rolled back.
   EXPECT_EQ(store_->create_study(study_record("s2"), {{"alone", "", "{}", "{}"}}, 100),

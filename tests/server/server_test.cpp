@@ -1294,6 +1294,51 @@ TEST(Server, ARunOnAnUploadedBedTiltsThatBed) {
   }
 }
 
+// A rain exported with its velocities (as `granular bed` does) and tilted from the upload gives
+// the run that rained it, bit for bit: the same texture document and series.
+TEST(Server, AnExportedRainTiltsToTheBitsOfTheRunThatRainedIt) {
+  TestServer server;
+  const json params = {{"grains", 60},      {"width", 8},        {"seed", 5},
+                       {"tilt_rate", 0.05}, {"time_step", 0.02}, {"snapshot_every", 0.1},
+                       {"theta_max", 40}};
+  const json document = json::parse(nscd::testing::bed_document_of_run(params.dump()));
+  ASSERT_TRUE(document.contains("grain_velocity"));
+  ASSERT_TRUE(document.contains("grain_angular_velocity"));
+  const Reply uploaded = server.post("/beds", document.dump());
+  ASSERT_EQ(uploaded.status, 201) << uploaded.body;
+  // The velocities are the bed's: served back as they were sent.
+  EXPECT_EQ(server.get("/beds/" + uploaded.document()["id"].get<std::string>() + "/data.json")
+                .document()["grain_velocity"],
+            document["grain_velocity"]);
+
+  const std::string from_rain = server.create(params);
+  json on_bed = params;
+  on_bed["bed"] = uploaded.document()["id"];
+  const std::string from_upload = server.create(on_bed);
+  ASSERT_EQ(server.wait_finished(from_rain)["status"], "succeeded");
+  ASSERT_EQ(server.wait_finished(from_upload)["status"], "succeeded");
+  for (const std::string route : {"/texture", "/series"}) {
+    const Reply a = server.get("/runs/" + from_rain + route);
+    const Reply b = server.get("/runs/" + from_upload + route);
+    ASSERT_EQ(a.status, 200);
+    EXPECT_EQ(a.body, b.body) << route;
+  }
+
+  // At rest, the same grains give another series: the velocities are what carries the bits.
+  json at_rest = document;
+  at_rest.erase("grain_velocity");
+  at_rest.erase("grain_angular_velocity");
+  const Reply resting = server.post("/beds", at_rest.dump());
+  ASSERT_EQ(resting.status, 201) << resting.body;
+  EXPECT_NE(resting.document()["id"], uploaded.document()["id"]);
+  json on_rest = params;
+  on_rest["bed"] = resting.document()["id"];
+  const std::string from_rest = server.create(on_rest);
+  ASSERT_EQ(server.wait_finished(from_rest)["status"], "succeeded");
+  EXPECT_NE(server.get("/runs/" + from_rest + "/series").body,
+            server.get("/runs/" + from_rain + "/series").body);
+}
+
 // Every registered route is documented in api/openapi.yaml, with its method.
 // Polls GET /studies/{id} until it is finished, at most a minute.
 json wait_study_finished(TestServer& server, const std::string& id) {
@@ -1390,6 +1435,49 @@ TEST(Server, AStudyRunsEveryPointAndSummarisesItsSeeds) {
   EXPECT_FALSE(std::filesystem::exists(server.dir() / "data" / "runs" / (first_run + ".h5")));
 }
 
+// A study is taken whole while the queue has room, even past the limit; a full queue refuses
+// the next study and run.
+TEST(Server, AStudyLargerThanTheQueueIsQueuedWhole) {
+  TestServer server(0, 3);
+  const Reply created = server.post(
+      "/studies", json{{"base", kTinyRun}, {"vary", {{"seed", {1, 2, 3, 4, 5}}}}}.dump());
+  ASSERT_EQ(created.status, 202) << created.body;
+  const json runs = server.get("/runs?status=queued").document()["runs"];
+  ASSERT_EQ(runs.size(), 5u);
+  // Newest first: the study's runs were queued in its order.
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    EXPECT_EQ(runs[i]["id"], created.document()["runs"][4 - i]["id"]) << i;
+  }
+  const Reply full =
+      server.post("/studies", json{{"base", kTinyRun}, {"vary", {{"seed", {6}}}}}.dump());
+  EXPECT_TRUE(is_problem(full, 429)) << full.body;
+  EXPECT_FALSE(full.header("Retry-After").empty());
+  EXPECT_TRUE(is_problem(server.post("/runs", kTinyRun.dump()), 429));
+}
+
+TEST(Server, ARunKnowsItsStudyAndTheListFiltersByStudy) {
+  TestServer server(0, 64);
+  const std::string alone = server.create(kTinyRun);
+  const Reply created =
+      server.post("/studies", json{{"base", kTinyRun}, {"vary", {{"seed", {1, 2}}}}}.dump());
+  ASSERT_EQ(created.status, 202) << created.body;
+  const std::string study = created.document()["id"];
+  const std::string member = created.document()["runs"][0]["id"];
+  EXPECT_TRUE(server.get("/runs/" + alone).document()["study"].is_null());
+  const json run = server.get("/runs/" + member).document();
+  EXPECT_EQ(run["study"], study);
+  EXPECT_EQ(run["links"]["study"], "/studies/" + study);
+
+  const json listed = server.get("/runs?study=" + study).document();
+  ASSERT_EQ(listed["runs"].size(), 2u);
+  for (const json& item : listed["runs"]) EXPECT_EQ(item["study"], study);
+  EXPECT_EQ(server.get("/runs?study=" + study + "&status=running").document()["runs"].size(), 0u);
+  EXPECT_EQ(server.get("/runs?study=" + study + "&status=queued&limit=1").document()["runs"].size(),
+            1u);
+  EXPECT_EQ(server.get("/runs").document()["runs"].size(), 3u);
+  EXPECT_TRUE(is_problem(server.get("/runs?study=0123456789abcdef"), 404));
+}
+
 TEST(Server, StudiesAreValidatedCappedCancelledAndDeleted) {
   TestServer server(1, 3);
   const Reply bad = server.post(
@@ -1405,12 +1493,6 @@ TEST(Server, StudiesAreValidatedCappedCancelledAndDeleted) {
   EXPECT_EQ(problem_fields(server.post("/studies", json{{"vary", {{"seed", seeds}}}}.dump())),
             (std::set<std::string>{"vary.seed"}));
   EXPECT_EQ(server.post("/studies", "{\"vary\": ").status, 400);
-  // Four runs do not fit a queue of three: refused whole.
-  const Reply full =
-      server.post("/studies", json{{"base", kSlowRun}, {"vary", {{"seed", {1, 2, 3, 4}}}}}.dump());
-  EXPECT_TRUE(is_problem(full, 429)) << full.body;
-  EXPECT_TRUE(server.get("/runs").document()["runs"].empty());
-
   const Reply created =
       server.post("/studies", json{{"base", kSlowRun}, {"vary", {{"seed", {1, 2, 3}}}}}.dump());
   ASSERT_EQ(created.status, 202) << created.body;

@@ -92,5 +92,36 @@ TEST(SlurmExecutor, SubmitsGranularRunOnTheSharedFolder) {
             "--threads 2 --resume --checkpoint-every 60");
 }
 
+// A failed scancel is due again after 1, 2, 4 ... 60 s, then every 60 s, until forgotten.
+TEST(SlurmExecutor, FailedCancelsAreRetriedWithBackoff) {
+  using std::chrono::milliseconds;
+  CancelRetries retries;
+  const CancelRetries::Clock::time_point t0{};
+  EXPECT_FALSE(retries.pending("17"));
+  EXPECT_TRUE(retries.due(t0).empty());
+
+  retries.failed("17", t0);
+  EXPECT_TRUE(retries.pending("17"));
+  EXPECT_EQ(retries.delay("17"), milliseconds(1000));
+  EXPECT_TRUE(retries.due(t0 + milliseconds(999)).empty());
+  EXPECT_EQ(retries.due(t0 + milliseconds(1000)), std::vector<std::string>{"17"});
+
+  const std::vector<long> expected = {2000, 4000, 8000, 16000, 32000, 60000, 60000};
+  auto now = t0 + milliseconds(1000);
+  for (const long wait : expected) {
+    retries.failed("17", now);
+    EXPECT_EQ(retries.delay("17").count(), wait);
+    EXPECT_TRUE(retries.due(now + milliseconds(wait - 1)).empty());
+    now += milliseconds(wait);
+    EXPECT_EQ(retries.due(now).size(), 1u);
+  }
+  retries.failed("17", now);  // next due 60 s on
+  retries.failed("18", now);
+  EXPECT_EQ(retries.due(now + milliseconds(1000)), (std::vector<std::string>{"18"}));
+  retries.forget("17");
+  EXPECT_FALSE(retries.pending("17"));
+  EXPECT_EQ(retries.due(now + milliseconds(120000)), std::vector<std::string>{"18"});
+}
+
 }  // namespace
 }  // namespace nscd::jobs

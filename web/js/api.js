@@ -67,10 +67,11 @@ async function request(method, path, body, headers = {}) {
 const enc = encodeURIComponent;
 
 export const api = {
-  listRuns({ limit = 50, pageToken = null, status = null } = {}) {
+  listRuns({ limit = 50, pageToken = null, status = null, study = null } = {}) {
     const query = new URLSearchParams({ limit: String(limit) });
     if (pageToken) query.set('page_token', pageToken);
     if (status) query.set('status', status);
+    if (study) query.set('study', study);
     return request('GET', `/runs?${query}`);
   },
   params: () => request('GET', '/params'),

@@ -7,7 +7,7 @@ import { applyServerParams } from './params.js';
 import { applyRoute, navigate, readUrl } from './router.js';
 import { initRunForm } from './run-form.js';
 import { initRunView } from './run-view.js';
-import { initRunsTable, refreshRuns, schedulePoll } from './runs-table.js';
+import { initRunsTable, refreshRuns, schedulePoll, setStudyChoices } from './runs-table.js';
 import { initStudies, refreshStudies } from './studies.js';
 import { initTokenField, showTokenField } from './token-field.js';
 
@@ -22,7 +22,7 @@ async function init() {
     refreshRuns();
     refreshStudies();
   });
-  initStudies({ navigate, showTokenField });
+  initStudies({ navigate, showTokenField, studiesListed: setStudyChoices });
   initRunView(navigate);
   initRunsTable();
   window.addEventListener('popstate', () => applyRoute(readUrl()));

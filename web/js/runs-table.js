@@ -2,7 +2,7 @@
 // polled every second while a run is active (4 s otherwise), and older pages on demand.
 
 import { api, ACTIVE, FINISHED } from './api.js';
-import { PAGE_SIZE } from './paged-list.js';
+import { PAGE_SIZE, PagedList } from './paged-list.js';
 import { changedParams } from './params.js';
 import { navigate } from './router.js';
 import { onRunsUpdated, renderOverlayOptions } from './run-view.js';
@@ -120,23 +120,52 @@ export function renderRuns() {
 
 export async function refreshRuns() {
   try {
-    const page = await api.listRuns({ limit: PAGE_SIZE });
+    const study = state.runsStudy;
+    const page = await api.listRuns({ limit: PAGE_SIZE, study: study || null });
+    if (study !== state.runsStudy) return;  // the filter changed meanwhile: that answer is stale
     state.runs.mergeFirstPage(page.runs || [], page.next_page_token);
     $('#runs-error').textContent = '';
     renderRuns();
     onRunsUpdated();
   } catch (error) {
     if (error.status === 401) showTokenField();
+    if (error.status === 404 && state.runsStudy) {
+      // The study was deleted: back to every run.
+      showStudyRuns('');
+      return;
+    }
     $('#runs-error').textContent = error.status === 401
       ? 'This server shows its runs only with its API token: enter it in the launch form.'
       : `Cannot list the runs: ${error.message}`;
   }
 }
 
+/** Shows the runs of `studyId` only ('' for every run), from a fresh first page. */
+export function showStudyRuns(studyId) {
+  state.runsStudy = studyId;
+  state.runs = new PagedList();
+  $('#runs-study').value = studyId;
+  renderRuns();
+  refreshRuns();
+}
+
+/** The filter's choices: every run, or the runs of one of `studies` (newest first). */
+export function setStudyChoices(studies) {
+  const select = $('#runs-study');
+  const wanted = [['', 'every run'], ...studies.map((s) => [s.id, `the runs of study ${s.name || s.id}`])];
+  const signature = JSON.stringify(wanted);
+  if (select.dataset.signature === signature) return;
+  select.dataset.signature = signature;
+  select.replaceChildren(...wanted.map(([value, text]) => el('option', { value, text })));
+  select.value = state.runsStudy;
+}
+
 async function loadMoreRuns() {
   if (!state.runs.nextPageToken) return;
   try {
-    const page = await api.listRuns({ limit: PAGE_SIZE, pageToken: state.runs.nextPageToken });
+    const page = await api.listRuns({
+      limit: PAGE_SIZE, pageToken: state.runs.nextPageToken, study: state.runsStudy || null,
+    });
     state.runs.mergeOlderPage(page.runs || [], page.next_page_token);
     renderRuns();
   } catch (error) {
@@ -189,4 +218,5 @@ async function onTableClick(event) {
 export function initRunsTable() {
   $('#runs-body').addEventListener('click', onTableClick);
   $('#runs-more').addEventListener('click', loadMoreRuns);
+  $('#runs-study').addEventListener('change', (event) => showStudyRuns(event.target.value));
 }

@@ -13,7 +13,7 @@ const studies = {
   list: new PagedList(),   // the first page (polled) and the pages loaded with "Show older studies"
   pollTimer: null,
   view: { id: null, token: 0, study: null, summary: null, summaryKey: null, done: false },
-  hooks: { navigate: () => {}, showTokenField: () => {} },
+  hooks: { navigate: () => {}, showTokenField: () => {}, studiesListed: () => {} },
 };
 
 const openLink = (href, text, props = {}) => el('a', { href, text, ...props });
@@ -97,6 +97,7 @@ function renderStudies() {
   });
   $('#studies-empty').hidden = wanted.length > 0;
   $('#studies-more').hidden = !studies.list.nextPageToken;
+  studies.hooks.studiesListed(wanted);
 }
 
 export async function refreshStudies() {
@@ -580,7 +581,7 @@ function onViewClick(event) {
 
 // ---------------------------------------------------------------------------------------------
 
-/** `navigate({run} | {study})` (router.js) and `showTokenField()` (token-field.js), handed in by app.js. Call after GET /params. */
+/** `navigate({run} | {study})` (router.js), `showTokenField()` (token-field.js) and `studiesListed(studies)` (the runs table's filter), handed in by app.js. Call after GET /params. */
 export function initStudies(hooks) {
   Object.assign(studies.hooks, hooks);
   buildBaseFields();

@@ -58,6 +58,7 @@ json run_to_json(const RunRecord& run) {
   stored.attempts = run.attempts;
   stored.resumes = run.resumes;
   stored.resumed_from_step = run.resumed_from_step;
+  stored.study = run.study_id;
   stored.checkpoint_note = run.checkpoint_note;
   return api::run_resource_json(stored);
 }
@@ -154,7 +155,7 @@ Response handle_create(const ApiContext& context, const Request& request) {
 }
 
 Response handle_list(const ApiContext& context, const Request& request) {
-  Status errors = check_query(request, {"limit", "page_token", "status"});
+  Status errors = check_query(request, {"limit", "page_token", "status", "study"});
   const PageQuery page_query = read_page_query(request, errors);
   const int limit = page_query.limit;
   const std::optional<std::int64_t> before = page_query.before;
@@ -173,8 +174,14 @@ Response handle_list(const ApiContext& context, const Request& request) {
     }
   }
   if (!errors.ok()) return validation_problem(errors);
+  const std::optional<std::string> study = request.query_param("study");
+  if (study) {
+    Result<std::optional<storage::StudyRecord>> found = context.store->get_study(*study);
+    if (!found.ok()) return problem(503, found.status().to_string());
+    if (!found.value()) return problem(404, "no study '" + *study + "'");
+  }
 
-  Result<storage::RunPage> page = context.store->list(statuses, limit, before);
+  Result<storage::RunPage> page = context.store->list(statuses, limit, before, study);
   if (!page.ok()) return problem(503, page.status().to_string());
   // The page's text is assembled from the runs' texts, in the key order json_ok would give.
   const auto& next = page.value().next_before;

@@ -175,10 +175,9 @@ Response handle_create_study(const ApiContext& context, const Request& request) 
         "Idempotency-Key", "was used for another body; a retry must send the same body"));
   }
   if (outcome == storage::RunStore::CreateOutcome::queue_full) {
-    Response response = problem(429, "the study's " + std::to_string(new_runs.size()) +
-                                         " runs do not fit in the queue (at most " +
-                                         std::to_string(context.queue_limit) +
-                                         " queued runs, the server's --queue-limit); retry later");
+    Response response = problem(429, "the queue holds " + std::to_string(context.queue_limit) +
+                                         " runs already (the server's --queue-limit); a study is "
+                                         "taken whole once it has room: retry later");
     response.headers.emplace_back("Retry-After", std::to_string(context.retry_after_seconds));
     return response;
   }

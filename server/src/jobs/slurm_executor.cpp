@@ -196,13 +196,66 @@ void SlurmExecutor::notify() {
   wake_.notify_one();
 }
 
+void CancelRetries::failed(const std::string& job, Clock::time_point now) {
+  Entry& entry = entries_[job];
+  ++entry.failures;
+  entry.next = now + delay(job);
+}
+
+std::vector<std::string> CancelRetries::due(Clock::time_point now) const {
+  std::vector<std::string> jobs;
+  for (const auto& [job, entry] : entries_) {
+    if (entry.next <= now) jobs.push_back(job);
+  }
+  return jobs;
+}
+
+std::chrono::milliseconds CancelRetries::delay(const std::string& job) const {
+  const auto found = entries_.find(job);
+  const int failures = found == entries_.end() ? 0 : found->second.failures;
+  std::chrono::milliseconds wait = kFirstDelay;
+  for (int i = 1; i < failures && wait < kLongestDelay; ++i) wait *= 2;
+  return std::min(wait, kLongestDelay);
+}
+
 void SlurmExecutor::cancel(const std::string& id) {
   Result<std::optional<storage::RunRecord>> run = store_.get(id);
   if (!run.ok() || !run.value() || run.value()->executor_job.empty()) return;
-  const CommandResult cancelled = command({"scancel", run.value()->executor_job});
-  if (!cancelled.ok()) {
-    log("scancel of job " + run.value()->executor_job + " (run " + id +
-        ") failed: " + cancelled.describe());
+  cancel_job(run.value()->executor_job, "run " + id + " cancelled");
+}
+
+void SlurmExecutor::cancel_job(const std::string& job, const std::string& why) {
+  const CommandResult cancelled = command({"scancel", job});
+  std::lock_guard lock(mutex_);
+  if (cancelled.ok()) {
+    cancel_retries_.forget(job);
+    return;
+  }
+  cancel_retries_.failed(job, CancelRetries::Clock::now());
+  log("scancel of job " + job + " (" + why + ") failed, retried in " +
+      std::to_string(cancel_retries_.delay(job).count()) + " ms: " + cancelled.describe());
+}
+
+void SlurmExecutor::retry_cancels(const std::vector<SlurmJob>& jobs) {
+  std::vector<std::string> due;
+  {
+    std::lock_guard lock(mutex_);
+    due = cancel_retries_.due(CancelRetries::Clock::now());
+  }
+  for (const std::string& job : due) {
+    bool live = false;
+    for (const SlurmJob& listed : jobs) {
+      const SlurmPhase phase = slurm_phase(listed.state);
+      if (listed.id == job && (phase == SlurmPhase::waiting || phase == SlurmPhase::running)) {
+        live = true;
+      }
+    }
+    if (!live) {
+      std::lock_guard lock(mutex_);
+      cancel_retries_.forget(job);  // it has ended: nothing left to cancel
+      continue;
+    }
+    cancel_job(job, "a retry");
   }
 }
 
@@ -228,6 +281,7 @@ void SlurmExecutor::loop() {
     const CommandResult listing = command({"scontrol", "show", "job", "-o"});
     if (listing.ok()) {
       const std::vector<SlurmJob> jobs = parse_scontrol_jobs(listing.out);
+      retry_cancels(jobs);
       follow_submitted(jobs);
       submit_queued(jobs);
     } else {
@@ -304,7 +358,7 @@ void SlurmExecutor::submit_queued(const std::vector<SlurmJob>& jobs) {
     }
     if (store_.record_submission(run.id, *job) != storage::Transition::done) {
       // Cancelled between the listing and now: its job goes too.
-      (void)command({"scancel", *job});
+      cancel_job(*job, "run " + run.id + " cancelled while submitted");
       continue;
     }
     log("run " + run.id + " submitted as Slurm job " + *job);
@@ -343,7 +397,9 @@ void SlurmExecutor::follow_submitted(const std::vector<SlurmJob>& jobs) {
         const storage::Transition written = store_.update_progress(
             run.id, {progress.value("phase", ""), progress.value("fraction", 0.0),
                      progress.value("step", std::int64_t{0}), progress.value("theta", 0.0)});
-        if (written == storage::Transition::conflict) (void)command({"scancel", job->id});
+        if (written == storage::Transition::conflict) {
+          cancel_job(job->id, "run " + run.id + " no longer running");
+        }
       }
       continue;
     }

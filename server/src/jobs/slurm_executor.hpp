@@ -93,6 +93,32 @@ bool is_transient_slurm_error(const std::string& message);
 /// The sbatch command line of run `run_id`: `granular run` on <data_dir>/slurm/<run_id>/.
 std::vector<std::string> sbatch_command(const SlurmOptions& options, const std::string& run_id);
 
+/// The scancels that failed (the controller down, a timeout), tried again with backoff: 1 s
+/// after the first failure, doubling up to 60 s, until one succeeds or Slurm no longer lists
+/// the job as waiting or running. Plain data; the executor holds it under its mutex.
+class CancelRetries {
+ public:
+  using Clock = std::chrono::steady_clock;
+  static constexpr std::chrono::milliseconds kFirstDelay{1000};
+  static constexpr std::chrono::milliseconds kLongestDelay{60000};
+
+  /// The scancel of `job` failed at `now`: the next try is due after the backoff.
+  void failed(const std::string& job, Clock::time_point now);
+  /// The jobs whose next try is due at `now`.
+  std::vector<std::string> due(Clock::time_point now) const;
+  void forget(const std::string& job) { entries_.erase(job); }
+  bool pending(const std::string& job) const { return entries_.contains(job); }
+  /// The wait before the next try of `job` after its failures so far.
+  std::chrono::milliseconds delay(const std::string& job) const;
+
+ private:
+  struct Entry {
+    int failures = 0;
+    Clock::time_point next;
+  };
+  std::map<std::string, Entry> entries_;
+};
+
 class SlurmExecutor final : public Executor {
  public:
   SlurmExecutor(storage::RunStore& store, SlurmOptions options);
@@ -118,6 +144,10 @@ class SlurmExecutor final : public Executor {
   std::filesystem::path job_dir(const std::string& run_id) const;
   std::filesystem::path run_file(const std::string& run_id) const;
   CommandResult command(const std::vector<std::string>& argv) const;
+  /// scancel of `job`; a failure is tried again by retry_cancels() with backoff.
+  void cancel_job(const std::string& job, const std::string& why);
+  /// The failed scancels that are due, for the jobs of `jobs` still waiting or running.
+  void retry_cancels(const std::vector<SlurmJob>& jobs);
   void log(const std::string& line) const;
 
   storage::RunStore& store_;
@@ -127,6 +157,7 @@ class SlurmExecutor final : public Executor {
   std::condition_variable wake_;
   bool stopping_ = false;
   bool notified_ = false;
+  CancelRetries cancel_retries_;  ///< under mutex_
   std::atomic<int> busy_{0};
 };
 

@@ -64,23 +64,51 @@ Result<nlohmann::json> read_bed_hdf5(const std::filesystem::path& path) {
       document["grain_fixed"] = integers;
     }
   }
+  if (read_root_dataset(file.get(), "grain_velocity", H5T_NATIVE_DOUBLE, numbers, dims)) {
+    if (dims.size() != 2 || dims[1] != 2) {
+      status.add("grain_velocity", "must be an N x 2 dataset of numbers");
+    } else {
+      nlohmann::json velocities = nlohmann::json::array();
+      for (std::size_t i = 0; i + 1 < numbers.size(); i += 2) {
+        velocities.push_back({numbers[i], numbers[i + 1]});
+      }
+      document["grain_velocity"] = std::move(velocities);
+    }
+  }
+  if (read_root_dataset(file.get(), "grain_angular_velocity", H5T_NATIVE_DOUBLE, numbers, dims)) {
+    if (dims.size() != 1) {
+      status.add("grain_angular_velocity", "must be a 1-D dataset of numbers");
+    } else {
+      document["grain_angular_velocity"] = numbers;
+    }
+  }
   if (!status.ok()) return status;
   return document;
 }
 
 bool write_bed_hdf5(const std::filesystem::path& path, const BedState& bed, double width) {
-  std::vector<double> positions, radii;
+  std::vector<double> positions, radii, velocities, spins;
   std::vector<std::uint8_t> fixed;
+  bool moving = false;
   for (const DiskDef& disk : bed.disks) {
     positions.insert(positions.end(), {disk.position.x(), disk.position.y()});
     radii.push_back(disk.radius);
     fixed.push_back(disk.fixed ? 1 : 0);
+    velocities.insert(velocities.end(), {disk.velocity.x(), disk.velocity.y()});
+    spins.push_back(disk.angular_velocity);
+    moving = moving || disk.velocity.x() != 0.0 || disk.velocity.y() != 0.0 ||
+             disk.angular_velocity != 0.0;
   }
   const Status written = hdf5::write_atomically(path, "bed", [&](hdf5::Writer& w, hid_t file) {
     w.attribute(file, "width", width);
     w.doubles(file, "grain_position", positions, 2);
     w.doubles(file, "grain_radius", radii);
     w.dataset(file, "grain_fixed", H5T_NATIVE_UINT8, fixed.data(), fixed.size());
+    // As the JSON document: a bed at rest has no velocity datasets.
+    if (moving) {
+      w.doubles(file, "grain_velocity", velocities, 2);
+      w.doubles(file, "grain_angular_velocity", spins);
+    }
   });
   return written.ok();
 }

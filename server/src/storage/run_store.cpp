@@ -281,24 +281,34 @@ RunStore::CreateOutcome RunStore::remember_key(const IdempotencyKey& key,
 
 Result<std::optional<RunRecord>> RunStore::get(const std::string& id) {
   std::lock_guard lock(read_mutex_);
-  const std::string sql = std::string("SELECT ") + kColumns + " FROM runs WHERE id = ?1;";
+  const std::string sql =
+      std::string("SELECT ") + kColumns + ", " + sqlite::kStudyColumn + " FROM runs WHERE id = ?1;";
   Statement select(reader_, sql.c_str());
   if (!select.bind({id})) return database_error(reader_, "read run");
   const int rc = select.step();
   if (rc == SQLITE_DONE) return std::optional<RunRecord>();
   if (rc != SQLITE_ROW) return database_error(reader_, "read run");
-  return std::optional<RunRecord>(read_record(select));
+  RunRecord record = read_record(select);
+  record.study_id = select.text(sqlite::kStudyColumnIndex);
+  return std::optional<RunRecord>(std::move(record));
 }
 
 Result<RunPage> RunStore::list(const std::vector<RunStatus>& statuses, int limit,
-                               std::optional<std::int64_t> before) {
-  std::string sql = std::string("SELECT ") + kColumns + " FROM runs WHERE seq < ?1";
+                               std::optional<std::int64_t> before,
+                               const std::optional<std::string>& study) {
+  std::string sql =
+      std::string("SELECT ") + kColumns + ", " + sqlite::kStudyColumn + " FROM runs WHERE seq < ?1";
   std::vector<Value> values = {before.value_or(INT64_MAX)};
+  if (study) {
+    values.emplace_back(*study);
+    sql += " AND id IN (SELECT run_id FROM study_runs WHERE study_id = ?" +
+           std::to_string(values.size()) + ")";
+  }
   if (!statuses.empty()) {
     sql += " AND status IN (";
     for (std::size_t i = 0; i < statuses.size(); ++i) {
-      sql += (i ? ", ?" : "?") + std::to_string(i + 2);
       values.emplace_back(std::string(to_string(statuses[i])));
+      sql += (i ? ", ?" : "?") + std::to_string(values.size());
     }
     sql += ")";
   }
@@ -311,7 +321,10 @@ Result<RunPage> RunStore::list(const std::vector<RunStatus>& statuses, int limit
   if (!select.bind(values)) return database_error(reader_, "list runs");
   RunPage page;
   int rc = 0;
-  while ((rc = select.step()) == SQLITE_ROW) page.runs.push_back(read_record(select));
+  while ((rc = select.step()) == SQLITE_ROW) {
+    page.runs.push_back(read_record(select));
+    page.runs.back().study_id = select.text(sqlite::kStudyColumnIndex);
+  }
   if (rc != SQLITE_DONE) return database_error(reader_, "list runs");
   if (static_cast<int>(page.runs.size()) > limit) {
     page.runs.pop_back();

@@ -64,6 +64,8 @@ struct RunRecord {
   std::optional<std::int64_t> resumed_from_step;
   /// Why its last checkpoint was refused (it then started from its bed); empty when none was.
   std::string checkpoint_note;
+  /// The study that holds the run; empty: none. Read by get() and list() only.
+  std::string study_id;
 };
 
 struct RunPage {
@@ -180,9 +182,11 @@ class RunStore {
   /// nullopt in the value: no such run.
   Result<std::optional<RunRecord>> get(const std::string& id);
 
-  /// Newest first; `statuses` empty: all; `before`: the next_before of the previous page.
+  /// Newest first; `statuses` empty: all; `before`: the next_before of the previous page;
+  /// `study`: only that study's runs.
   Result<RunPage> list(const std::vector<RunStatus>& statuses, int limit,
-                       std::optional<std::int64_t> before);
+                       std::optional<std::int64_t> before,
+                       const std::optional<std::string>& study = std::nullopt);
 
   Result<StatusCounts> counts();
 
@@ -230,8 +234,8 @@ class RunStore {
   // Studies (study_store.cpp).
 
   /// Inserts the study and its runs, queued, in one transaction: all or nothing. queue_full
-  /// when the queue would then hold more than `queue_limit` runs; duplicate_id when an id is
-  /// taken (draw new ones).
+  /// when the queue already holds `queue_limit` runs (a study taken may pass it);
+  /// duplicate_id when an id is taken (draw new ones).
   CreateOutcome create_study(const StudyRecord& study, const std::vector<NewStudyRun>& runs,
                              int queue_limit, const IdempotencyKey* key = nullptr,
                              std::string* replayed_id = nullptr);

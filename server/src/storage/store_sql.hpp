@@ -84,6 +84,11 @@ inline constexpr const char* kColumns =
     "progress_fraction, progress_step, progress_theta, result_json, error, texture_etag, "
     "attempts, executor_job, resumes, resumed_from_step, checkpoint_note";
 
+// The study of the run of the row (NULL: none), as the column after kColumns.
+inline constexpr const char* kStudyColumn =
+    "(SELECT held.study_id FROM study_runs AS held WHERE held.run_id = runs.id)";
+inline constexpr int kStudyColumnIndex = kColumnCount;
+
 inline RunRecord read_record(const Statement& s) {
   RunRecord r;
   r.seq = s.integer(0);

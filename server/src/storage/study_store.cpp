@@ -94,7 +94,9 @@ RunStore::CreateOutcome RunStore::create_study(const StudyRecord& study,
   {
     Statement count(writer_, "SELECT count(*) FROM runs WHERE status = 'queued';");
     if (count.step() != SQLITE_ROW) return abandon(CreateOutcome::error);
-    if (count.integer(0) + static_cast<std::int64_t>(runs.size()) > queue_limit) {
+    // A study is taken whole while the queue has room, even past the limit (its runs then go
+    // in order, before any run posted later); a full queue refuses it.
+    if (count.integer(0) >= queue_limit) {
       return abandon(CreateOutcome::queue_full);
     }
   }
@@ -178,6 +180,7 @@ Result<std::vector<StudyMember>> RunStore::study_members(const std::string& id) 
   while ((rc = select.step()) == SQLITE_ROW) {
     StudyMember member;
     member.run = read_record(select);
+    member.run.study_id = id;
     member.position = static_cast<int>(select.integer(sqlite::kColumnCount));
     member.point_json = select.text(sqlite::kColumnCount + 1);
     members.push_back(std::move(member));

@@ -6,14 +6,16 @@
 //   {"width": 50.0,                        periodic width W, in D, in [4, 400]
 //    "grain_position": [[x, y], ...],      N pairs, in D, x in [0, W), |y| <= 1e6
 //    "grain_radius": [r, ...],             N, in D
-//    "grain_fixed": [1, 0, ...]}           N, 1 (or true): a grain of the rough base
+//    "grain_fixed": [1, 0, ...],           N, 1 (or true): a grain of the rough base
+//    "grain_velocity": [[vx, vy], ...],    optional: N pairs, in sqrt(g D)
+//    "grain_angular_velocity": [w, ...]}   optional: N, in sqrt(g / D)
 //
 // Every key is required, an unknown key is an error (named), and every error is collected and
 // reported under the key at fault ("grain_radius: has 1999 entries, grain_position has 2000");
 // the packing itself (radii, the period, overlaps deeper than 0.01 D) is checked by
-// nscd::import_bed, whose errors name the grains under the field "grains". Velocities are not
-// part of the document: an imported bed starts at rest (the relaxation before the tilt
-// settles it anyway).
+// nscd::import_bed, whose errors name the grains under the field "grains". The velocities are
+// optional (absent: at rest, |v| at most 1e3): a bed exported by `granular bed` carries the
+// rain's last velocities, so that a run on it tilts to the bits of the run that rained it.
 //
 // The id of a bed: 16 lower-case hex digits of the 64-bit FNV-1a (fnv1a_hex) of the canonical
 // document, bed_to_json(...).dump(): sorted keys, no spaces, shortest round-trip numbers and
@@ -52,7 +54,8 @@ inline constexpr double kMaxBedHeight = 1e6;
 /// Reads and imports a bed document; every error is named by its key. Never throws.
 Result<ImportedBed> parse_bed_document(const nlohmann::json& document);
 
-/// The canonical document of a bed: grains in the order of bed.disks, velocities dropped.
+/// The canonical document of a bed: grains in the order of bed.disks, their velocities when
+/// any grain moves (a bed at rest keeps the document and id it had without them).
 nlohmann::json bed_to_json(const BedState& bed, double width);
 
 /// The id of a bed: fnv1a_hex(bed_to_json(bed, width).dump()).

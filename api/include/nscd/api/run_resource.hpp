@@ -44,6 +44,7 @@ struct StoredRun {
   int resumes = 0;          ///< times it resumed from a checkpoint
   std::optional<std::int64_t> resumed_from_step;
   std::string checkpoint_note;  ///< why its last checkpoint was refused; empty when none was
+  std::string study;            ///< the id of the study that holds it; empty: none
 };
 
 /// The run resource of `run`.
