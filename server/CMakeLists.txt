@@ -32,7 +32,7 @@ granular_unity_build(granular)
 # Debian's cpp-httplib is a compiled library built with OpenSSL, zlib and brotli support; its
 # pkg-config file carries the matching CPPHTTPLIB_*_SUPPORT definitions, which every user of
 # httplib.h must share (they change the layout of httplib's classes). Only
-# src/http/http_server.cpp and the HTTP tests include httplib.h.
+# src/http/http_server.cpp, src/http/connection_loop.cpp and the HTTP tests include httplib.h.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CPPHTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
 find_package(SQLite3 REQUIRED)
@@ -61,6 +61,7 @@ add_library(nscd_server_lib
   src/app/application.cpp
   src/app/route_helpers.cpp
   src/http/compression.cpp
+  src/http/connection_loop.cpp
   src/http/http_server.cpp
   src/jobs/worker_pool.cpp
   src/jobs/command.cpp
@@ -76,7 +77,8 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
 endif()
 # httplib.h includes <resolv.h>, whose `_res` macro breaks the Eigen headers that a unity batch
 # may parse after it: the files that include httplib.h compile alone.
-set_source_files_properties(src/http/http_server.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
+set_source_files_properties(src/http/http_server.cpp src/http/connection_loop.cpp
+                            PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 target_include_directories(nscd_server_lib PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/src>)
 target_link_libraries(nscd_server_lib
   PUBLIC nscd::jobs SQLite::SQLite3 Threads::Threads

@@ -609,6 +609,43 @@ TEST(Server, BadBodiesAreRefusedWithProblems) {
 // 0.11 ignores a response's Connection: close: each of these answered its refusal, then 202 to
 // the POST /runs that followed, and queued that run (the GET and the Range as well, before
 // they were refused with a close).
+// server/src/http/connection_loop.hpp overrides httplib 0.11.4's connection loop for a
+// half-closed client's answer and for request smuggling. This test fails on any other httplib:
+// then check, with the two tests below and without the override, whether it can go.
+TEST(HttpTransport, TheConnectionLoopIsWrittenForHttplib0114) {
+  EXPECT_STREQ(CPPHTTPLIB_VERSION, "0.11.4")
+      << "httplib is not the version server/src/http/connection_loop.hpp overrides: see whether "
+         "Server.AHalfClosedClientGetsItsAnswer and "
+         "Server.ARefusalClosesTheConnectionSoWhatFollowsIsNotServed pass without it";
+}
+
+// A client that shuts down its write side once its request is sent still reads its answer
+// (httplib 0.11 alone dropped most of them: the FIN was taken for a dead peer).
+TEST(Server, AHalfClosedClientGetsItsAnswer) {
+  TestServer server(0);
+  int answered = 0;
+  constexpr int kClients = 40;
+  for (int i = 0; i < kClients; ++i) {
+    const int fd = connect_to_server(server.port(), 5);
+    ASSERT_GE(fd, 0);
+    const std::string request = "GET /healthz HTTP/1.1\r\nHost: localhost\r\n\r\n";
+    ASSERT_EQ(::send(fd, request.data(), request.size(), MSG_NOSIGNAL),
+              static_cast<ssize_t>(request.size()));
+    ::shutdown(fd, SHUT_WR);
+    std::string response;
+    char buffer[4096];
+    for (ssize_t got = 0; (got = ::recv(fd, buffer, sizeof buffer, 0)) > 0;) {
+      response.append(buffer, static_cast<std::size_t>(got));
+    }
+    ::close(fd);
+    if (response.rfind("HTTP/1.1 200", 0) == 0 &&
+        response.find("\"status\":\"ok\"") != std::string::npos) {
+      ++answered;
+    }
+  }
+  EXPECT_EQ(answered, kClients);
+}
+
 TEST(Server, ARefusalClosesTheConnectionSoWhatFollowsIsNotServed) {
   TestServer server(0);  // no worker: a run, if made, stays queued and listed
   const std::string run_body = kTinyRun.dump();
