@@ -11,10 +11,12 @@ add_library(nscd_api
   src/study.cpp
   src/run_resource.cpp
   src/study_resource.cpp
+  src/version.cpp
 )
 add_library(nscd::api ALIAS nscd_api)
 target_include_directories(nscd_api PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(nscd_api
   PUBLIC nscd::core nlohmann_json::nlohmann_json
   PRIVATE granular_warnings granular_sanitizers)
+target_compile_definitions(nscd_api PRIVATE GRANULAR_VERSION="${PROJECT_VERSION}")
 granular_unity_build(nscd_api)

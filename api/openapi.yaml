@@ -907,7 +907,8 @@ components:
             max_capture_seconds: {type: number, description: Longest wait of the tilt for a
                 copy of its state (the write runs on another thread).}
             max_write_seconds: {type: number}
-            last_bytes: {type: integer, description: Size of the last checkpoint file.}
+            last_bytes: {type: integer, description: Size of the last checkpoint, its snapshots' files
+              included.}
         program_version: {type: string}
     Texture:
       type: object

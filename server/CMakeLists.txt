@@ -4,6 +4,7 @@ find_package(HDF5 REQUIRED COMPONENTS C)
 add_library(nscd_storage
   src/storage/hdf5_io.cpp
   src/storage/partial_files.cpp
+  src/storage/uploaded_beds.cpp
   src/storage/run_file.cpp
   src/storage/bed_file.cpp
   src/storage/bed_document_hdf5.cpp
@@ -22,7 +23,6 @@ add_library(nscd::jobs ALIAS nscd_jobs)
 target_link_libraries(nscd_jobs
   PUBLIC nscd::storage
   PRIVATE granular_warnings granular_sanitizers)
-target_compile_definitions(nscd_jobs PRIVATE GRANULAR_VERSION="${PROJECT_VERSION}")
 
 add_executable(granular src/cli/granular_main.cpp src/cli/analyse_command.cpp)
 target_link_libraries(granular PRIVATE nscd::jobs granular_warnings granular_sanitizers)

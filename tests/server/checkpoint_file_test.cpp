@@ -8,7 +8,9 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <map>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "jobs/experiment.hpp"
@@ -195,6 +197,62 @@ std::string refusal(const fs::path& file) {
   return read.ok() ? std::string() : read.status().errors().front().message;
 }
 
+// The snapshots are files of their own, written once: a later checkpoint writes only the new
+// ones, and those it no longer holds go once it is in place; a lost one makes it refused.
+TEST(CheckpointFile, SnapshotsAreWrittenOnceAndDroppedWithTheirLastCheckpoint) {
+  TemporaryFolder folder;
+  const std::vector<TiltCheckpoint>& all = recorded().checkpoints;
+  std::size_t first = 0;
+  while (first < all.size() && all[first].snapshots.size() < 2) ++first;
+  ASSERT_LT(first + 1, all.size());
+  const fs::path file = write_one(folder.path(), all[first]);
+  const fs::path dir = storage::checkpoint_snapshots_dir(file);
+  EXPECT_EQ(dir, folder.path() / "run.checkpoint.snapshots");
+  const auto listing = [&dir] {
+    std::map<std::string, fs::file_time_type> files;
+    for (const auto& entry : fs::directory_iterator(dir)) {
+      files[entry.path().filename().string()] = entry.last_write_time();
+    }
+    return files;
+  };
+  const auto before = listing();
+  EXPECT_EQ(before.size(), all[first].snapshots.size());
+
+  // The last checkpoint: the files of the snapshots both hold are the same files, untouched.
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  const TiltCheckpoint& last = all.back();
+  (void)write_one(folder.path(), last);
+  const auto after = listing();
+  EXPECT_EQ(after.size(), last.snapshots.size());
+  int shared = 0;
+  for (const auto& [name, time] : after) {
+    if (const auto it = before.find(name); it != before.end()) {
+      ++shared;
+      EXPECT_EQ(time, it->second) << name << " was written again";
+    }
+  }
+  EXPECT_GT(shared, 0);
+  const Result<storage::CheckpointContent> read = storage::read_checkpoint_file(file);
+  ASSERT_TRUE(read.ok()) << read.status().to_string();
+  ASSERT_EQ(read.value().tilt.snapshots.size(), last.snapshots.size());
+  for (std::size_t k = 0; k < last.snapshots.size(); ++k) {
+    EXPECT_EQ(read.value().tilt.snapshots[k]->step, last.snapshots[k]->step);
+    EXPECT_EQ(read.value().tilt.snapshots[k]->contacts.size(), last.snapshots[k]->contacts.size());
+  }
+  // The checkpoint file itself holds no snapshot.
+  EXPECT_LT(fs::file_size(file), storage::checkpoint_bytes(file) / 2);
+
+  fs::remove(dir / after.begin()->first);
+  const Result<storage::CheckpointContent> lost = storage::read_checkpoint_file(file);
+  ASSERT_FALSE(lost.ok());
+  EXPECT_NE(lost.status().to_string().find(after.begin()->first), std::string::npos)
+      << lost.status().to_string();
+
+  EXPECT_GT(storage::remove_checkpoint(file), 0u);
+  EXPECT_FALSE(fs::exists(file));
+  EXPECT_FALSE(fs::exists(dir));
+}
+
 TEST(CheckpointFile, TruncatedForeignDamagedAndOtherVersionsAreRefused) {
   TemporaryFolder folder;
   const fs::path file = write_one(folder.path(), recorded().checkpoints.back());
@@ -267,6 +325,7 @@ TEST(CheckpointFile, ARefusedCheckpointMakesTheRunStartFromItsBed) {
   EXPECT_NE(refusals[0].find("other parameters"), std::string::npos);
   EXPECT_FALSE(outcome.resumed_from_step);
   EXPECT_FALSE(fs::exists(setup.checkpoint_file));
+  EXPECT_FALSE(fs::exists(storage::checkpoint_snapshots_dir(setup.checkpoint_file)));
   EXPECT_EQ(outcome.texture_json, reference.texture_json);
 }
 

@@ -19,9 +19,9 @@ namespace nscd::app {
 struct ApiContext {
   storage::RunStore* store = nullptr;
   jobs::Executor* executor = nullptr;
-  std::filesystem::path data_dir;  ///< --data: the layout of app/application.hpp
+  std::filesystem::path data_dir;  ///< --data (storage/layout.hpp)
   std::filesystem::path runs_dir;
-  std::filesystem::path uploaded_beds_dir;  ///< beds of POST /beds (jobs::store_uploaded_bed)
+  std::filesystem::path uploaded_beds_dir;  ///< beds of POST /beds (storage::store_uploaded_bed)
   std::string token;                        ///< empty: no authentication
   bool private_reads = false;               ///< the GETs but /healthz need the token too
   int queue_limit = 64;

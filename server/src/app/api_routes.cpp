@@ -9,8 +9,8 @@
 #include "app/route_helpers.hpp"
 #include "app/run_routes.hpp"
 #include "app/study_routes.hpp"
-#include "jobs/experiment.hpp"
 #include "nscd/api/run_params.hpp"
+#include "nscd/api/version.hpp"
 
 namespace nscd::app {
 namespace {
@@ -25,7 +25,7 @@ Response handle_healthz(const ApiContext& context, const Request&) {
   }
   const storage::StatusCounts& c = counts.value();
   return json_ok({{"status", "ok"},
-                  {"version", jobs::program_version()},
+                  {"version", api::program_version()},
                   {"schema_version", context.store->schema_version()},
                   {"workers", context.workers},
                   {"busy_workers", context.executor->busy()},

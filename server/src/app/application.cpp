@@ -8,10 +8,11 @@
 
 #include "app/auth.hpp"
 #include "app/study_routes.hpp"
-#include "jobs/experiment.hpp"
 #include "jobs/slurm_executor.hpp"
 #include "jobs/worker_pool.hpp"
+#include "storage/layout.hpp"
 #include "storage/partial_files.hpp"
+#include "storage/uploaded_beds.hpp"
 
 namespace nscd::app {
 namespace {
@@ -283,7 +284,7 @@ Application::Application(ServerConfig config) : config_(std::move(config)) {
 
   context_.data_dir = config_.data_dir;
   context_.runs_dir = config_.data_dir / "runs";
-  context_.uploaded_beds_dir = jobs::uploaded_beds_dir(config_.data_dir / "beds");
+  context_.uploaded_beds_dir = storage::uploaded_beds_dir(config_.data_dir / "beds");
   context_.token = config_.token;
   context_.private_reads = config_.private_reads;
   context_.queue_limit = config_.queue_limit;

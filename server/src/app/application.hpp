@@ -2,10 +2,7 @@
 // SPEC section 6) and the Application that wires the RunStore, the WorkerPool and the HTTP
 // layer. main() and the in-process tests both use it.
 //
-// Data folder layout (--data DIR):
-//   DIR/runs.sqlite3   the runs (RunStore)
-//   DIR/runs/<id>.h5   one HDF5 file per succeeded run (SPEC section 5)
-//   DIR/beds/          prepared beds shared by the runs (and by `granular run --bed-cache`)
+// The data folder (--data DIR) is laid out as storage/layout.hpp says.
 #pragma once
 
 #include <chrono>

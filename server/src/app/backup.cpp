@@ -12,9 +12,11 @@
 #include <thread>
 #include <vector>
 
-#include "jobs/experiment.hpp"
+#include "nscd/api/version.hpp"
 #include "storage/checkpoint_file.hpp"
+#include "storage/layout.hpp"
 #include "storage/run_store.hpp"
+#include "storage/uploaded_beds.hpp"
 #include "storage/xdmf.hpp"
 
 namespace nscd::app {
@@ -175,7 +177,7 @@ Result<BackupSummary> backup_data_folder(const fs::path& data_dir, const fs::pat
     fs::create_directories(folder / "runs", error);
     for (const storage::RunRecord& run : page.value().runs) {
       ++copier.summary.runs;
-      const fs::path file = fs::path("runs") / jobs::run_file_path("", run.id).filename();
+      const fs::path file = fs::path("runs") / storage::run_file_path("", run.id).filename();
       std::string why;
       if (run.status == storage::RunStatus::succeeded) {
         if (!copier.copy(file, why)) {
@@ -190,6 +192,14 @@ Result<BackupSummary> backup_data_folder(const fs::path& data_dir, const fs::pat
         const fs::path checkpoint = fs::path("runs") / storage::checkpoint_path(file).filename();
         // A checkpoint renamed in place meanwhile is copied whole or not at all (the run then
         // starts again from its bed).
+        // Its snapshots first: a checkpoint found whole lists only snapshot files already there
+        // (they go only after the checkpoint that drops them is in place).
+        const fs::path snapshots = storage::checkpoint_snapshots_dir(checkpoint);
+        for (auto it = fs::directory_iterator(data_dir / snapshots, error);
+             !error && it != fs::directory_iterator(); it.increment(error)) {
+          if (it->path().extension() == ".partial") continue;
+          if (copier.copy(snapshots / it->path().filename(), why)) ++copier.summary.run_files;
+        }
         if (fs::exists(data_dir / checkpoint, error) && copier.copy(checkpoint, why)) {
           ++copier.summary.run_files;
         }
@@ -206,7 +216,7 @@ Result<BackupSummary> backup_data_folder(const fs::path& data_dir, const fs::pat
     ++copier.summary.bed_files;
   }
   const json extra = {{"created_at", storage::format_rfc3339(storage::now_ms())},
-                      {"program_version", jobs::program_version()},
+                      {"program_version", api::program_version()},
                       {"runs", copier.summary.runs},
                       {"database_bytes", fs::file_size(folder / kDatabase, error)}};
   if (Status published = publish(folder, target, copier, extra); !published.ok()) {

@@ -6,9 +6,10 @@
 #include <string>
 
 #include "app/route_helpers.hpp"
-#include "jobs/experiment.hpp"
 #include "nscd/api/bed_document.hpp"
 #include "nscd/api/run_params.hpp"
+#include "storage/layout.hpp"
+#include "storage/uploaded_beds.hpp"
 
 namespace nscd::app {
 namespace {
@@ -42,14 +43,14 @@ Response handle_create_bed(const ApiContext& context, const Request& request) {
   // The id is the hash of the content: a bed uploaded before is the same bed (a damaged copy
   // is written again).
   Result<std::optional<json>> known =
-      jobs::read_uploaded_bed_summary(context.uploaded_beds_dir, bed.id);
+      storage::read_uploaded_bed_summary(context.uploaded_beds_dir, bed.id);
   int status = 200;
   json summary;
   if (known.ok() && known.value()) {
     summary = *known.value();
   } else {
     if (auto refused = refuse_over_quota(context, 0, request.body.size())) return *refused;
-    Result<json> stored = jobs::store_uploaded_bed(context.uploaded_beds_dir, bed);
+    Result<json> stored = storage::store_uploaded_bed(context.uploaded_beds_dir, bed);
     if (!stored.ok()) {
       Response response =
           problem(503, "the bed could not be stored (is the data directory's disk full?): " +
@@ -68,7 +69,7 @@ Response handle_create_bed(const ApiContext& context, const Request& request) {
 Response handle_get_bed(const ApiContext& context, const Request& request) {
   const std::string& id = request.path_params.at(0);
   Result<std::optional<json>> summary =
-      jobs::read_uploaded_bed_summary(context.uploaded_beds_dir, id);
+      storage::read_uploaded_bed_summary(context.uploaded_beds_dir, id);
   if (!summary.ok()) return problem(500, summary.status().to_string());
   if (!summary.value()) return problem(404, "no bed '" + id + "'");
   return json_ok(*summary.value());
@@ -77,9 +78,9 @@ Response handle_get_bed(const ApiContext& context, const Request& request) {
 Response handle_bed_data(const ApiContext& context, const Request& request) {
   const std::string& id = request.path_params.at(0);
   Result<std::optional<json>> summary =
-      jobs::read_uploaded_bed_summary(context.uploaded_beds_dir, id);
+      storage::read_uploaded_bed_summary(context.uploaded_beds_dir, id);
   if (summary.ok() && !summary.value()) return problem(404, "no bed '" + id + "'");
-  Result<api::ImportedBed> bed = jobs::load_uploaded_bed(context.uploaded_beds_dir, id);
+  Result<api::ImportedBed> bed = storage::load_uploaded_bed(context.uploaded_beds_dir, id);
   if (!bed.ok()) return problem(500, bed.status().to_string());
   return json_ok(api::bed_to_json(bed.value().bed, bed.value().width));
 }

@@ -5,11 +5,12 @@
 #include <vector>
 
 #include "app/route_helpers.hpp"
-#include "jobs/experiment.hpp"
 #include "nscd/analysis/clusters.hpp"
 #include "nscd/api/cluster_json.hpp"
 #include "nscd/api/run_params.hpp"
+#include "storage/layout.hpp"
 #include "storage/run_file.hpp"
+#include "storage/uploaded_beds.hpp"
 
 namespace nscd::app {
 namespace {
@@ -74,7 +75,7 @@ Response handle_clusters(const ApiContext& context, const Request& request) {
   Lookup lookup = find_finished_run(context, request);
   if (lookup.failure) return *lookup.failure;
   const storage::RunRecord& run = *lookup.run;
-  const std::filesystem::path file = jobs::run_file_path(context.runs_dir, run.id);
+  const std::filesystem::path file = storage::run_file_path(context.runs_dir, run.id);
 
   ClusterSettings settings = run_cluster_settings(run);
   json document;

@@ -60,6 +60,8 @@ DiskUse measure_disk_use(const std::filesystem::path& data_dir) {
     const std::string name = it->path().filename().string();
     if (name.ends_with(".checkpoint.h5")) {
       use.checkpoints += file_bytes(it->path());
+    } else if (name.ends_with(".checkpoint.snapshots")) {
+      use.checkpoints += folder_bytes(it->path());
     } else {
       use.run_files += file_bytes(it->path());
       if (it->path().extension() == ".h5") ++use.run_file_count;

@@ -35,13 +35,13 @@ namespace nscd::app {
 struct DiskUse {
   std::uintmax_t run_files = 0;    ///< runs/<id>.h5 and their runs/<id>.xmf
   int run_file_count = 0;          ///< the runs/<id>.h5
-  std::uintmax_t checkpoints = 0;  ///< runs/<id>.checkpoint.h5
+  std::uintmax_t checkpoints = 0;  ///< runs/<id>.checkpoint.h5 and .checkpoint.snapshots/
   std::uintmax_t beds = 0;         ///< beds/, with the uploaded ones
   std::uintmax_t database = 0;     ///< runs.sqlite3 and its journal
   std::uintmax_t total() const { return run_files + checkpoints + beds + database; }
 };
 
-/// Walks `data_dir` (its layout: app/application.hpp). Files that vanish meanwhile count 0.
+/// Walks `data_dir` (its layout: storage/layout.hpp). Files that vanish meanwhile count 0.
 DiskUse measure_disk_use(const std::filesystem::path& data_dir);
 
 class ServiceMetrics {

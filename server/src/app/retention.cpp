@@ -6,8 +6,9 @@
 #include <system_error>
 
 #include "app/route_helpers.hpp"
-#include "jobs/experiment.hpp"
 #include "storage/checkpoint_file.hpp"
+#include "storage/layout.hpp"
+#include "storage/uploaded_beds.hpp"
 #include "storage/xdmf.hpp"
 
 namespace nscd::app {
@@ -16,10 +17,9 @@ namespace {
 constexpr std::int64_t kDayMs = std::int64_t{24} * 3600 * 1000;
 
 std::uintmax_t run_bytes(const ApiContext& context, const std::string& id) {
-  const std::filesystem::path file = jobs::run_file_path(context.runs_dir, id);
-  std::uintmax_t bytes = 0;
-  for (const std::filesystem::path& path :
-       {file, storage::xdmf_path(file), storage::checkpoint_path(file)}) {
+  const std::filesystem::path file = storage::run_file_path(context.runs_dir, id);
+  std::uintmax_t bytes = storage::checkpoint_bytes(storage::checkpoint_path(file));
+  for (const std::filesystem::path& path : {file, storage::xdmf_path(file)}) {
     std::error_code error;
     const std::uintmax_t size = std::filesystem::file_size(path, error);
     if (!error) bytes += size;

@@ -7,11 +7,12 @@
 #include <system_error>
 
 #include "app/auth.hpp"
-#include "jobs/experiment.hpp"
 #include "nscd/api/errors.hpp"
 #include "nscd/api/hash.hpp"
 #include "storage/checkpoint_file.hpp"
+#include "storage/layout.hpp"
 #include "storage/run_file.hpp"
+#include "storage/uploaded_beds.hpp"
 #include "storage/xdmf.hpp"
 
 namespace nscd::app {
@@ -40,10 +41,9 @@ Response json_ok(const json& body, int status) {
 }
 
 void remove_run_files(const ApiContext& context, const std::string& id) {
-  const std::filesystem::path file = jobs::run_file_path(context.runs_dir, id);
-  std::uintmax_t reclaimed = 0;
-  for (const std::filesystem::path& path :
-       {file, storage::xdmf_path(file), storage::checkpoint_path(file)}) {
+  const std::filesystem::path file = storage::run_file_path(context.runs_dir, id);
+  std::uintmax_t reclaimed = storage::remove_checkpoint(storage::checkpoint_path(file));
+  for (const std::filesystem::path& path : {file, storage::xdmf_path(file)}) {
     std::error_code error;
     const std::uintmax_t bytes = std::filesystem::file_size(path, error);
     if (std::filesystem::remove(path, error) && !error) reclaimed += bytes;
@@ -191,7 +191,7 @@ Result<std::shared_ptr<const std::string>> load_texture(const ApiContext& contex
     return cached;
   }
   Result<std::string> stored =
-      storage::read_texture_json(jobs::run_file_path(context.runs_dir, run.id));
+      storage::read_texture_json(storage::run_file_path(context.runs_dir, run.id));
   if (!stored.ok()) return stored.status();
   auto document = std::make_shared<const std::string>(std::move(stored).value());
   context.textures->put(run.id, run.texture_etag, document);

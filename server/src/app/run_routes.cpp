@@ -14,14 +14,15 @@
 #include "app/cluster_routes.hpp"
 #include "app/resource_ids.hpp"
 #include "app/route_helpers.hpp"
-#include "jobs/experiment.hpp"
 #include "nscd/analysis/clusters.hpp"
 #include "nscd/analysis/texture.hpp"
 #include "nscd/api/csv.hpp"
 #include "nscd/api/run_params.hpp"
 #include "nscd/api/run_resource.hpp"
 #include "nscd/api/texture_json.hpp"
+#include "storage/layout.hpp"
 #include "storage/run_file.hpp"
+#include "storage/uploaded_beds.hpp"
 #include "storage/xdmf.hpp"
 
 namespace nscd::app {
@@ -96,7 +97,7 @@ Response handle_create(const ApiContext& context, const Request& request) {
   const api::RunParams& params = parsed.value();
   if (!params.bed.empty()) {
     Result<std::optional<json>> bed =
-        jobs::read_uploaded_bed_summary(context.uploaded_beds_dir, params.bed);
+        storage::read_uploaded_bed_summary(context.uploaded_beds_dir, params.bed);
     if (!bed.ok()) {
       return validation_problem(Status::failure(
           "bed",
@@ -269,7 +270,7 @@ Response handle_series(const ApiContext& context, const Request& request) {
   const std::string key = "series?every=" + std::to_string(every) + (csv ? "&format=csv" : "");
   return context.responses->get(id, key, [&] {
     Result<std::vector<SeriesPoint>> series =
-        storage::read_series(jobs::run_file_path(context.runs_dir, id));
+        storage::read_series(storage::run_file_path(context.runs_dir, id));
     if (!series.ok()) return problem(500, "the run file: " + series.status().to_string());
     json document = api::series_to_json(series.value(), every);
     if (csv) return csv_download(api::series_to_csv(document), id + "-series.csv");
@@ -287,7 +288,7 @@ Response handle_avalanches(const ApiContext& context, const Request& request) {
   if (lookup.failure) return *lookup.failure;
   const std::string& id = lookup.run->id;
   Result<std::optional<std::string>> stored =
-      storage::read_avalanches_json(jobs::run_file_path(context.runs_dir, id));
+      storage::read_avalanches_json(storage::run_file_path(context.runs_dir, id));
   if (!stored.ok()) return problem(500, "the run file: " + stored.status().to_string());
   json document = stored.value() ? json::parse(*stored.value(), nullptr, false)
                                  : json{{"end", nullptr}, {"avalanches", json::array()}};
@@ -300,7 +301,7 @@ Response handle_avalanches(const ApiContext& context, const Request& request) {
 // contacts labelled with the critical clusters at `xi` (else the run's own).
 Response read_network(const ApiContext& context, const RunRecord& run,
                       const std::optional<double>& theta, const std::optional<double>& xi) {
-  const std::filesystem::path file = jobs::run_file_path(context.runs_dir, run.id);
+  const std::filesystem::path file = storage::run_file_path(context.runs_dir, run.id);
   // Every snapshot, the window's and the survey's, in increasing theta.
   struct Entry {
     storage::SnapshotEntry where;
@@ -374,7 +375,7 @@ Response handle_network(const ApiContext& context, const Request& request) {
 Response handle_data(const ApiContext& context, const Request& request) {
   Lookup lookup = find_finished_run(context, request);
   if (lookup.failure) return *lookup.failure;
-  const std::filesystem::path file = jobs::run_file_path(context.runs_dir, lookup.run->id);
+  const std::filesystem::path file = storage::run_file_path(context.runs_dir, lookup.run->id);
   std::error_code error;
   if (!std::filesystem::is_regular_file(file, error)) {
     return problem(500, "the run file of '" + lookup.run->id + "' is missing");
@@ -393,7 +394,7 @@ Response handle_data(const ApiContext& context, const Request& request) {
 Response handle_xdmf(const ApiContext& context, const Request& request) {
   Lookup lookup = find_finished_run(context, request);
   if (lookup.failure) return *lookup.failure;
-  const std::filesystem::path file = jobs::run_file_path(context.runs_dir, lookup.run->id);
+  const std::filesystem::path file = storage::run_file_path(context.runs_dir, lookup.run->id);
   Response response;
   response.content_type = "application/xml; charset=utf-8";
   response.headers.emplace_back("Content-Disposition",

@@ -10,11 +10,12 @@
 
 #include "app/resource_ids.hpp"
 #include "app/route_helpers.hpp"
-#include "jobs/experiment.hpp"
 #include "nscd/api/run_params.hpp"
 #include "nscd/api/stored_json.hpp"
 #include "nscd/api/study.hpp"
 #include "nscd/api/study_resource.hpp"
+#include "storage/layout.hpp"
+#include "storage/uploaded_beds.hpp"
 
 namespace nscd::app {
 namespace {
@@ -134,7 +135,7 @@ Response handle_create_study(const ApiContext& context, const Request& request) 
   }
   for (const std::string& bed : beds) {
     Result<std::optional<json>> found =
-        jobs::read_uploaded_bed_summary(context.uploaded_beds_dir, bed);
+        storage::read_uploaded_bed_summary(context.uploaded_beds_dir, bed);
     if (!found.ok() || !found.value()) {
       return validation_problem(
           Status::failure("bed", "no readable uploaded bed with id " + bed + " (POST /beds)"));

@@ -35,6 +35,8 @@
 #include "nscd/api/run_params.hpp"
 #include "storage/bed_document_hdf5.hpp"
 #include "storage/checkpoint_file.hpp"
+#include "storage/partial_files.hpp"
+#include "storage/uploaded_beds.hpp"
 
 namespace {
 
@@ -234,7 +236,8 @@ int write_bed(const nscd::api::RunParams& params, const Options& options, bool u
                imported.value().id.c_str(), rained.value().from_cache ? "from cache" : "prepared",
                imported.value().bed.report.free_grains, imported.value().bed.report.base_grains,
                options.out.c_str());
-  nscd::Result<nscd::BedFabric> fabric = nscd::jobs::bed_fabric_at_rest(imported.value(), params);
+  nscd::Result<nscd::BedFabric> fabric =
+      nscd::storage::bed_fabric_at_rest(imported.value(), params);
   std::printf("%s\n",
               nscd::api::bed_summary_json(imported.value(), fabric.ok() ? &fabric.value() : nullptr)
                   .dump()
@@ -343,7 +346,7 @@ int run_command(int argc, char** argv) {
   nscd::jobs::ExperimentSetup setup;
   setup.threads = options.threads;
   if (use_cache) setup.bed_cache = options.bed_cache;
-  setup.uploaded_beds = nscd::jobs::uploaded_beds_dir(options.bed_cache);
+  setup.uploaded_beds = nscd::storage::uploaded_beds_dir(options.bed_cache);
   setup.run_file = options.out;
   std::optional<nscd::api::ImportedBed> bed;
   if (options.bed) {
@@ -356,7 +359,7 @@ int run_command(int argc, char** argv) {
     params.value().bed = bed->id;
   } else if (!params.value().bed.empty()) {
     nscd::Result<nscd::api::ImportedBed> uploaded =
-        nscd::jobs::load_uploaded_bed(setup.uploaded_beds, params.value().bed);
+        nscd::storage::load_uploaded_bed(setup.uploaded_beds, params.value().bed);
     if (!uploaded.ok()) {
       print_errors("parameter", uploaded.status());
       return 2;
@@ -381,7 +384,7 @@ int run_command(int argc, char** argv) {
                                {"theta", p.theta}};
     if (resumed_from_step) progress["resumed_from_step"] = *resumed_from_step;
     // A reader sees the last whole document; a failed write only delays the next one.
-    (void)nscd::jobs::write_text_atomically(*options.progress, progress.dump() + "\n");
+    (void)nscd::storage::write_text_atomically(*options.progress, progress.dump() + "\n");
   };
 
   if (options.resume) {
@@ -416,10 +419,7 @@ int run_command(int argc, char** argv) {
     return 3;
   }
   if (!outcome.ok()) return fail(outcome.status().to_string(), 1);
-  if (options.resume) {
-    std::error_code error;
-    std::filesystem::remove(setup.checkpoint_file, error);
-  }
+  if (options.resume) (void)nscd::storage::remove_checkpoint(setup.checkpoint_file);
 
   const nscd::jobs::ExperimentOutcome& o = outcome.value();
   const nscd::TiltResult& r = o.result;
@@ -444,7 +444,7 @@ int run_command(int argc, char** argv) {
   if (options.result) {
     const double wall =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - run_start).count();
-    const nscd::Status written = nscd::jobs::write_text_atomically(
+    const nscd::Status written = nscd::storage::write_text_atomically(
         *options.result, nscd::jobs::run_result_json(o, wall).dump() + "\n");
     if (!written.ok()) return fail(written.to_string(), 1);
   }

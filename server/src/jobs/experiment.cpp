@@ -17,10 +17,12 @@
 #include "nscd/api/hash.hpp"
 #include "nscd/api/stored_json.hpp"
 #include "nscd/api/texture_json.hpp"
+#include "nscd/api/version.hpp"
 #include "storage/bed_file.hpp"
 #include "storage/checkpoint_file.hpp"
 #include "storage/partial_files.hpp"
 #include "storage/run_file.hpp"
+#include "storage/uploaded_beds.hpp"
 
 namespace nscd::jobs {
 namespace {
@@ -74,7 +76,7 @@ class CheckpointWriter {
 
   void write(TiltCheckpoint&& checkpoint) {
     costs_.max_capture_seconds = std::max(costs_.max_capture_seconds, seconds_since(asked_));
-    storage::CheckpointContent content{params_json_, program_version(), outcome_json_,
+    storage::CheckpointContent content{params_json_, api::program_version(), outcome_json_,
                                        std::move(checkpoint)};
     if (pending_.joinable()) pending_.join();
     if (urgent_) {
@@ -94,8 +96,7 @@ class CheckpointWriter {
     costs_.max_write_seconds = std::max(costs_.max_write_seconds, seconds);
     if (status.ok()) {
       ++costs_.written;
-      std::error_code error;
-      costs_.last_bytes = std::filesystem::file_size(setup_.checkpoint_file, error);
+      costs_.last_bytes = storage::checkpoint_bytes(setup_.checkpoint_file);
     } else {
       ++costs_.failed;
     }
@@ -174,7 +175,7 @@ Result<ExperimentOutcome> analyse_and_record(const api::RunParams& params,
   const auto write_start = Clock::now();
   storage::RunFileContent content;
   content.params_json = api::to_json(params).dump();
-  content.program_version = program_version();
+  content.program_version = api::program_version();
   content.result = &outcome.result;
   content.texture = &outcome.texture;
   content.texture_json = outcome.texture_json;
@@ -232,7 +233,7 @@ std::optional<storage::CheckpointContent> usable_checkpoint(const api::RunParams
     refusal = "the checkpoint's outcome_json is damaged";
   }
   if (refusal.empty()) return std::move(read).value();
-  std::filesystem::remove(setup.checkpoint_file, error);
+  (void)storage::remove_checkpoint(setup.checkpoint_file);
   if (setup.on_checkpoint_refused) setup.on_checkpoint_refused(refusal);
   return std::nullopt;
 }
@@ -285,16 +286,11 @@ std::optional<Result<ExperimentOutcome>> try_resume(const api::RunParams& params
   Result<ExperimentOutcome> resumed =
       resume_and_record(params, settings, std::move(*checkpoint), setup, observer);
   if (!checkpoint_refused(resumed.status())) return resumed;
-  std::error_code error;
-  std::filesystem::remove(setup.checkpoint_file, error);
+  (void)storage::remove_checkpoint(setup.checkpoint_file);
   if (setup.on_checkpoint_refused) {
     setup.on_checkpoint_refused(resumed.status().errors().front().message);
   }
   return std::nullopt;
-}
-
-std::filesystem::path summary_path(const std::filesystem::path& dir, const std::string& id) {
-  return dir / (id + ".json");
 }
 
 nlohmann::json optional_number(const std::optional<double>& value) {
@@ -372,39 +368,8 @@ nlohmann::json run_result_json(const ExperimentOutcome& outcome, double wall_sec
         {"max_capture_seconds", outcome.checkpoints.max_capture_seconds},
         {"max_write_seconds", outcome.checkpoints.max_write_seconds},
         {"last_bytes", outcome.checkpoints.last_bytes}}},
-      {"program_version", program_version()},
+      {"program_version", api::program_version()},
   };
-}
-
-Status write_text_atomically(const std::filesystem::path& path, const std::string& text) {
-  const std::filesystem::path temporary = storage::temporary_name(path);
-  std::error_code error;
-  {
-    std::ofstream file(temporary, std::ios::binary | std::ios::trunc);
-    file << text;
-    file.flush();
-    if (!file) {
-      file.close();
-      std::filesystem::remove(temporary, error);
-      return Status::failure(
-          "storage", "could not write " + path.filename().string() + " (is the disk full?)");
-    }
-  }
-  std::filesystem::rename(temporary, path, error);
-  if (error) {
-    std::filesystem::remove(temporary, error);
-    return Status::failure("storage", "could not move " + path.filename().string() +
-                                          " into place: " + error.message());
-  }
-  return {};
-}
-
-std::filesystem::path run_file_path(const std::filesystem::path& runs_dir, const std::string& id) {
-  return runs_dir / (id + ".h5");
-}
-
-std::string program_version() {
-  return "granular-texture " GRANULAR_VERSION;
 }
 
 Result<RainedBed> rained_bed(const api::RunParams& params, const std::filesystem::path& bed_cache,
@@ -450,7 +415,7 @@ Result<ExperimentOutcome> run_experiment(const api::RunParams& params, const Exp
   if (!params.bed.empty()) {
     // An uploaded bed: no rain, no cache.
     const auto start = Clock::now();
-    Result<api::ImportedBed> uploaded = load_uploaded_bed(setup.uploaded_beds, params.bed);
+    Result<api::ImportedBed> uploaded = storage::load_uploaded_bed(setup.uploaded_beds, params.bed);
     if (!uploaded.ok()) return uploaded.status();
     const TiltSettings settings = tilt_settings_for(params, uploaded.value());
     if (auto resumed = try_resume(params, settings, setup, observer)) return std::move(*resumed);
@@ -486,73 +451,6 @@ TiltSettings tilt_settings_for(const api::RunParams& params, const api::Imported
   settings.world.periodic_width = bed.width;
   settings.bed.grains = bed.bed.report.free_grains;
   return settings;
-}
-
-std::filesystem::path uploaded_beds_dir(const std::filesystem::path& bed_cache) {
-  return bed_cache / "uploaded";
-}
-
-Result<nlohmann::json> store_uploaded_bed(const std::filesystem::path& dir,
-                                          const api::ImportedBed& bed) {
-  std::error_code error;
-  std::filesystem::create_directories(dir, error);
-  if (error) {
-    return Status::failure("storage",
-                           "cannot create the folder of uploaded beds: " + error.message());
-  }
-  Status status = storage::write_bed_file(dir / (bed.id + ".h5"), bed.bed, bed.id);
-  if (!status.ok()) return status;
-  Result<BedFabric> fabric = bed_fabric_at_rest(bed, api::RunParams{});
-  nlohmann::json summary = api::bed_summary_json(bed, fabric.ok() ? &fabric.value() : nullptr);
-  status = write_text_atomically(summary_path(dir, bed.id), summary.dump() + "\n");
-  if (!status.ok()) return status;
-  return summary;
-}
-
-Result<BedFabric> bed_fabric_at_rest(const api::ImportedBed& bed, const api::RunParams& params) {
-  return measure_bed_fabric(bed.bed, bed.width, api::to_tilt_settings(params).world);
-}
-
-Result<std::optional<nlohmann::json>> read_uploaded_bed_summary(const std::filesystem::path& dir,
-                                                                const std::string& id) {
-  using Found = std::optional<nlohmann::json>;
-  if (dir.empty() || id.empty() || !api::bed_id_is_valid(id)) return Found();
-  const std::filesystem::path path = summary_path(dir, id);
-  std::error_code error;
-  if (!std::filesystem::exists(path, error)) {
-    if (error) return Status::failure("storage", "cannot look for " + path.string());
-    return Found();
-  }
-  std::ifstream file(path, std::ios::binary);
-  std::ostringstream text;
-  text << file.rdbuf();
-  nlohmann::json summary = nlohmann::json::parse(text.str(), nullptr, false);
-  if (!file || summary.is_discarded() || !summary.is_object() || !summary.contains("width") ||
-      !summary["width"].is_number() || summary.value("id", std::string()) != id) {
-    return Status::failure("storage", "the summary of uploaded bed " + id + " is damaged");
-  }
-  return Found(std::move(summary));
-}
-
-Result<api::ImportedBed> load_uploaded_bed(const std::filesystem::path& dir,
-                                           const std::string& id) {
-  Result<std::optional<nlohmann::json>> summary = read_uploaded_bed_summary(dir, id);
-  if (!summary.ok()) return summary.status();
-  if (!summary.value()) return Status::failure("bed", "no uploaded bed with id " + id);
-  api::ImportedBed bed;
-  bed.id = id;
-  bed.width = (*summary.value())["width"].get<double>();
-  Result<BedState> stored = storage::read_bed_file(dir / (id + ".h5"), id);
-  if (!stored.ok()) {
-    return Status::failure(
-        "bed", "the uploaded bed " + id + " cannot be read: " + stored.status().to_string());
-  }
-  bed.bed = std::move(stored).value();
-  // The files hold what was uploaded: the grains still hash to the id.
-  if (api::bed_id(bed.bed, bed.width) != id) {
-    return Status::failure("bed", "the files of uploaded bed " + id + " do not match its id");
-  }
-  return bed;
 }
 
 }  // namespace nscd::jobs

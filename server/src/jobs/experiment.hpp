@@ -59,7 +59,7 @@ struct CheckpointCosts {
   /// another thread, except the last one at a shutdown).
   double max_capture_seconds = 0.0;
   double max_write_seconds = 0.0;
-  std::uintmax_t last_bytes = 0;  ///< size of the last checkpoint file
+  std::uintmax_t last_bytes = 0;  ///< size of the last checkpoint, with its snapshots' files
 };
 
 struct ExperimentOutcome {
@@ -82,23 +82,12 @@ struct ExperimentOutcome {
   CheckpointCosts checkpoints;
 };
 
-/// The run file of a run id: <runs_dir>/<id>.h5.
-std::filesystem::path run_file_path(const std::filesystem::path& runs_dir, const std::string& id);
-
 /// A strong ETag of a texture document: the quoted 64-bit FNV-1a of its bytes.
 std::string texture_etag(const std::string& document);
 
 /// The `result` of the run resource: the headline numbers, the solver's record and where the
 /// time went (`granular run --result` writes it too).
 nlohmann::json run_result_json(const ExperimentOutcome& outcome, double wall_seconds);
-
-/// Writes `text` under a name unique to this writer (storage::temporary_name, which
-/// storage::remove_abandoned_partials recognises), then renames it into place: a reader sees
-/// the old file or the new one.
-Status write_text_atomically(const std::filesystem::path& path, const std::string& text);
-
-/// The program's version, stored in every run file.
-std::string program_version();
 
 /// A rained bed, and whether it came from the cache.
 struct RainedBed {
@@ -126,26 +115,5 @@ Result<ExperimentOutcome> run_experiment(const api::RunParams& params, const api
 /// The core's settings of a run on `bed`: those of `params`, with the bed's width
 /// (bed.width and world.periodic_width) and its number of free grains.
 TiltSettings tilt_settings_for(const api::RunParams& params, const api::ImportedBed& bed);
-
-/// The folder of uploaded beds beside a bed cache: <bed_cache>/uploaded.
-std::filesystem::path uploaded_beds_dir(const std::filesystem::path& bed_cache);
-
-/// The fabric of a bed that no run has tilted yet (POST /beds, granular bed), at the friction
-/// and with the solver of `params` (measure_bed_fabric).
-Result<BedFabric> bed_fabric_at_rest(const api::ImportedBed& bed, const api::RunParams& params);
-
-/// Stores an uploaded bed (creating the folder); its summary last, with its fabric at the
-/// default run parameters (the paper's mu = 0.5). Returns the summary.
-Result<nlohmann::json> store_uploaded_bed(const std::filesystem::path& dir,
-                                          const api::ImportedBed& bed);
-
-/// The summary of the uploaded bed `id`; std::nullopt when there is none (or `id` is not a
-/// bed id); a failure when its files cannot be read.
-Result<std::optional<nlohmann::json>> read_uploaded_bed_summary(const std::filesystem::path& dir,
-                                                                const std::string& id);
-
-/// The uploaded bed `id`, its grains checked against the id. Fails under the field "bed"
-/// with "no uploaded bed with id ..." when there is none.
-Result<api::ImportedBed> load_uploaded_bed(const std::filesystem::path& dir, const std::string& id);
 
 }  // namespace nscd::jobs

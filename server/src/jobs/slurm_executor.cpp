@@ -9,6 +9,7 @@
 
 #include "jobs/experiment.hpp"
 #include "storage/checkpoint_file.hpp"
+#include "storage/partial_files.hpp"
 #include "storage/run_file.hpp"
 
 namespace nscd::jobs {
@@ -124,8 +125,8 @@ std::vector<std::string> sbatch_command(const SlurmOptions& options, const std::
   const std::string script =
       "exec " + shell_quote(options.granular_program.string()) + " run " +
       shell_quote((dir / "params.json").string()) + " --out " +
-      shell_quote(run_file_path(options.data_dir / "runs", run_id).string()) + " --texture " +
-      shell_quote((dir / "texture.json").string()) + " --result " +
+      shell_quote(storage::run_file_path(options.data_dir / "runs", run_id).string()) +
+      " --texture " + shell_quote((dir / "texture.json").string()) + " --result " +
       shell_quote((dir / "result.json").string()) + " --progress " +
       shell_quote((dir / "progress.json").string()) + " --bed-cache " +
       shell_quote((options.data_dir / "beds").string()) + " --threads " + threads +
@@ -167,7 +168,7 @@ std::filesystem::path SlurmExecutor::job_dir(const std::string& run_id) const {
 }
 
 std::filesystem::path SlurmExecutor::run_file(const std::string& run_id) const {
-  return run_file_path(options_.data_dir / "runs", run_id);
+  return storage::run_file_path(options_.data_dir / "runs", run_id);
 }
 
 CommandResult SlurmExecutor::command(const std::vector<std::string>& argv) const {
@@ -329,9 +330,10 @@ void SlurmExecutor::submit_queued(const std::vector<SlurmJob>& jobs) {
     }
 
     std::filesystem::create_directories(dir, error);
-    const Status written = write_text_atomically(dir / "params.json", run.params_json + "\n");
-    const Status marked =
-        write_text_atomically(dir / kMarker, storage::format_rfc3339(storage::now_ms()) + "\n");
+    const Status written =
+        storage::write_text_atomically(dir / "params.json", run.params_json + "\n");
+    const Status marked = storage::write_text_atomically(
+        dir / kMarker, storage::format_rfc3339(storage::now_ms()) + "\n");
     if (!written.ok() || !marked.ok()) {
       log("run " + run.id + ": cannot write its job folder (retrying): " +
           (written.ok() ? marked : written).to_string());
@@ -454,7 +456,7 @@ void SlurmExecutor::fail(const storage::RunRecord& run, const std::string& error
   if (store_.mark_failed(run.id, error) != storage::Transition::done) return;
   std::error_code ignored;
   std::filesystem::remove(run_file(run.id), ignored);
-  std::filesystem::remove(storage::checkpoint_path(run_file(run.id)), ignored);
+  (void)storage::remove_checkpoint(storage::checkpoint_path(run_file(run.id)));
   log("run " + run.id + " failed: " + error);
   if (options_.on_run_finished) options_.on_run_finished(run.id);
 }

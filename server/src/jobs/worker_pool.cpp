@@ -26,11 +26,11 @@ void remove_run_file(const std::filesystem::path& file) {
 
 // A run that has ended (succeeded, failed, cancelled) will not resume.
 void remove_checkpoint(const std::filesystem::path& run_file) {
-  std::error_code error;
-  std::filesystem::remove(storage::checkpoint_path(run_file), error);
+  (void)storage::remove_checkpoint(storage::checkpoint_path(run_file));
 }
 
 constexpr std::string_view kCheckpointSuffix = ".checkpoint.h5";
+constexpr std::string_view kSnapshotsSuffix = ".checkpoint.snapshots";
 
 }  // namespace
 
@@ -71,18 +71,26 @@ void WorkerPool::remove_orphan_run_files() {
   int checkpoints = 0;
   for (const auto& entry : std::filesystem::directory_iterator(options_.runs_dir, error)) {
     const std::filesystem::path& file = entry.path();
-    if (file.extension() != ".h5") continue;
     const std::string name = file.filename().string();
+    // A checkpoint's snapshots go with their checkpoint.
+    const bool snapshots = name.ends_with(kSnapshotsSuffix) && entry.is_directory(error);
+    if (file.extension() != ".h5" && !snapshots) continue;
     const bool checkpoint =
         name.size() > kCheckpointSuffix.size() && name.ends_with(kCheckpointSuffix);
-    const std::string id =
-        checkpoint ? name.substr(0, name.size() - kCheckpointSuffix.size()) : file.stem().string();
+    const std::string id = snapshots    ? name.substr(0, name.size() - kSnapshotsSuffix.size())
+                           : checkpoint ? name.substr(0, name.size() - kCheckpointSuffix.size())
+                                        : file.stem().string();
     const Result<std::optional<storage::RunRecord>> run = store_.get(id);
     if (!run.ok()) continue;
     // A checkpoint outlives its run's final state only by a kill between the two.
-    const bool stale = !run.value() || (checkpoint && storage::is_finished(run.value()->status));
+    const bool stale =
+        !run.value() || ((checkpoint || snapshots) && storage::is_finished(run.value()->status));
     std::error_code ignored;
-    if (stale && std::filesystem::remove(file, ignored)) ++(checkpoint ? checkpoints : removed);
+    if (stale && snapshots) {
+      std::filesystem::remove_all(file, ignored);
+    } else if (stale && std::filesystem::remove(file, ignored)) {
+      ++(checkpoint ? checkpoints : removed);
+    }
   }
   if (removed > 0) log(std::to_string(removed) + " run file(s) of deleted runs removed");
   if (checkpoints > 0) {
@@ -219,8 +227,9 @@ void WorkerPool::execute(const storage::RunRecord& run, Active& active) {
   ExperimentSetup setup;
   setup.threads = options_.threads_per_run;
   setup.bed_cache = options_.beds_dir;
-  if (!options_.beds_dir.empty()) setup.uploaded_beds = uploaded_beds_dir(options_.beds_dir);
-  setup.run_file = run_file_path(options_.runs_dir, run.id);
+  if (!options_.beds_dir.empty())
+    setup.uploaded_beds = storage::uploaded_beds_dir(options_.beds_dir);
+  setup.run_file = storage::run_file_path(options_.runs_dir, run.id);
   setup.checkpoint_file = storage::checkpoint_path(setup.run_file);
   setup.checkpoint_interval = options_.checkpoint_interval;
   setup.checkpoint_now = [this] { return stopping_.load(std::memory_order_relaxed); };

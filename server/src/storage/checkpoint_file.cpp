@@ -1,5 +1,11 @@
 #include "storage/checkpoint_file.hpp"
 
+#include <unistd.h>
+
+#include <bit>
+#include <cstdio>
+#include <set>
+
 #include <hdf5.h>
 
 #include <cstddef>
@@ -11,6 +17,7 @@
 #include <vector>
 
 #include "storage/hdf5_io.hpp"
+#include "storage/partial_files.hpp"
 
 namespace nscd::storage {
 
@@ -373,6 +380,53 @@ Result<CycleState> read_cycle(hid_t file) {
   return cycle;
 }
 
+// A digest of a snapshot's content, to tell two snapshots of one step apart (an episode run
+// again takes its snapshots anew): 64-bit words mixed FNV-style, field by field (the records'
+// padding is not read).
+std::uint64_t snapshot_digest(const Snapshot& snapshot) {
+  std::uint64_t hash = 0xcbf29ce484222325ull;
+  const auto mix = [&hash](std::uint64_t word) {
+    hash ^= word;
+    hash *= 0x100000001b3ull;
+    hash ^= hash >> 29;
+  };
+  const auto mix_double = [&mix](double value) { mix(std::bit_cast<std::uint64_t>(value)); };
+  mix(static_cast<std::uint64_t>(snapshot.step));
+  mix_double(snapshot.theta_degrees);
+  mix_double(snapshot.width);
+  mix_double(snapshot.friction);
+  mix(snapshot.grains.size());
+  for (const GrainRecord& g : snapshot.grains) {
+    mix_double(g.position.x());
+    mix_double(g.position.y());
+    mix_double(g.radius);
+    mix(g.fixed ? 1 : 0);
+    mix_double(g.velocity.x());
+    mix_double(g.velocity.y());
+    mix_double(g.angular_velocity);
+  }
+  mix(snapshot.contacts.size());
+  for (const ContactRecord& c : snapshot.contacts) {
+    mix((static_cast<std::uint64_t>(static_cast<std::uint32_t>(c.a)) << 32) |
+        static_cast<std::uint32_t>(c.b));
+    mix_double(c.point.x());
+    mix_double(c.point.y());
+    mix_double(c.normal.x());
+    mix_double(c.normal.y());
+    mix_double(c.normal_force);
+    mix_double(c.tangential_force);
+  }
+  return hash;
+}
+
+// The file of a snapshot in the checkpoint's folder.
+std::string snapshot_file_name(std::int64_t step, std::uint64_t digest) {
+  char name[64];
+  std::snprintf(name, sizeof name, "%012lld-%016llx.h5", static_cast<long long>(step),
+                static_cast<unsigned long long>(digest));
+  return name;
+}
+
 // A counter added after the format's first version: 0 in a checkpoint written before it.
 bool read_count(hid_t object, const char* name, std::int64_t& out) {
   if (H5Aexists(object, name) <= 0) {
@@ -404,10 +458,13 @@ void write_tilt(Writer& w, hid_t file, const TiltCheckpoint& tilt) {
   write_world(w, file, tilt.world);
   write_onset(w, file, tilt.onset);
   hdf5::write_series(w, file, tilt.series);
-  Id snapshots = w.group(file, "snapshots");
+  // The snapshots are files of their own (write_checkpoint_file): here, their keys.
+  std::vector<std::uint64_t> keys;
   for (const std::shared_ptr<const Snapshot>& snapshot : tilt.snapshots) {
-    hdf5::write_snapshot(w, snapshots.get(), *snapshot);
+    keys.push_back(static_cast<std::uint64_t>(snapshot->step));
+    keys.push_back(snapshot_digest(*snapshot));
   }
+  w.dataset(file, "snapshot_keys", H5T_NATIVE_UINT64, keys.data(), keys.size() / 2, 2);
   if (tilt.episode_start) {
     const TiltCheckpoint::EpisodeStart& episode = *tilt.episode_start;
     Id group = w.group(file, "episode_start");
@@ -423,7 +480,7 @@ void write_tilt(Writer& w, hid_t file, const TiltCheckpoint& tilt) {
   if (tilt.cycle) write_cycle(w, file, *tilt.cycle);
 }
 
-Status read_tilt(hid_t file, TiltCheckpoint& tilt) {
+Status read_tilt(hid_t file, TiltCheckpoint& tilt, const std::filesystem::path& snapshots_dir) {
   std::int64_t episodes_rerun = 0, was_in_episode = 0, rerunning = 0;
   std::int64_t free_grains = 0, base_grains = 0, settled = 0;
   BedReport& bed = tilt.bed;
@@ -465,19 +522,26 @@ Status read_tilt(hid_t file, TiltCheckpoint& tilt) {
   if (!points.ok()) return Status::failure("checkpoint", "its series is damaged");
   tilt.series = std::move(points).value();
 
-  Id snapshots(H5Gopen2(file, "snapshots", H5P_DEFAULT), H5Gclose);
-  H5G_info_t info;
-  if (!snapshots.ok() || H5Gget_info(snapshots.get(), &info) < 0) {
-    return Status::failure("checkpoint", "it has no snapshots group");
+  std::vector<std::uint64_t> keys;
+  std::vector<hsize_t> dims;
+  if (!hdf5::read_values(file, "snapshot_keys", H5T_NATIVE_UINT64, keys, dims) ||
+      (!keys.empty() && (dims.size() != 2 || dims[1] != 2))) {
+    return Status::failure("checkpoint", "it has no snapshot keys");
   }
-  for (hsize_t k = 0; k < info.nlinks; ++k) {
-    char name[64];
-    if (H5Lget_name_by_idx(snapshots.get(), ".", H5_INDEX_NAME, H5_ITER_INC, k, name, sizeof name,
-                           H5P_DEFAULT) < 0) {
-      return Status::failure("checkpoint", "its snapshots are damaged");
+  for (std::size_t k = 0; k + 1 < keys.size(); k += 2) {
+    const auto step = static_cast<std::int64_t>(keys[k]);
+    const std::filesystem::path path = snapshots_dir / snapshot_file_name(step, keys[k + 1]);
+    Id one(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
+    if (!one.ok()) {
+      return Status::failure("checkpoint",
+                             "its snapshot " + path.filename().string() + " is missing or damaged");
     }
-    Result<Snapshot> snapshot = hdf5::read_snapshot_group(snapshots.get(), name);
-    if (!snapshot.ok()) return Status::failure("checkpoint", "its snapshots are damaged");
+    Result<Snapshot> snapshot =
+        hdf5::read_snapshot_group(one.get(), hdf5::snapshot_group_name(step));
+    if (!snapshot.ok() || snapshot_digest(snapshot.value()) != keys[k + 1]) {
+      return Status::failure("checkpoint",
+                             "its snapshot " + path.filename().string() + " is damaged");
+    }
     tilt.snapshots.push_back(std::make_shared<const Snapshot>(std::move(snapshot).value()));
   }
 
@@ -510,12 +574,26 @@ Status read_tilt(hid_t file, TiltCheckpoint& tilt) {
 
 }  // namespace
 
-std::filesystem::path checkpoint_path(const std::filesystem::path& run_file) {
-  return run_file.parent_path() / (run_file.stem().string() + ".checkpoint.h5");
-}
-
 Status write_checkpoint_file(const std::filesystem::path& path, const CheckpointContent& content) {
-  return hdf5::write_atomically(path, "checkpoint", [&](Writer& w, hid_t file) {
+  // The snapshots first, each written once into a file of its own (a snapshot never changes
+  // once taken): a checkpoint writes only those taken since the last one.
+  const std::filesystem::path dir = checkpoint_snapshots_dir(path);
+  std::error_code error;
+  std::filesystem::create_directories(dir, error);
+  if (error) {
+    return Status::failure("checkpoint", "cannot create " + dir.string() + ": " + error.message());
+  }
+  std::set<std::string> kept;
+  for (const std::shared_ptr<const Snapshot>& snapshot : content.tilt.snapshots) {
+    const std::string name = snapshot_file_name(snapshot->step, snapshot_digest(*snapshot));
+    kept.insert(name);
+    if (std::filesystem::exists(dir / name, error)) continue;
+    Status written = hdf5::write_atomically(
+        dir / name, "checkpoint snapshot",
+        [&](Writer& w, hid_t file) { hdf5::write_snapshot(w, file, *snapshot); });
+    if (!written.ok()) return written;
+  }
+  Status written = hdf5::write_atomically(path, "checkpoint", [&](Writer& w, hid_t file) {
     w.attribute(file, "format", std::string(kFormat));
     w.attribute(file, "format_version", std::int64_t{kCheckpointFormatVersion});
     w.attribute(file, "params_json", content.params_json);
@@ -523,6 +601,41 @@ Status write_checkpoint_file(const std::filesystem::path& path, const Checkpoint
     w.attribute(file, "outcome_json", content.outcome_json);
     write_tilt(w, file, content.tilt);
   });
+  if (!written.ok()) return written;
+  // Only now that the new checkpoint is in place: the snapshots it no longer holds (the window
+  // moved on, an episode was run again) and the partial files of killed writers.
+  for (const auto& entry : std::filesystem::directory_iterator(dir, error)) {
+    const std::string name = entry.path().filename().string();
+    const bool ours_partial = name.ends_with(".partial") && writer_of(name) == ::getpid();
+    if (!kept.contains(name) && !ours_partial) std::filesystem::remove(entry.path(), error);
+  }
+  return written;
+}
+
+std::uintmax_t remove_checkpoint(const std::filesystem::path& checkpoint) {
+  std::uintmax_t bytes = 0;
+  std::error_code error;
+  const std::uintmax_t size = std::filesystem::file_size(checkpoint, error);
+  if (std::filesystem::remove(checkpoint, error) && !error) bytes += size;
+  const std::filesystem::path dir = checkpoint_snapshots_dir(checkpoint);
+  for (const auto& entry : std::filesystem::directory_iterator(dir, error)) {
+    const std::uintmax_t one = entry.file_size(error);
+    if (!error) bytes += one;
+  }
+  std::filesystem::remove_all(dir, error);
+  return bytes;
+}
+
+std::uintmax_t checkpoint_bytes(const std::filesystem::path& checkpoint) {
+  std::error_code error;
+  std::uintmax_t bytes = std::filesystem::file_size(checkpoint, error);
+  if (error) bytes = 0;
+  for (const auto& entry :
+       std::filesystem::directory_iterator(checkpoint_snapshots_dir(checkpoint), error)) {
+    const std::uintmax_t one = entry.file_size(error);
+    if (!error) bytes += one;
+  }
+  return bytes;
 }
 
 Result<CheckpointContent> read_checkpoint_file(const std::filesystem::path& path) {
@@ -550,7 +663,7 @@ Result<CheckpointContent> read_checkpoint_file(const std::filesystem::path& path
       !hdf5::read_text(f, "outcome_json", false, content.outcome_json)) {
     return Status::failure("checkpoint", path.filename().string() + " is damaged");
   }
-  Status status = read_tilt(f, content.tilt);
+  Status status = read_tilt(f, content.tilt, checkpoint_snapshots_dir(path));
   if (!status.ok()) {
     return Status::failure("checkpoint",
                            path.filename().string() + ": " + status.errors().front().message);

@@ -7,25 +7,33 @@
 //                step, the tilt's counters and timings, the bed's report
 //   /world       the WorldState: body, wall and candidate arrays, its scalars as attributes
 //   /onset       the OnsetState: attributes, and precursors (P x 4)
-//   /series      as in a run file;  /snapshots/<NNNNNN>  the snapshots kept so far, likewise
+//   /series      as in a run file
+//   /snapshot_keys  (K x 2, uint64) the snapshots kept so far: step and digest of each, whose
+//                file is <stem>.checkpoint.snapshots/<step>-<digest>.h5 (one snapshot group
+//                as in a run file). Each is written once, when first checkpointed, so a
+//                checkpoint writes the snapshots taken since the last one (at paper size a
+//                late checkpoint was 77 MB, 74 MB of it the window's and the survey's snapshots)
 //   /episode_start  (while an episode runs loosely) its world and onset groups, attributes
 //   /cycle       (a run with cycles) the CycleState: phase attributes, the later rise's onset
 //                group, the ended avalanches (A x 16) and their profiles (heads P x 4: time,
 //                theta, energy, slabs; vx), and /cycle/track, the avalanche under way
 // Written under a temporary name and renamed over the previous checkpoint, which stays whole
-// until the new one is complete: a kill in the middle of a write leaves the last good one.
+// until the new one is complete: a kill in the middle of a write leaves the last good one. The
+// snapshot files the new checkpoint no longer lists are removed only after that rename.
 #pragma once
 
+#include <cstdint>
 #include <filesystem>
 #include <string>
 
 #include "nscd/experiment/tilt.hpp"
 #include "nscd/status.hpp"
+#include "storage/layout.hpp"
 
 namespace nscd::storage {
 
 /// The format version this program writes and reads; another is refused.
-inline constexpr int kCheckpointFormatVersion = 1;
+inline constexpr int kCheckpointFormatVersion = 2;
 
 struct CheckpointContent {
   std::string params_json;  ///< the run's parameters, as api::to_json(params).dump() gives them
@@ -34,11 +42,13 @@ struct CheckpointContent {
   TiltCheckpoint tilt;
 };
 
-/// The checkpoint beside a run file: <folder>/<stem>.checkpoint.h5 (<id>.checkpoint.h5 on the
-/// server).
-std::filesystem::path checkpoint_path(const std::filesystem::path& run_file);
-
 Status write_checkpoint_file(const std::filesystem::path& path, const CheckpointContent& content);
+
+/// Removes a checkpoint and its snapshots' folder; returns the bytes removed.
+std::uintmax_t remove_checkpoint(const std::filesystem::path& checkpoint);
+
+/// The bytes of a checkpoint with its snapshots (0 when there is none).
+std::uintmax_t checkpoint_bytes(const std::filesystem::path& checkpoint);
 
 /// Fails, with a message that says why, on a missing, truncated, damaged or foreign file and
 /// on one of another format version. It does not check the parameters: the caller compares

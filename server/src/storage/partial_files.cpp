@@ -1,5 +1,7 @@
 #include "storage/partial_files.hpp"
 
+#include <fstream>
+
 #include <signal.h>
 #include <unistd.h>
 
@@ -67,6 +69,18 @@ Status finish_atomically(bool ok, const std::filesystem::path& temporary,
                                           " file into place: " + error.message());
   }
   return {};
+}
+
+Status write_text_atomically(const std::filesystem::path& path, const std::string& text) {
+  const std::filesystem::path temporary = temporary_name(path);
+  bool ok = false;
+  {
+    std::ofstream file(temporary, std::ios::binary | std::ios::trunc);
+    file << text;
+    file.flush();
+    ok = static_cast<bool>(file);
+  }
+  return finish_atomically(ok, temporary, path, "text");
 }
 
 int remove_abandoned_partials(const std::filesystem::path& directory) {

@@ -27,6 +27,10 @@ pid_t writer_of(const std::string& file_name);
 Status finish_atomically(bool ok, const std::filesystem::path& temporary,
                          const std::filesystem::path& path, const char* what);
 
+/// Writes `text` to `path` under temporary_name(path), then finish_atomically: a reader sees
+/// the old file or the new one.
+Status write_text_atomically(const std::filesystem::path& path, const std::string& text);
+
 /// Removes the temporary files in `directory` that a writer which is no longer alive left
 /// behind; a live writer's file is left alone, so a CLI and a server can share a bed cache.
 /// Call it before this process writes any. Returns how many were removed.

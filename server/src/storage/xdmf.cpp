@@ -199,11 +199,6 @@ void contacts_grid(Document& d, const SnapshotLayout& s) {
 
 }  // namespace
 
-std::filesystem::path xdmf_path(const std::filesystem::path& run_file) {
-  std::filesystem::path path = run_file;
-  return path.replace_extension(".xmf");
-}
-
 Result<std::string> describe_run_file(const std::filesystem::path& run_file,
                                       const std::string& data_file) {
   Result<std::vector<SnapshotLayout>> layouts = read_layouts(run_file);

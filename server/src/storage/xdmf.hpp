@@ -7,11 +7,9 @@
 #include <string>
 
 #include "nscd/status.hpp"
+#include "storage/layout.hpp"
 
 namespace nscd::storage {
-
-/// The .xmf beside a run file: run.h5 -> run.xmf.
-std::filesystem::path xdmf_path(const std::filesystem::path& run_file);
 
 /// The XDMF 3 document of `run_file`: two temporal collections over its snapshots, the
 /// survey's and the window's merged in increasing step. "grains": one point per grain with
