@@ -1354,9 +1354,9 @@ TEST(Server, AnExportedRainTiltsToTheBitsOfTheRunThatRainedIt) {
   const std::string from_upload = server.create(on_bed);
   ASSERT_EQ(server.wait_finished(from_rain)["status"], "succeeded");
   ASSERT_EQ(server.wait_finished(from_upload)["status"], "succeeded");
-  for (const std::string route : {"/texture", "/series"}) {
-    const Reply a = server.get("/runs/" + from_rain + route);
-    const Reply b = server.get("/runs/" + from_upload + route);
+  for (const char* route : {"/texture", "/series"}) {
+    const Reply a = server.get(std::string("/runs/").append(from_rain).append(route));
+    const Reply b = server.get(std::string("/runs/").append(from_upload).append(route));
     ASSERT_EQ(a.status, 200);
     EXPECT_EQ(a.body, b.body) << route;
   }
