@@ -55,6 +55,7 @@ if(GRANULAR_BUILD_TESTS)
   add_executable(storage_tests
     server/run_file_test.cpp
     server/checkpoint_file_test.cpp
+    server/bed_document_hdf5_test.cpp
   )
   target_link_libraries(storage_tests PRIVATE nscd::jobs granular_test_support GTest::gtest_main
                                               granular_warnings granular_sanitizers)

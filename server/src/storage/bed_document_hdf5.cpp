@@ -39,49 +39,33 @@ Result<nlohmann::json> read_bed_hdf5(const std::filesystem::path& path) {
   std::vector<double> numbers;
   std::vector<std::int64_t> integers;
   std::vector<hsize_t> dims;
-  if (read_root_dataset(file.get(), "grain_position", H5T_NATIVE_DOUBLE, numbers, dims)) {
+  // A root dataset of N x 2 numbers, as the document's array of pairs.
+  const auto pairs = [&](const char* name) {
+    if (!read_root_dataset(file.get(), name, H5T_NATIVE_DOUBLE, numbers, dims)) return;
     if (dims.size() != 2 || dims[1] != 2) {
-      status.add("grain_position", "must be an N x 2 dataset of numbers");
-    } else {
-      nlohmann::json positions = nlohmann::json::array();
-      for (std::size_t i = 0; i + 1 < numbers.size(); i += 2) {
-        positions.push_back({numbers[i], numbers[i + 1]});
-      }
-      document["grain_position"] = std::move(positions);
+      status.add(name, "must be an N x 2 dataset of numbers");
+      return;
     }
-  }
-  if (read_root_dataset(file.get(), "grain_radius", H5T_NATIVE_DOUBLE, numbers, dims)) {
+    nlohmann::json rows = nlohmann::json::array();
+    for (std::size_t i = 0; i + 1 < numbers.size(); i += 2) {
+      rows.push_back({numbers[i], numbers[i + 1]});
+    }
+    document[name] = std::move(rows);
+  };
+  // A root dataset of N values of `memory_type` into `values`, as the document's array.
+  const auto column = [&](const char* name, hid_t memory_type, auto& values, const char* shape) {
+    if (!read_root_dataset(file.get(), name, memory_type, values, dims)) return;
     if (dims.size() != 1) {
-      status.add("grain_radius", "must be a 1-D dataset of numbers");
+      status.add(name, shape);
     } else {
-      document["grain_radius"] = numbers;
+      document[name] = values;
     }
-  }
-  if (read_root_dataset(file.get(), "grain_fixed", H5T_NATIVE_INT64, integers, dims)) {
-    if (dims.size() != 1) {
-      status.add("grain_fixed", "must be a 1-D dataset of 0 and 1");
-    } else {
-      document["grain_fixed"] = integers;
-    }
-  }
-  if (read_root_dataset(file.get(), "grain_velocity", H5T_NATIVE_DOUBLE, numbers, dims)) {
-    if (dims.size() != 2 || dims[1] != 2) {
-      status.add("grain_velocity", "must be an N x 2 dataset of numbers");
-    } else {
-      nlohmann::json velocities = nlohmann::json::array();
-      for (std::size_t i = 0; i + 1 < numbers.size(); i += 2) {
-        velocities.push_back({numbers[i], numbers[i + 1]});
-      }
-      document["grain_velocity"] = std::move(velocities);
-    }
-  }
-  if (read_root_dataset(file.get(), "grain_angular_velocity", H5T_NATIVE_DOUBLE, numbers, dims)) {
-    if (dims.size() != 1) {
-      status.add("grain_angular_velocity", "must be a 1-D dataset of numbers");
-    } else {
-      document["grain_angular_velocity"] = numbers;
-    }
-  }
+  };
+  pairs("grain_position");
+  column("grain_radius", H5T_NATIVE_DOUBLE, numbers, "must be a 1-D dataset of numbers");
+  column("grain_fixed", H5T_NATIVE_INT64, integers, "must be a 1-D dataset of 0 and 1");
+  pairs("grain_velocity");
+  column("grain_angular_velocity", H5T_NATIVE_DOUBLE, numbers, "must be a 1-D dataset of numbers");
   if (!status.ok()) return status;
   return document;
 }
