@@ -90,11 +90,91 @@ struct Options {
   std::optional<std::string> texture;
   std::optional<std::string> bed;
   std::string bed_cache = "data/beds";
+  bool use_cache = true;
   int threads = default_threads();
   std::optional<std::string> result;
   std::optional<std::string> progress;
   bool resume = false;
   double checkpoint_every = 60.0;
+};
+
+// What a flag's value sets; the message says what was wrong with it (nullopt: taken).
+using ApplyFlag = std::optional<std::string> (*)(Options&, const std::string& value);
+
+// One flag of `granular run` and `granular bed`, as the server's flags are a table
+// (app/application.cpp): its name, the commands that take it, what its value is (nullptr for a
+// flag without one) and what it sets.
+struct CliFlag {
+  std::string_view name;
+  bool for_run;
+  bool for_bed;
+  const char* value;  ///< "a file", ...: the message of a missing value
+  ApplyFlag apply;
+};
+
+std::optional<std::string> set_threads(Options& options, const std::string& text) {
+  char* end = nullptr;
+  const long threads = std::strtol(text.c_str(), &end, 10);
+  if (text.empty() || *end != '\0' || threads < 1 || threads > 64) {
+    return "--threads needs an integer from 1 to 64";
+  }
+  options.threads = static_cast<int>(threads);
+  return std::nullopt;
+}
+
+std::optional<std::string> set_checkpoint_every(Options& options, const std::string& text) {
+  char* end = nullptr;
+  options.checkpoint_every = std::strtod(text.c_str(), &end);
+  if (end == text.c_str() || *end != '\0' || !(options.checkpoint_every >= 0.1) ||
+      !(options.checkpoint_every <= 86400.0)) {
+    return "--checkpoint-every must be a number of seconds in [0.1, 86400]";
+  }
+  return std::nullopt;
+}
+
+constexpr CliFlag kCliFlags[] = {
+    {"--out", true, true, "a file",
+     [](Options& o, const std::string& v) -> std::optional<std::string> {
+       o.out = v;
+       return std::nullopt;
+     }},
+    {"--texture", true, false, "a file",
+     [](Options& o, const std::string& v) -> std::optional<std::string> {
+       o.texture = v;
+       return std::nullopt;
+     }},
+    {"--bed", true, false, "a file",
+     [](Options& o, const std::string& v) -> std::optional<std::string> {
+       o.bed = v;
+       return std::nullopt;
+     }},
+    {"--result", true, false, "a file",
+     [](Options& o, const std::string& v) -> std::optional<std::string> {
+       o.result = v;
+       return std::nullopt;
+     }},
+    {"--progress", true, false, "a file",
+     [](Options& o, const std::string& v) -> std::optional<std::string> {
+       o.progress = v;
+       return std::nullopt;
+     }},
+    {"--resume", true, false, nullptr,
+     [](Options& o, const std::string&) -> std::optional<std::string> {
+       o.resume = true;
+       return std::nullopt;
+     }},
+    {"--checkpoint-every", true, false, "a number of seconds", set_checkpoint_every},
+    {"--bed-cache", true, true, "a folder",
+     [](Options& o, const std::string& v) -> std::optional<std::string> {
+       o.bed_cache = v;
+       return std::nullopt;
+     }},
+    {"--no-bed-cache", true, true, nullptr,
+     [](Options& o, const std::string&) -> std::optional<std::string> {
+       o.use_cache = false;
+       return std::nullopt;
+     }},
+    {"--threads", true, true, "an integer from 1 to 64", set_threads},
 };
 
 // Raised by SIGTERM and SIGINT under --resume: the run writes a checkpoint and stops.
@@ -203,7 +283,7 @@ class ProgressPrinter {
 
 // granular bed: the bed `params` prepares, written as a bed document; its summary (with its
 // fabric at rest at the parameters' friction) to stdout.
-int write_bed(const nscd::api::RunParams& params, const Options& options, bool use_cache) {
+int write_bed(const nscd::api::RunParams& params, const Options& options) {
   if (!params.bed.empty()) {
     return fail("parameter bed: granular bed rains the bed of the parameters; leave bed empty", 2);
   }
@@ -212,7 +292,7 @@ int write_bed(const nscd::api::RunParams& params, const Options& options, bool u
   observer.progress_every = 50;
   observer.on_progress = [&printer](const nscd::TiltProgress& p) { printer(p); };
   nscd::Result<nscd::jobs::RainedBed> rained = nscd::jobs::rained_bed(
-      params, use_cache ? options.bed_cache : std::string(), options.threads, observer);
+      params, options.use_cache ? options.bed_cache : std::string(), options.threads, observer);
   if (!rained.ok()) return fail(rained.status().to_string(), 1);
 
   // Through the importer, as a reader of the file will: the document is checked, and its id
@@ -245,6 +325,39 @@ int write_bed(const nscd::api::RunParams& params, const Options& options, bool u
   return 0;
 }
 
+// The flags of `granular run` or `granular bed` (argv[2] on) into `options`, by kCliFlags; an
+// exit code when the command ends here (--help, a bad flag), nullopt to go on.
+std::optional<int> parse_options(int argc, char** argv, bool bed_command, Options& options) {
+  for (int i = 2; i < argc; ++i) {
+    const std::string_view arg = argv[i];
+    if (arg == "--help" || arg == "-h") {
+      std::fputs(kUsage, stdout);
+      return 0;
+    }
+    const CliFlag* flag = nullptr;
+    for (const CliFlag& candidate : kCliFlags) {
+      if (candidate.name == arg && (bed_command ? candidate.for_bed : candidate.for_run)) {
+        flag = &candidate;
+      }
+    }
+    if (flag != nullptr) {
+      std::string value;
+      if (flag->value != nullptr) {
+        if (i + 1 >= argc) return fail(std::string(arg) + " needs " + flag->value, 2);
+        value = argv[++i];
+      }
+      if (const std::optional<std::string> refused = flag->apply(options, value)) {
+        return fail(*refused, 2);
+      }
+    } else if ((arg.empty() || arg[0] != '-' || arg == "-") && !options.params_file) {
+      options.params_file = std::string(arg);
+    } else {
+      return fail("unknown argument '" + std::string(arg) + "'\n" + kUsage, 2);
+    }
+  }
+  return std::nullopt;
+}
+
 int run_command(int argc, char** argv) {
   if (argc < 2) return fail(std::string("missing command\n") + kUsage, 2);
   const std::string_view command = argv[1];
@@ -259,58 +372,8 @@ int run_command(int argc, char** argv) {
   const bool bed_command = command == "bed";
 
   Options options;
-  bool use_cache = true;
-  for (int i = 2; i < argc; ++i) {
-    const std::string_view arg = argv[i];
-    auto value = [&](std::string& target) {
-      if (i + 1 >= argc) return false;
-      target = argv[++i];
-      return true;
-    };
-    std::string text;
-    if (arg == "--out") {
-      if (!value(options.out)) return fail("--out needs a file", 2);
-    } else if (arg == "--texture" && !bed_command) {
-      if (!value(text)) return fail("--texture needs a file", 2);
-      options.texture = text;
-    } else if (arg == "--bed" && !bed_command) {
-      if (!value(text)) return fail("--bed needs a file", 2);
-      options.bed = text;
-    } else if (arg == "--result" && !bed_command) {
-      if (!value(text)) return fail("--result needs a file", 2);
-      options.result = text;
-    } else if (arg == "--resume" && !bed_command) {
-      options.resume = true;
-    } else if (arg == "--checkpoint-every" && !bed_command) {
-      char* end = nullptr;
-      if (!value(text)) return fail("--checkpoint-every needs a number of seconds", 2);
-      options.checkpoint_every = std::strtod(text.c_str(), &end);
-      if (end == text.c_str() || *end != '\0' || !(options.checkpoint_every >= 0.1) ||
-          !(options.checkpoint_every <= 86400.0)) {
-        return fail("--checkpoint-every must be a number of seconds in [0.1, 86400]", 2);
-      }
-    } else if (arg == "--progress" && !bed_command) {
-      if (!value(text)) return fail("--progress needs a file", 2);
-      options.progress = text;
-    } else if (arg == "--bed-cache") {
-      if (!value(options.bed_cache)) return fail("--bed-cache needs a folder", 2);
-    } else if (arg == "--threads") {
-      char* end = nullptr;
-      const long threads = value(text) ? std::strtol(text.c_str(), &end, 10) : 0;
-      if (text.empty() || *end != '\0' || threads < 1 || threads > 64) {
-        return fail("--threads needs an integer from 1 to 64", 2);
-      }
-      options.threads = static_cast<int>(threads);
-    } else if (arg == "--no-bed-cache") {
-      use_cache = false;
-    } else if (arg == "--help" || arg == "-h") {
-      std::fputs(kUsage, stdout);
-      return 0;
-    } else if ((arg.empty() || arg[0] != '-' || arg == "-") && !options.params_file) {
-      options.params_file = std::string(arg);
-    } else {
-      return fail("unknown argument '" + std::string(arg) + "'\n" + kUsage, 2);
-    }
+  if (const std::optional<int> code = parse_options(argc, argv, bed_command, options)) {
+    return *code;
   }
   if (options.out.empty()) return fail(std::string("--out is required\n") + kUsage, 2);
   // Refuse an unwritable destination now, not after minutes of simulation.
@@ -339,13 +402,13 @@ int run_command(int argc, char** argv) {
     }
     return 2;
   }
-  if (bed_command) return write_bed(params.value(), options, use_cache);
+  if (bed_command) return write_bed(params.value(), options);
 
   // The bed: a document given with --bed (its id recorded as the parameter bed), a bed the
   // server received (params bed, looked for among its uploads), or the rain.
   nscd::jobs::ExperimentSetup setup;
   setup.threads = options.threads;
-  if (use_cache) setup.bed_cache = options.bed_cache;
+  if (options.use_cache) setup.bed_cache = options.bed_cache;
   setup.uploaded_beds = nscd::storage::uploaded_beds_dir(options.bed_cache);
   setup.run_file = options.out;
   std::optional<nscd::api::ImportedBed> bed;
