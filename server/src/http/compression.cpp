@@ -4,10 +4,11 @@
 #include <zlib.h>
 
 #include <algorithm>
-#include <cctype>
 #include <cstdlib>
 #include <functional>
 #include <string>
+
+#include "http/http_server.hpp"
 
 namespace nscd::http {
 namespace {
@@ -17,13 +18,6 @@ namespace {
 // (httplib's own choice) takes seconds.
 constexpr int kBrotliQuality = 5;
 constexpr int kGzipLevel = 6;
-
-std::string lower_ascii(std::string_view text) {
-  std::string out(text);
-  std::transform(out.begin(), out.end(), out.begin(),
-                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  return out;
-}
 
 std::string_view trim(std::string_view text) {
   while (!text.empty() && (text.front() == ' ' || text.front() == '\t')) text.remove_prefix(1);
@@ -103,7 +97,7 @@ ContentCoding negotiate_coding(std::string_view accept_encoding) {
     const std::size_t comma = accept_encoding.find(',');
     const std::string_view element = trim(accept_encoding.substr(0, comma));
     const std::size_t semicolon = element.find(';');
-    const std::string name = lower_ascii(trim(element.substr(0, semicolon)));
+    const std::string name = lower(trim(element.substr(0, semicolon)));
     const double q =
         semicolon == std::string_view::npos ? 1.0 : quality(element.substr(semicolon + 1));
     if (name == "gzip" || name == "x-gzip") gzip_q = std::max(gzip_q, q);
@@ -120,7 +114,7 @@ ContentCoding negotiate_coding(std::string_view accept_encoding) {
 }
 
 bool is_compressible_type(std::string_view content_type) {
-  const std::string type = lower_ascii(trim(content_type.substr(0, content_type.find(';'))));
+  const std::string type = lower(trim(content_type.substr(0, content_type.find(';'))));
   return type == "application/json" || type == "application/problem+json" ||
          type == "application/xml" || type.starts_with("text/");
 }

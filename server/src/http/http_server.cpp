@@ -182,9 +182,10 @@ void write_response(Response value, ContentCoding coding, ContentCoding named,
     value.headers.emplace_back("Vary", "Accept-Encoding");
   }
   ContentCoding used = ContentCoding::identity;
-  if (compressible && value.status == 200 && value.body.size() >= kMinCompressedBytes) {
+  if (compressible && coding != ContentCoding::identity && value.status == 200 &&
+      value.body.size() >= kMinCompressedBytes) {
     if (std::optional<std::string> compressed = cache.compress(target, value.body, coding)) {
-      if (coding != ContentCoding::identity) value.body = *std::move(compressed);
+      value.body = *std::move(compressed);
       used = coding;
     }
   }

@@ -613,16 +613,10 @@ Status write_checkpoint_file(const std::filesystem::path& path, const Checkpoint
 }
 
 std::uintmax_t remove_checkpoint(const std::filesystem::path& checkpoint) {
-  std::uintmax_t bytes = 0;
+  const std::uintmax_t bytes = checkpoint_bytes(checkpoint);
   std::error_code error;
-  const std::uintmax_t size = std::filesystem::file_size(checkpoint, error);
-  if (std::filesystem::remove(checkpoint, error) && !error) bytes += size;
-  const std::filesystem::path dir = checkpoint_snapshots_dir(checkpoint);
-  for (const auto& entry : std::filesystem::directory_iterator(dir, error)) {
-    const std::uintmax_t one = entry.file_size(error);
-    if (!error) bytes += one;
-  }
-  std::filesystem::remove_all(dir, error);
+  std::filesystem::remove(checkpoint, error);
+  std::filesystem::remove_all(checkpoint_snapshots_dir(checkpoint), error);
   return bytes;
 }
 
